@@ -1,0 +1,319 @@
+"""Configurations: the robot, its gait and the body wrench, from a TOML preset or file.
+
+``load_config("paper")`` reads ``dynamics/presets/paper.toml``; ``load_config("my.toml")``
+reads a user's file, which may name a preset to start from (``base = "paper"``) and give
+only the keys it changes. Every key is known (see :data:`SCHEMA`): an unknown key, a
+missing key, a wrong type or a bad value is a :class:`~footforce.errors.ConfigError`
+naming it. Values are SI; ``*_deg`` keys are degrees.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from dynamics.leg import KNEE_BRANCHES, LegModel
+from footforce.errors import ConfigError, ModelError
+
+PRESETS_DIR = Path(__file__).with_name("presets")
+LEG_NAMES = ("LF", "RF", "LH", "RH")
+MOUNTINGS = ("lateral",)
+
+# section -> key -> (kind, shape or choices); kinds: "number", "array", "choice"
+SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
+    "robot": {
+        "link_lengths": ("array", (3,)),
+        "link_twists_deg": ("array", (3,)),
+        "link_offsets": ("array", (3,)),
+        "link_masses": ("array", (3,)),
+        "link_coms": ("array", (3, 3)),
+        "link_inertias": ("array", (3, 6)),
+        "inertia_about": ("choice", ("frame-origin", "com")),
+        "trunk_mass": ("number", None),
+        "hip_spacing": ("array", (2,)),
+        "mounting": ("choice", MOUNTINGS),
+        "knee": ("choice", KNEE_BRANCHES),
+    },
+    "gait": {
+        "duty_factor": ("number", None),
+        "cycle_time": ("number", None),
+        "liftoff_phases": ("array", (4,)),
+        "body_height": ("number", None),
+        "body_speed": ("number", None),
+        "foot_lateral_offset": ("number", None),
+        "stroke_offset": ("number", None),
+        "step_height": ("number", None),
+        "swing_end_rates": ("choice", ("zero", "match")),
+        "dt": ("number", None),
+    },
+    "wrench": {
+        "weight": ("choice", ("total", "trunk")),
+        "moment_about": ("choice", ("origin", "cog")),
+        "gravity": ("number", None),
+    },
+}
+
+
+def _check_value(where: str, value: Any, kind: str, spec: Any) -> Any:
+    if kind == "number":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{where} must be a number, got {value!r} ({type(value).__name__})")
+        if not math.isfinite(value):
+            raise ConfigError(f"{where} must be finite, got {value!r}")
+        return float(value)
+    if kind == "choice":
+        if not isinstance(value, str):
+            raise ConfigError(f"{where} must be a string, one of {list(spec)}, got {value!r} ({type(value).__name__})")
+        if value not in spec:
+            raise ConfigError(f"{where} = {value!r} is not one of {list(spec)}")
+        return value
+    flat = np.array(value, dtype=object).ravel() if isinstance(value, list) else None
+    if flat is None or any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in flat):
+        raise ConfigError(f"{where} must be an array of numbers of shape {spec}, got {value!r}")
+    array = np.array(value, dtype=float)
+    if array.shape != spec:
+        raise ConfigError(f"{where} must have shape {spec}, got {array.shape}: {value!r}")
+    if not np.all(np.isfinite(array)):
+        raise ConfigError(f"{where} must be finite, got {value!r}")
+    return array
+
+
+def _positive(where: str, value: float, *, allow_zero: bool = False) -> None:
+    if value < 0 or (value == 0 and not allow_zero):
+        raise ConfigError(f"{where} must be {'>=' if allow_zero else '>'} 0, got {value}")
+
+
+@dataclass(frozen=True, eq=False)
+class Robot:
+    """The trunk and its four identical legs, each the same leg rotated (DESIGN.md).
+
+    Hip i sits at (±Lx/2, ±Ly/2, 0) in the body frame (front +, left +), legs ordered
+    LF, RF, LH, RH; leg frame x0 points sideways outward: leg->body rotation Rz(+90°)
+    for left legs, Rz(-90°) for right legs.
+    """
+
+    leg: LegModel
+    trunk_mass: float  # [kg]
+    hip_spacing: np.ndarray  # (Lx, Ly) [m]
+    mounting: str = "lateral"
+    knee: str = "up"
+
+    @cached_property
+    def hips(self) -> np.ndarray:
+        """Hip (joint-1) positions in the body frame, (4, 3) [m]."""
+        lx, ly = self.hip_spacing / 2
+        return np.array([[lx, ly, 0.0], [lx, -ly, 0.0], [-lx, ly, 0.0], [-lx, -ly, 0.0]])
+
+    @cached_property
+    def sides(self) -> np.ndarray:
+        """+1 for left legs, -1 for right legs, (4,)."""
+        return np.array([1.0, -1.0, 1.0, -1.0])
+
+    @cached_property
+    def rotations(self) -> np.ndarray:
+        """Leg->body rotations R_i, (4, 3, 3)."""
+        out = np.zeros((4, 3, 3))
+        for i, side in enumerate(self.sides):
+            c, s = 0.0, side  # cos/sin of ±90°
+            out[i] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+        return out
+
+    @property
+    def total_mass(self) -> float:
+        """Trunk plus four legs [kg]."""
+        return self.trunk_mass + 4 * self.leg.mass
+
+
+@dataclass(frozen=True)
+class Gait:
+    """A periodic gait: each leg lifts off at ``liftoff_phases[i] * cycle_time`` and swings
+    for ``(1 - duty_factor) * cycle_time``; see DESIGN.md ("Gait")."""
+
+    duty_factor: float
+    cycle_time: float  # T [s]
+    liftoff_phases: np.ndarray  # (4,), fraction of T, LF RF LH RH
+    body_height: float  # h [m]
+    body_speed: float  # v [m/s]
+    foot_lateral_offset: float  # R0 [m]
+    stroke_offset: float  # x_off [m]
+    step_height: float  # hs [m]
+    swing_end_rates: str  # "zero" | "match"
+    dt: float  # [s]
+
+    def __post_init__(self):
+        if not 0.0 < self.duty_factor <= 1.0:
+            raise ConfigError(f"gait.duty_factor must lie in (0, 1], got {self.duty_factor}")
+        phases = np.asarray(self.liftoff_phases, dtype=float)
+        if phases.shape != (4,):
+            raise ConfigError(f"gait.liftoff_phases needs one phase per leg (4), got {len(np.atleast_1d(phases))}: {phases.tolist()}")
+        if np.any((phases < 0.0) | (phases >= 1.0)):
+            raise ConfigError(f"gait.liftoff_phases must lie in [0, 1), got {phases.tolist()}")
+        _positive("gait.cycle_time", self.cycle_time)
+        _positive("gait.dt", self.dt)
+        _positive("gait.body_height", self.body_height)
+        _positive("gait.body_speed", self.body_speed, allow_zero=True)
+        _positive("gait.step_height", self.step_height, allow_zero=True)
+        _positive("gait.foot_lateral_offset", self.foot_lateral_offset)
+        n = self.cycle_time / self.dt
+        if abs(n - round(n)) > 1e-6 * max(n, 1.0) or round(n) < 1:
+            raise ConfigError(
+                f"gait.dt = {self.dt} s does not divide gait.cycle_time = {self.cycle_time} s "
+                f"(T/dt = {n:.6g} is not an integer)"
+            )
+
+    @property
+    def n_samples(self) -> int:
+        """Samples per cycle, N = T/dt."""
+        return int(round(self.cycle_time / self.dt))
+
+    @property
+    def stroke(self) -> float:
+        """S = β v T [m]."""
+        return self.duty_factor * self.body_speed * self.cycle_time
+
+    @property
+    def swing_time(self) -> float:
+        """Ts = (1 - β) T [s]."""
+        return (1.0 - self.duty_factor) * self.cycle_time
+
+
+@dataclass(frozen=True)
+class WrenchSpec:
+    """What the body wrench W holds: ``weight`` "total" (trunk + legs) or "trunk";
+    moments about the body ``"origin"`` or the instantaneous centre of gravity ``"cog"``."""
+
+    weight: str = "total"
+    moment_about: str = "origin"
+    gravity: float = 9.81  # [m/s^2]
+
+
+@dataclass(frozen=True, eq=False)
+class Config:
+    """A whole scenario: robot, gait, wrench; ``values`` keeps the flat ``section.key``
+    table it was built from (for reports and :meth:`with_overrides`)."""
+
+    name: str
+    robot: Robot
+    gait: Gait
+    wrench: WrenchSpec
+    values: Mapping[str, Any] = field(repr=False)
+
+    def with_overrides(self, overrides: Mapping[str, Any], name: str | None = None) -> "Config":
+        """A new config with ``{"section.key": value}`` replaced (validated like a file)."""
+        tree = {section: dict(keys) for section, keys in _tree(self.values).items()}
+        for dotted, value in overrides.items():
+            section, _, key = dotted.partition(".")
+            if section not in SCHEMA or key not in SCHEMA[section]:
+                raise ConfigError(f"unknown config key {dotted!r}; known keys: {sorted(known_keys())}")
+            tree[section][key] = value.tolist() if isinstance(value, np.ndarray) else value
+        return build_config(tree, name or f"{self.name}+overrides")
+
+    def __str__(self) -> str:
+        g = self.gait
+        return (
+            f"Config {self.name!r}: {self.robot.total_mass:.3f} kg robot (trunk {self.robot.trunk_mass} kg), "
+            f"beta={g.duty_factor}, T={g.cycle_time} s, v={g.body_speed} m/s, h={g.body_height} m, dt={g.dt} s"
+        )
+
+
+def known_keys() -> list[str]:
+    """Every ``section.key`` a config may set."""
+    return [f"{s}.{k}" for s, keys in SCHEMA.items() for k in keys]
+
+
+def _tree(flat: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    tree: dict[str, dict[str, Any]] = {s: {} for s in SCHEMA}
+    for dotted, value in flat.items():
+        section, _, key = dotted.partition(".")
+        tree[section][key] = value
+    return tree
+
+
+def build_config(tree: Mapping[str, Any], name: str) -> Config:
+    """Validate a complete ``{section: {key: value}}`` tree and build the :class:`Config`."""
+    for section in tree:
+        if section not in SCHEMA:
+            raise ConfigError(f"unknown section [{section}] in config {name!r}; known: {list(SCHEMA)}")
+    v: dict[str, Any] = {}
+    for section, keys in SCHEMA.items():
+        given = tree.get(section, {})
+        if not isinstance(given, Mapping):
+            raise ConfigError(f"[{section}] in config {name!r} must be a table, got {given!r}")
+        for key in given:
+            if key not in keys:
+                raise ConfigError(f"unknown key {section}.{key} in config {name!r}; known keys of [{section}]: {sorted(keys)}")
+        for key, (kind, spec) in keys.items():
+            if key not in given:
+                raise ConfigError(f"missing key {section}.{key} in config {name!r}")
+            v[f"{section}.{key}"] = _check_value(f"{section}.{key}", given[key], kind, spec)
+    _positive("robot.trunk_mass", v["robot.trunk_mass"], allow_zero=True)
+    _positive("wrench.gravity", v["wrench.gravity"], allow_zero=True)
+    try:
+        leg = LegModel.from_table(
+            v["robot.link_lengths"],
+            np.radians(v["robot.link_twists_deg"]),
+            v["robot.link_offsets"],
+            v["robot.link_masses"],
+            v["robot.link_coms"],
+            v["robot.link_inertias"],
+            inertia_about=v["robot.inertia_about"],
+        )
+    except ModelError as exc:
+        raise ConfigError(f"config {name!r}: robot.{exc}") from exc
+    robot = Robot(leg, v["robot.trunk_mass"], v["robot.hip_spacing"], v["robot.mounting"], v["robot.knee"])
+    gait = Gait(**{k.split(".", 1)[1]: val for k, val in v.items() if k.startswith("gait.")})
+    wrench = WrenchSpec(v["wrench.weight"], v["wrench.moment_about"], v["wrench.gravity"])
+    return Config(name, robot, gait, wrench, {k: (val.tolist() if isinstance(val, np.ndarray) else val) for k, val in v.items()})
+
+
+def available_presets() -> list[str]:
+    """Names of the built-in presets."""
+    return sorted(p.stem for p in PRESETS_DIR.glob("*.toml"))
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
+    try:
+        with path.open("rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path} is not valid TOML: {exc}") from exc
+    except OSError as exc:
+        raise ConfigError(f"cannot read config file {path}: {exc.strerror}") from exc
+
+
+def _resolve(name_or_path: str | Path, seen: tuple[str, ...] = ()) -> tuple[dict[str, Any], str]:
+    text = str(name_or_path)
+    path = Path(text)
+    if text.endswith(".toml") or path.exists():
+        tree, name = _read_toml(path), path.stem
+    elif text in available_presets():
+        tree, name = _read_toml(PRESETS_DIR / f"{text}.toml"), text
+    else:
+        raise ConfigError(f"unknown preset {text!r} (and no such file); presets: {available_presets()}")
+    base = tree.pop("base", None)
+    if base is None:
+        return tree, name
+    if not isinstance(base, str):
+        raise ConfigError(f"base in {text!r} must be a preset name or path, got {base!r}")
+    if base in seen:
+        raise ConfigError(f"config {text!r} has a circular base chain: {' -> '.join(seen + (base,))}")
+    merged, _ = _resolve(base, seen + (text,))
+    for section, keys in tree.items():
+        if not isinstance(keys, Mapping):
+            raise ConfigError(f"[{section}] in config {text!r} must be a table, got {keys!r}")
+        merged.setdefault(section, {}).update(keys)
+    return merged, name
+
+
+def load_config(name_or_path: str | Path = "paper", overrides: Mapping[str, Any] | None = None) -> Config:
+    """Read a preset by name (``"paper"``) or a TOML file; optional ``{"section.key": value}``
+    overrides on top. Raises :class:`~footforce.errors.ConfigError` naming any bad key."""
+    tree, name = _resolve(name_or_path)
+    config = build_config(tree, name)
+    return config.with_overrides(overrides, name) if overrides else config

@@ -1,0 +1,93 @@
+"""Lagrange-Euler leg dynamics (the paper's method for eq. 10), batched over leading axes.
+
+The classic 4x4-matrix form (Uicker; Fu, Gonzalez & Lee): with ``P_j = ^0T_j``, the
+pseudo-inertia ``J_j = ∫ r̄ r̄ᵀ dm`` of link j in frame {j} and ``Q`` the derivative
+generator of a revolute joint about z,
+
+    U_ji  = ∂P_j/∂θ_i        = Δ_i P_j,           Δ_i = P_{i-1} Q P_{i-1}^{-1}   (i <= j)
+    U_jik = ∂²P_j/∂θ_i∂θ_k   = Δ_a Δ_b P_j,       a = min(i, k), b = max(i, k)
+    M_ik  = Σ_{j>=max(i,k)}   tr(U_jk J_j U_jiᵀ)
+    H_i   = Σ_{k,m} Σ_{j>=max(i,k,m)} tr(U_jkm J_j U_jiᵀ) θ̇_k θ̇_m
+    G_i   = -Σ_{j>=i} m_j gᵀ U_ji r̄_j
+
+Sums over j are folded into tail sums of ``S_j = P_j J_j P_jᵀ`` (pseudo-inertia in the
+leg frame), so each entry is one trace.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dynamics.kinematics import N_JOINTS, frames
+
+_Q = np.zeros((4, 4))
+_Q[0, 1], _Q[1, 0] = -1.0, 1.0
+
+
+def _generators(P: np.ndarray) -> np.ndarray:
+    """Δ_i = P_{i-1} Q P_{i-1}^{-1} for joints i = 1..3, shape (..., 3, 4, 4)."""
+    base = P[..., :N_JOINTS, :, :]
+    inv = np.zeros_like(base)
+    R, t = base[..., :3, :3], base[..., :3, 3]
+    inv[..., :3, :3] = np.swapaxes(R, -1, -2)
+    inv[..., :3, 3] = -np.einsum("...ji,...j->...i", R, t)
+    inv[..., 3, 3] = 1.0
+    return base @ _Q @ inv
+
+
+def _tail_inertias(leg, P: np.ndarray) -> np.ndarray:
+    """S̃_l = Σ_{j>=l} P_j J_j P_jᵀ for l = 1..3, shape (..., 3, 4, 4)."""
+    links = P[..., 1:, :, :]
+    S = links @ leg.pseudo_inertias @ np.swapaxes(links, -1, -2)
+    return np.flip(np.cumsum(np.flip(S, axis=-3), axis=-3), axis=-3)
+
+
+def _trace(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """tr(A Bᵀ) over the last two axes."""
+    return np.einsum("...ab,...ab->...", A, B)
+
+
+def mass_matrix(leg, q: np.ndarray) -> np.ndarray:
+    """M(θ), (..., 3, 3) [kg m^2]."""
+    P = frames(leg, q)
+    D, S = _generators(P), _tail_inertias(leg, P)
+    M = np.empty(q.shape + (N_JOINTS,))
+    for i in range(N_JOINTS):
+        for k in range(i, N_JOINTS):
+            M[..., i, k] = M[..., k, i] = _trace(D[..., k, :, :] @ S[..., k, :, :], D[..., i, :, :])
+    return M
+
+
+def bias_torques(leg, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """H(θ, θ̇): Coriolis and centrifugal torques, (..., 3) [N m]."""
+    P = frames(leg, q)
+    D, S = _generators(P), _tail_inertias(leg, P)
+    H = np.zeros(q.shape)
+    for k in range(N_JOINTS):
+        for m in range(k, N_JOINTS):  # symmetric in (k, m): count off-diagonal pairs twice
+            weight = qd[..., k] * qd[..., m] * (1.0 if k == m else 2.0)
+            DD = D[..., k, :, :] @ D[..., m, :, :]
+            for i in range(N_JOINTS):
+                j = max(i, m)
+                H[..., i] += weight * _trace(DD @ S[..., j, :, :], D[..., i, :, :])
+    return H
+
+
+def gravity_torques(leg, q: np.ndarray, gravity: np.ndarray) -> np.ndarray:
+    """G(θ) for a gravity vector ``gravity`` [m/s^2] in the leg frame, (..., 3) [N m]."""
+    P = frames(leg, q)
+    D = _generators(P)
+    com_h = np.concatenate([leg.link_coms, np.ones((N_JOINTS, 1))], axis=1)  # r̄_j
+    weighted = np.einsum("...jab,jb,j->...ja", P[..., 1:, :, :], com_h, leg.link_masses)
+    tail = np.flip(np.cumsum(np.flip(weighted, axis=-2), axis=-2), axis=-2)  # Σ_{j>=i} m_j P_j r̄_j
+    g = np.concatenate([np.broadcast_to(gravity, q.shape), np.zeros(q.shape[:-1] + (1,))], axis=-1)
+    return -np.einsum("...a,...iab,...ib->...i", g, D, tail)
+
+
+def inverse_dynamics(leg, q, qd, qdd, gravity) -> np.ndarray:
+    """M θ̈ + H + G, (..., 3) [N m] (eq. 10 without the foot force)."""
+    return (
+        np.einsum("...ij,...j->...i", mass_matrix(leg, q), qdd)
+        + bias_torques(leg, q, qd)
+        + gravity_torques(leg, q, gravity)
+    )

@@ -1,0 +1,175 @@
+"""One gait cycle of the whole robot: joint trajectories, feet, Jacobians, free torques.
+
+:func:`walk` builds a :class:`Trajectory` for a :class:`~dynamics.config.Config`,
+vectorised over samples (no Python loop per sample):
+
+- stance feet move at ``-v`` in the body frame: ``x = hip_x + x_off + S/2 - v ts``,
+  ``y = hip_y ± R0`` (outward), ``z = -h``; joint rates and accelerations by eqs. (7)-(8);
+- swing legs follow the degree-6 joint polynomial (eq. 4) between the lift-off and
+  touch-down postures through the IK of their midpoint raised by the step height;
+- ``free_torques`` is eq. (10) without the contact force, ``M θ̈ + H + G``;
+- ``wrench`` is what the stance feet must supply (DESIGN.md, "Frames, names, units").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from dynamics import swing
+from dynamics.config import LEG_NAMES, Config
+from dynamics.gait import sample_times, schedule
+from dynamics.kinematics import frames
+from footforce.errors import ConfigError, UnreachableError
+
+_SINGULAR_DET = 1e-9  # |det J| [m^3] below which a stance posture counts as singular
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """One gait cycle sampled at ``t_k = (k + 1/2) dt``. Legs ordered LF, RF, LH, RH.
+
+    Arrays: ``t`` (N,) [s]; ``q``, ``qd``, ``qdd`` (N, 4, 3) [rad, rad/s, rad/s^2];
+    ``feet`` (N, 4, 3) body frame [m]; ``stance`` (N, 4) bool; ``wrench`` (N, 6) [N, N m];
+    ``jacobians`` (N, 4, 3, 3) leg frame; ``rotations`` (4, 3, 3) leg->body;
+    ``free_torques`` (N, 4, 3) [N m]; ``config`` the scenario it came from.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    feet: np.ndarray
+    stance: np.ndarray
+    wrench: np.ndarray
+    jacobians: np.ndarray
+    rotations: np.ndarray
+    free_torques: np.ndarray
+    config: Config
+
+    @property
+    def dt(self) -> float:
+        """Sample spacing [s]."""
+        return self.config.gait.dt
+
+    @property
+    def cycle_time(self) -> float:
+        """T [s]."""
+        return self.config.gait.cycle_time
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def __str__(self) -> str:
+        counts = self.stance.sum(axis=1)
+        per_leg = self.stance.mean(axis=0)
+        lines = [
+            f"Trajectory of {self.config.name!r}: {len(self)} samples, dt = {self.dt * 1e3:g} ms, "
+            f"one cycle T = {self.cycle_time:g} s",
+            f"  stance feet per sample: {counts.min()}..{counts.max()} (mean {counts.mean():.2f}); "
+            f"stance share per leg {dict(zip(LEG_NAMES, np.round(per_leg, 3).tolist()))}",
+            f"  body wrench Fz = {self.wrench[:, 2].mean():.4f} N "
+            f"(robot mass {self.config.robot.total_mass:.3f} kg), |M| max {np.abs(self.wrench[:, 3:]).max():.3g} N m",
+        ]
+        for j, name in enumerate(("theta1", "theta2", "theta3")):
+            lines.append(
+                f"  {name}: [{np.degrees(self.q[..., j].min()):7.2f}, {np.degrees(self.q[..., j].max()):7.2f}] deg, "
+                f"|rate| max {np.abs(self.qd[..., j]).max():.3f} rad/s, "
+                f"|free torque| max {np.abs(self.free_torques[..., j]).max():.4f} N m"
+            )
+        return "\n".join(lines)
+
+    __repr__ = __str__
+
+
+def _stance_kinematics(config: Config, stance_time: np.ndarray):
+    """Leg-frame stance foot position, q, qd, qdd at ``stance_time`` (N, 4) [s]."""
+    robot, gait = config.robot, config.gait
+    leg = robot.leg
+    x = gait.stroke_offset + gait.stroke / 2 - gait.body_speed * stance_time
+    offset_body = np.stack(
+        [x, np.broadcast_to(robot.sides * gait.foot_lateral_offset, x.shape), np.full(x.shape, -gait.body_height)], -1
+    )
+    R_T = np.swapaxes(robot.rotations, -1, -2)
+    p = np.einsum("lij,...lj->...li", R_T, offset_body)
+    try:
+        q = leg.inverse_kinematics(p, robot.knee)
+    except UnreachableError as exc:
+        raise ConfigError(
+            f"gait.body_height = {gait.body_height} m with gait.foot_lateral_offset = "
+            f"{gait.foot_lateral_offset} m and stroke {gait.stroke:.4g} m is beyond the leg's reach: {exc}"
+        ) from exc
+    J = leg.jacobian(q)
+    det = np.linalg.det(J)
+    if np.any(np.abs(det) < _SINGULAR_DET):
+        raise ConfigError(
+            f"a stance posture is singular (|det J| = {np.abs(det).min():.3g} m^3): the leg is stretched "
+            f"or folded at body_height = {gait.body_height} m, foot_lateral_offset = {gait.foot_lateral_offset} m"
+        )
+    p_dot = np.einsum("lij,j->li", R_T, [-gait.body_speed, 0.0, 0.0])
+    qd = np.linalg.solve(J, np.broadcast_to(p_dot, q.shape)[..., None])[..., 0]
+    qdd = np.linalg.solve(J, -np.einsum("...ij,...j->...i", leg.jacobian_dot(q, qd), qd)[..., None])[..., 0]
+    return p, q, qd, qdd
+
+
+def _swing_coefficients(config: Config) -> np.ndarray:
+    """Degree-6 coefficients per leg and joint, (4, 3, 7)."""
+    gait, leg = config.gait, config.robot.leg
+    ends = np.array([[gait.duty_factor * gait.cycle_time], [0.0]]) * np.ones((2, 4))  # lift-off, touch-down
+    p, q, qd, qdd = _stance_kinematics(config, ends)
+    p_mid = 0.5 * (p[0] + p[1]) + np.array([0.0, 0.0, gait.step_height])
+    try:
+        q_mid = leg.inverse_kinematics(p_mid, config.robot.knee)
+    except UnreachableError as exc:
+        raise ConfigError(f"gait.step_height = {gait.step_height} m lifts the foot out of reach: {exc}") from exc
+    if gait.swing_end_rates == "zero":
+        qd, qdd = np.zeros_like(qd), np.zeros_like(qdd)
+    return swing.swing_coefficients(q[0], qd[0], qdd[0], q_mid, q[1], qd[1], qdd[1], gait.swing_time)
+
+
+def _wrench(config: Config, q: np.ndarray) -> np.ndarray:
+    robot, spec = config.robot, config.wrench
+    mass = robot.total_mass if spec.weight == "total" else robot.trunk_mass
+    W = np.zeros((len(q), 6))
+    W[:, 2] = mass * spec.gravity
+    if spec.moment_about == "cog" and spec.weight == "total":
+        leg = robot.leg
+        P = frames(leg, q)[..., 1:, :, :]  # (N, 4, 3 links, 4, 4)
+        com_leg = np.einsum("...jab,jb->...ja", P[..., :3, :3], leg.link_coms) + P[..., :3, 3]
+        com_body = np.einsum("lab,nljb->nlja", robot.rotations, com_leg) + robot.hips[None, :, None, :]
+        r_cog = np.einsum("nlja,j->na", com_body, leg.link_masses) / mass  # trunk COM at the origin
+        W[:, 3:] = np.cross(r_cog, W[:, :3])
+    return W
+
+
+def walk(config: Config) -> Trajectory:
+    """Sample one gait cycle of ``config`` (see the module docstring)."""
+    robot, gait, leg = config.robot, config.gait, config.robot.leg
+    t = sample_times(gait.cycle_time, gait.dt)
+    sched = schedule(t, gait.cycle_time, gait.duty_factor, gait.liftoff_phases)
+    _, q_st, qd_st, qdd_st = _stance_kinematics(config, sched.stance_time)
+    if gait.duty_factor < 1.0:
+        coefficients = _swing_coefficients(config)
+        q_sw, qd_sw, qdd_sw = swing.evaluate(coefficients[None], sched.swing_time[..., None], gait.swing_time)
+    else:
+        q_sw = qd_sw = qdd_sw = np.zeros_like(q_st)
+    mask = sched.stance[..., None]
+    q, qd, qdd = np.where(mask, q_st, q_sw), np.where(mask, qd_st, qd_sw), np.where(mask, qdd_st, qdd_sw)
+    gravity_leg = np.einsum("lji,j->li", robot.rotations, [0.0, 0.0, -config.wrench.gravity])
+    feet_leg = leg.forward_kinematics(q)
+    arrays = dict(
+        t=t,
+        q=q,
+        qd=qd,
+        qdd=qdd,
+        feet=np.einsum("lij,nlj->nli", robot.rotations, feet_leg) + robot.hips,
+        stance=sched.stance,
+        wrench=_wrench(config, q),
+        jacobians=leg.jacobian(q),
+        rotations=robot.rotations.copy(),
+        free_torques=leg.inverse_dynamics(q, qd, qdd, gravity=gravity_leg[None]),
+    )
+    for array in arrays.values():
+        array.setflags(write=False)
+    return Trajectory(config=config, **arrays)
