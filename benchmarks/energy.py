@@ -1,0 +1,128 @@
+"""Energy metrics of a gait cycle: what an allocator's forces cost the joints.
+
+Given a :class:`dynamics.Trajectory` and the body-frame foot forces an allocator gives at
+every sample (N, 4, 3) (zero on swing feet), this computes the full joint torques of
+eq. (10), ``τ = M θ̈ + H + G − Jᵀ Rᵀ F``, and from them
+
+- the paper's average mechanical power, eqs. (20)-(21) with θ̇ (the paper prints θ):
+  ``P = (1/T) ∫ Σ_j |τ_j θ̇_j| dt`` over all 12 joints, midpoint rule [W];
+- positive mechanical work only (no regeneration) as an average power [W];
+- Joule losses ``R (τ / (G k_t))²`` for given motor constants [W];
+- the cost of transport ``P / (m g v)`` [-];
+- peak foot forces and joint torques [N, N m];
+- the share of stance samples outside the friction pyramid / exact cone and with a
+  negative normal force, for a given μ.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from footforce.errors import ProblemError
+
+
+@dataclass(frozen=True)
+class MotorModel:
+    """A DC motor behind a gearbox, for Joule losses. Defaults are illustrative values of a
+    small hobby-servo class motor, not the paper's (it gives none).
+
+    torque_constant: k_t [N m/A]; winding_resistance: R [Ω]; gear_ratio: G [-] (joint
+    torque = G x motor torque).
+    """
+
+    torque_constant: float = 0.02
+    winding_resistance: float = 2.0
+    gear_ratio: float = 100.0
+
+    def __post_init__(self):
+        for name, value in asdict(self).items():
+            if not np.isfinite(value) or value <= 0:
+                raise ProblemError(f"MotorModel.{name} must be a positive number, got {value}")
+
+    def joule_power(self, tau: np.ndarray) -> np.ndarray:
+        """Copper losses [W] for joint torques ``tau`` [N m]."""
+        current = tau / (self.gear_ratio * self.torque_constant)
+        return self.winding_resistance * current**2
+
+
+def joint_torques(trajectory, forces: np.ndarray) -> np.ndarray:
+    """Eq. (10) torques (N, 4, 3) [N m] for body-frame foot forces ``forces`` (N, 4, 3) [N]."""
+    forces = np.asarray(forces, dtype=float)
+    if forces.shape != trajectory.q.shape:
+        raise ProblemError(f"forces must have shape {trajectory.q.shape} (samples, legs, xyz), got {forces.shape}")
+    if not np.all(np.isfinite(forces)):
+        raise ProblemError("forces must be finite; got NaN or inf")
+    leg_forces = np.einsum("lji,nlj->nli", trajectory.rotations, forces)  # R_iᵀ F_i
+    contact = np.einsum("nlji,nlj->nli", trajectory.jacobians, leg_forces)  # J_iᵀ R_iᵀ F_i
+    return trajectory.free_torques - contact
+
+
+def mechanical_power(tau: np.ndarray, qd: np.ndarray, dt: float, cycle_time: float) -> np.ndarray:
+    """Eq. (20) per joint: ``(1/T) Σ_k |τ θ̇| dt`` over the sample axis 0 [W]."""
+    return np.abs(tau * qd).sum(axis=0) * dt / cycle_time
+
+
+@dataclass(frozen=True)
+class EnergyReport:
+    """Metrics of one (trajectory, forces) pair; powers are cycle averages [W]."""
+
+    power_W: float
+    power_per_joint_W: np.ndarray  # (4, 3)
+    positive_power_W: float
+    joule_power_W: float
+    cost_of_transport: float
+    peak_force_N: float
+    peak_normal_force_N: float
+    peak_tangential_force_N: float
+    peak_torque_Nm: np.ndarray  # (3,), per joint index over legs
+    outside_pyramid_share: float
+    outside_cone_share: float
+    negative_normal_share: float
+
+    def as_row(self) -> dict[str, float]:
+        """Flat scalar columns for a report row."""
+        row = {k: float(v) for k, v in asdict(self).items() if np.ndim(v) == 0}
+        for j, value in enumerate(self.peak_torque_Nm, start=1):
+            row[f"peak_torque_j{j}_Nm"] = float(value)
+        return row
+
+
+def energy_report(trajectory, forces: np.ndarray, *, mu: float | None = None, motor: MotorModel | None = None) -> EnergyReport:
+    """All metrics of the module docstring for ``forces`` (N, 4, 3) [N] on ``trajectory``.
+
+    ``mu`` sets the friction shares (NaN when None). Cost of transport divides by the
+    total robot weight and the body speed (NaN when the robot stands still).
+    """
+    motor = motor or MotorModel()
+    if mu is not None and not (np.isfinite(mu) and mu > 0):
+        raise ProblemError(f"mu must be a positive number, got {mu}")
+    tau = joint_torques(trajectory, forces)
+    dt, T = trajectory.dt, trajectory.cycle_time
+    joint_power = tau * trajectory.qd
+    per_joint = mechanical_power(tau, trajectory.qd, dt, T)
+    config = trajectory.config
+    weight_speed = config.robot.total_mass * config.wrench.gravity * config.gait.body_speed
+    stance = trajectory.stance
+    f = np.asarray(forces)[stance]  # (n_contacts, 3)
+    fz, ft = f[:, 2], np.hypot(f[:, 0], f[:, 1])
+    if mu is None or len(f) == 0:
+        pyramid = cone = np.nan
+    else:
+        pyramid = float(np.mean(np.maximum(np.abs(f[:, 0]), np.abs(f[:, 1])) > mu * fz + 1e-9))
+        cone = float(np.mean(ft > mu * fz + 1e-9))
+    return EnergyReport(
+        power_W=float(per_joint.sum()),
+        power_per_joint_W=per_joint,
+        positive_power_W=float(np.maximum(joint_power, 0.0).sum() * dt / T),
+        joule_power_W=float(motor.joule_power(tau).sum() * dt / T),
+        cost_of_transport=float(per_joint.sum() / weight_speed) if weight_speed > 0 else float("nan"),
+        peak_force_N=float(np.linalg.norm(f, axis=1).max()) if len(f) else 0.0,
+        peak_normal_force_N=float(fz.max()) if len(f) else 0.0,
+        peak_tangential_force_N=float(ft.max()) if len(f) else 0.0,
+        peak_torque_Nm=np.abs(tau).max(axis=(0, 1)),
+        outside_pyramid_share=pyramid,
+        outside_cone_share=cone,
+        negative_normal_share=float(np.mean(fz < -1e-9)) if len(f) else 0.0,
+    )

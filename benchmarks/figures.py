@@ -1,0 +1,49 @@
+"""Figures: the paper's Figures 5-10 analogues (feet forces and joint torques over one
+cycle, one figure per approach) and sweep plots. Every function writes a PNG and returns
+its path; matplotlib runs headless (Agg)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from dynamics import LEG_NAMES  # noqa: E402
+
+from benchmarks.reports import write_atomic  # noqa: E402
+
+
+def _shade_stance(ax, t: np.ndarray, stance: np.ndarray) -> None:
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], stance.astype(int), [0]])))
+    for start, stop in zip(edges[::2], edges[1::2]):
+        ax.axvspan(t[start], t[stop - 1], color="0.92", zorder=0, lw=0)
+
+
+def _per_leg_figure(trajectory, values: np.ndarray, labels: tuple[str, ...], ylabel: str, title: str, path: Path) -> Path:
+    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True, constrained_layout=True)
+    for leg, ax in enumerate(axes):
+        _shade_stance(ax, trajectory.t, trajectory.stance[:, leg])
+        for c, label in enumerate(labels):
+            ax.plot(trajectory.t, values[:, leg, c], label=label, lw=1.2)
+        ax.set_ylabel(f"{LEG_NAMES[leg]}\n{ylabel}")
+        ax.grid(alpha=0.3)
+    axes[0].legend(ncol=len(labels), loc="upper right", fontsize=8)
+    axes[0].set_title(f"{title}  (grey: stance)")
+    axes[-1].set_xlabel("time [s]")
+    write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_foot_forces(trajectory, forces: np.ndarray, title: str, path: str | Path) -> Path:
+    """Body-frame ground reaction forces (N, 4, 3) [N] per leg over one cycle."""
+    return _per_leg_figure(trajectory, forces, ("$f_x$", "$f_y$", "$f_z$"), "force [N]", title, Path(path))
+
+
+def plot_joint_torques(trajectory, torques: np.ndarray, title: str, path: str | Path) -> Path:
+    """Eq. (10) joint torques (N, 4, 3) [N m] per leg over one cycle."""
+    return _per_leg_figure(trajectory, torques, (r"$\tau_1$", r"$\tau_2$", r"$\tau_3$"), "torque [N m]", title, Path(path))

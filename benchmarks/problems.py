@@ -1,0 +1,41 @@
+"""The join of the two halves: allocation problems built from a gait-engine trajectory."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from allocation import BatchAllocation, BatchProblem, get_allocator
+
+
+def batch_problem(trajectory, *, mu=None, fz_min: float = 0.0, fz_max: float = np.inf, torque_limits=None) -> BatchProblem:
+    """Every sample of ``trajectory`` as one :class:`allocation.BatchProblem` (4 legs,
+    stance mask per sample), with the friction coefficient and bounds given."""
+    return BatchProblem(
+        trajectory.feet,
+        trajectory.stance,
+        trajectory.wrench,
+        jacobians=trajectory.jacobians,
+        rotations=trajectory.rotations,
+        joint_rates=trajectory.qd,
+        free_torques=trajectory.free_torques,
+        mu=mu,
+        fz_min=fz_min,
+        fz_max=fz_max,
+        torque_limits=torque_limits,
+    )
+
+
+def allocate_trajectory(trajectory, allocator, *, mu=None, **options) -> BatchAllocation:
+    """Forces of ``allocator`` (a name or an instance) at every sample of ``trajectory``."""
+    if isinstance(allocator, str):
+        allocator = get_allocator(allocator, **options)
+    return allocator.allocate_batch(batch_problem(trajectory, mu=mu))
+
+
+def wrench_residuals(trajectory, forces: np.ndarray) -> np.ndarray:
+    """Per sample ``||C F - W||_inf`` [N or N m] of body-frame forces (N, 4, 3) [N] (swing
+    feet must carry zero force; their force counts against the residual if not)."""
+    forces = np.asarray(forces, dtype=float)
+    supplied = np.concatenate([forces.sum(axis=1), np.cross(trajectory.feet, forces).sum(axis=1)], axis=1)
+    swing_force = np.abs(np.where(trajectory.stance[..., None], 0.0, forces)).max(axis=(1, 2))
+    return np.maximum(np.abs(supplied - trajectory.wrench).max(axis=1), swing_force)

@@ -1,0 +1,106 @@
+"""CSV reports with a fixed schema: explicit dtypes, sorted key columns, atomic writes.
+
+A :class:`Schema` names every column with its dtype and which columns form the key of a
+row (one row per scenario x allocator x solver x settings). :func:`write_report` checks a
+table against it, sorts by the keys and replaces the file atomically (write to a temporary
+file in the same folder, then rename), so a crash never leaves half a report; rows of
+an existing report whose key is not recomputed are kept (:func:`merge_rows`), which is
+what makes runs resumable.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from footforce.errors import FootforceError
+
+
+class ReportError(FootforceError, OSError):
+    """A report cannot be written (unwritable folder) or read back (wrong schema)."""
+
+
+@dataclass(frozen=True)
+class Schema:
+    """Column -> pandas dtype, and the key columns (sorted on, unique per row)."""
+
+    columns: dict[str, str]
+    keys: tuple[str, ...]
+
+    def conform(self, table: pd.DataFrame) -> pd.DataFrame:
+        """The table with exactly the schema's columns and dtypes, sorted by the keys."""
+        missing = [c for c in self.columns if c not in table.columns]
+        if missing:
+            raise ReportError(f"report is missing columns {missing}; it has {list(table.columns)}")
+        out = table[list(self.columns)].astype(self.columns)
+        return out.sort_values(list(self.keys), kind="stable").reset_index(drop=True)
+
+    def empty(self) -> pd.DataFrame:
+        """A table with no rows and the schema's dtypes."""
+        return pd.DataFrame({c: pd.Series(dtype=d) for c, d in self.columns.items()})
+
+
+def ensure_folder(folder: str | Path) -> Path:
+    """Create ``folder`` (and parents) and check it is writable, else :class:`ReportError`."""
+    path = Path(folder)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ReportError(f"cannot create output folder {str(path)!r}: {exc.strerror}") from exc
+    if not os.access(path, os.W_OK):
+        raise ReportError(f"output folder {str(path)!r} is not writable")
+    return path
+
+
+def write_atomic(path: str | Path, write) -> Path:
+    """Call ``write(tmp_path)`` then rename the temporary file onto ``path``."""
+    path = Path(path)
+    ensure_folder(path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def write_report(table: pd.DataFrame, path: str | Path, schema: Schema) -> Path:
+    """Write ``table`` conformed to ``schema`` to ``path`` atomically."""
+    conformed = schema.conform(table)
+    return write_atomic(path, lambda tmp: conformed.to_csv(tmp, index=False))
+
+
+def read_report(path: str | Path, schema: Schema) -> pd.DataFrame:
+    """An existing report conformed to ``schema``, or an empty table if there is none."""
+    path = Path(path)
+    if not path.exists():
+        return schema.empty()
+    try:
+        table = pd.read_csv(path, dtype={c: d for c, d in schema.columns.items() if d in ("string", "str")})
+    except (OSError, ValueError) as exc:
+        raise ReportError(f"cannot read report {str(path)!r}: {exc}") from exc
+    return schema.conform(table)
+
+
+def merge_rows(existing: pd.DataFrame, new: pd.DataFrame, schema: Schema) -> pd.DataFrame:
+    """Rows of ``new`` replace rows of ``existing`` with the same key; the rest are kept."""
+    if existing.empty:
+        return schema.conform(new)
+    if new.empty:
+        return schema.conform(existing)
+    new = schema.conform(new)
+    keys = list(schema.keys)
+    stale = existing.set_index(keys).index.isin(new.set_index(keys).index)
+    return schema.conform(pd.concat([existing[~stale], new], ignore_index=True))
+
+
+def key_set(table: pd.DataFrame, schema: Schema) -> set[tuple]:
+    """The keys present in a table, as tuples (for skipping done rows)."""
+    return set(map(tuple, table[list(schema.keys)].astype(object).itertuples(index=False, name=None)))

@@ -1,0 +1,204 @@
+"""The main job: the paper's Table 3 and Figures 5-10 from one config, with the true lower
+bound and the friction-constrained QP variants beside them.
+
+:func:`reproduce` is what ``footforce reproduce`` runs; a notebook calls the same function.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from tqdm.auto import tqdm
+
+import dynamics
+from dynamics import LEG_NAMES
+from benchmarks.energy import energy_report, joint_torques
+from benchmarks.figures import plot_foot_forces, plot_joint_torques
+from benchmarks.problems import allocate_trajectory, wrench_residuals
+from benchmarks.reports import Schema, ensure_folder, write_report
+
+PAPER_TABLE3_W = {1: 0.0731, 2: 0.1551, 3: 0.0706}  # the paper's Table 3 [W]
+APPROACHES = {1: "min-force", 2: "min-torque", 3: "min-power"}
+EXTRA_ALLOCATORS = ("min-abs-power", "qp-force", "qp-torque", "qp-power")
+
+TABLE3 = Schema(
+    {"approach": "int64", "allocator": "string", "power_W": "float64", "paper_W": "float64", "rel_error": "float64"},
+    keys=("approach",),
+)
+COMPARISON = Schema(
+    {
+        "allocator": "string",
+        "approach": "string",
+        "mu": "float64",
+        "power_W": "float64",
+        "paper_W": "float64",
+        "rel_error": "float64",
+        "above_bound": "float64",
+        "ok_share": "float64",
+        "max_wrench_residual": "float64",
+        "outside_pyramid_share": "float64",
+        "outside_cone_share": "float64",
+        "negative_normal_share": "float64",
+    },
+    keys=("allocator",),
+)
+FORCES = Schema(
+    {"t": "float64", "leg": "string", "allocator": "string", "fx": "float64", "fy": "float64", "fz": "float64"},
+    keys=("allocator", "leg", "t"),
+)
+TORQUES = Schema(
+    {"t": "float64", "leg": "string", "joint": "int64", "allocator": "string", "tau": "float64", "thetadot": "float64"},
+    keys=("allocator", "leg", "joint", "t"),
+)
+
+
+@dataclass
+class Reproduction:
+    """Everything :func:`reproduce` computed: tables, per-sample forces and torques
+    (N, 4, 3) per allocator, and the files it wrote (empty when ``out`` is None)."""
+
+    trajectory: dynamics.Trajectory
+    table3: pd.DataFrame
+    comparison: pd.DataFrame
+    forces: dict[str, np.ndarray]
+    torques: dict[str, np.ndarray]
+    files: list[Path] = field(default_factory=list)
+
+    def summary(self) -> str:
+        """The comparison as a printable table."""
+        shown = self.comparison.copy()
+        cols = ["approach", "allocator", "power_W", "paper_W", "rel_error", "above_bound", "outside_pyramid_share"]
+        shown = shown[cols].rename(
+            columns={"rel_error": "vs paper", "above_bound": "vs bound", "outside_pyramid_share": "slip risk"}
+        )
+        fmt = {
+            "power_W": "{:.4f}".format,
+            "paper_W": lambda v: "" if np.isnan(v) else f"{v:.4f}",
+            "vs paper": lambda v: "" if np.isnan(v) else f"{v:+.2%}",
+            "vs bound": lambda v: f"{v:+.1%}",
+            "slip risk": lambda v: "" if np.isnan(v) else f"{v:.0%}",
+        }
+        mu = self.comparison["mu"].iloc[0]
+        head = f"Average mechanical power over one cycle, eq. (20) with thetadot ({self.trajectory.config.name}, mu = {mu:g})"
+        note = (
+            "vs bound: above the per-instant minimum of the same metric (min-abs-power); "
+            "slip risk: share of stance samples outside the friction pyramid"
+        )
+        return f"{head}\n{shown.to_string(index=False, formatters=fmt)}\n{note}"
+
+
+def _tidy_forces(trajectory, name: str, forces: np.ndarray) -> pd.DataFrame:
+    n, legs = forces.shape[:2]
+    return pd.DataFrame(
+        {
+            "t": np.repeat(trajectory.t, legs),
+            "leg": np.tile(LEG_NAMES, n),
+            "allocator": name,
+            "fx": forces[..., 0].ravel(),
+            "fy": forces[..., 1].ravel(),
+            "fz": forces[..., 2].ravel(),
+        }
+    )
+
+
+def _tidy_torques(trajectory, name: str, tau: np.ndarray) -> pd.DataFrame:
+    n = len(trajectory.t)
+    return pd.DataFrame(
+        {
+            "t": np.repeat(trajectory.t, 12),
+            "leg": np.tile(np.repeat(LEG_NAMES, 3), n),
+            "joint": np.tile([1, 2, 3], 4 * n),
+            "allocator": name,
+            "tau": tau.ravel(),
+            "thetadot": trajectory.qd.ravel(),
+        }
+    )
+
+
+def reproduce(
+    config: str | Path | dynamics.Config = "paper",
+    *,
+    mu: float = 0.6,
+    out: str | Path | None = None,
+    qp_solver: str = "daqp",
+    progress: bool = True,
+) -> Reproduction:
+    """Run approaches 1-3, the lower bound and the QP variants (at ``mu``) on one gait
+    cycle of ``config``; with ``out`` write table3.csv, comparison.csv, forces.csv,
+    torques.csv and fig05..fig10 PNGs there. Paper values are shown for any config, but
+    they mean something only for the ``paper`` preset."""
+    folder = ensure_folder(out) if out is not None else None
+    config = config if isinstance(config, dynamics.Config) else dynamics.load_config(config)
+    trajectory = dynamics.walk(config)
+    names = [*APPROACHES.values(), *EXTRA_ALLOCATORS]
+    forces, torques, rows = {}, {}, []
+    for name in tqdm(names, desc="allocators", disable=not progress, leave=False):
+        options = {"solver": qp_solver} if name.startswith("qp-") else {}
+        result = allocate_trajectory(trajectory, name, mu=mu if name.startswith(("qp-", "min-abs")) else None, **options)
+        forces[name] = np.asarray(result.forces)
+        torques[name] = joint_torques(trajectory, forces[name])
+        report = energy_report(trajectory, forces[name], mu=mu)
+        approach = next((a for a, n in APPROACHES.items() if n == name), None)
+        paper = PAPER_TABLE3_W.get(approach, np.nan)
+        rows.append(
+            {
+                "allocator": name,
+                "approach": str(approach) if approach else ("bound" if name == "min-abs-power" else "QP"),
+                "mu": mu,
+                "power_W": report.power_W,
+                "paper_W": paper,
+                "rel_error": (report.power_W - paper) / paper,
+                "ok_share": float(np.mean(result.ok_mask)),
+                "max_wrench_residual": float(wrench_residuals(trajectory, forces[name]).max()),
+                "outside_pyramid_share": report.outside_pyramid_share,
+                "outside_cone_share": report.outside_cone_share,
+                "negative_normal_share": report.negative_normal_share,
+            }
+        )
+    comparison = pd.DataFrame(rows)
+    bound = comparison.loc[comparison.allocator == "min-abs-power", "power_W"].iloc[0]
+    comparison["above_bound"] = comparison["power_W"] / bound - 1.0
+    comparison = COMPARISON.conform(comparison).set_index("allocator").loc[names].reset_index()
+    table3 = TABLE3.conform(
+        pd.DataFrame(
+            [
+                {"approach": a, "allocator": n, "power_W": r.power_W, "paper_W": r.paper_W, "rel_error": r.rel_error}
+                for a, n in APPROACHES.items()
+                for r in comparison[comparison.allocator == n].itertuples()
+            ]
+        )
+    )
+    result = Reproduction(trajectory, table3, comparison, forces, torques)
+    if folder is not None:
+        result.files += [
+            write_report(table3, folder / "table3.csv", TABLE3),
+            write_report(comparison, folder / "comparison.csv", COMPARISON),
+            write_report(pd.concat([_tidy_forces(trajectory, n, f) for n, f in forces.items()]), folder / "forces.csv", FORCES),
+            write_report(pd.concat([_tidy_torques(trajectory, n, t) for n, t in torques.items()]), folder / "torques.csv", TORQUES),
+        ]
+        for approach, name in APPROACHES.items():
+            label = f"approach {approach} ({name})"
+            result.files.append(
+                plot_foot_forces(trajectory, forces[name], f"Feet forces, {label}", folder / f"fig{4 + approach:02d}_forces_approach{approach}.png")
+            )
+            result.files.append(
+                plot_joint_torques(trajectory, torques[name], f"Joint torques, {label}", folder / f"fig{7 + approach:02d}_torques_approach{approach}.png")
+            )
+    return result
+
+
+def check_paper(table3: pd.DataFrame, tolerance: float = 0.02) -> list[str]:
+    """What keeps ``table3`` from reproducing the paper: each approach within
+    ``tolerance`` of Table 3 and the ordering A3 < A1 < A2. Empty when it does."""
+    problems = [
+        f"approach {r.approach} ({r.allocator}): {r.power_W:.5f} W is {r.rel_error:+.2%} from the paper's {r.paper_W} W"
+        for r in table3.itertuples()
+        if not abs(r.rel_error) <= tolerance
+    ]
+    p = dict(zip(table3.approach, table3.power_W))
+    if not p[3] < p[1] < p[2]:
+        problems.append(f"ordering A3 < A1 < A2 does not hold: A1 {p[1]:.5f}, A2 {p[2]:.5f}, A3 {p[3]:.5f} W")
+    return problems
