@@ -14,6 +14,7 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
+from itertools import combinations
 
 import numpy as np
 
@@ -57,22 +58,37 @@ def shift_inertia(inertia: np.ndarray, mass: float, offset: np.ndarray) -> np.nd
 
 def inertia_defects(inertia_com: np.ndarray) -> str | None:
     """Why a COM inertia is not physical (None if it is): eigenvalues must be positive and
-    satisfy the triangle inequality λ_a + λ_b >= λ_c."""
+    satisfy the triangle inequality λ_a + λ_b >= λ_c (to round-off: a flat plate sits on
+    the bound exactly, and shifting its tensor to a frame origin and back moves it by ulps)."""
     eig = np.linalg.eigvalsh(inertia_com)
     if eig[0] <= 0.0:
         return f"principal moments about the COM {eig.tolist()} [kg m^2] include a non-positive value"
-    if eig[0] + eig[1] < eig[2]:
+    if eig[0] + eig[1] < eig[2] * (1.0 - 1e-9):
         return f"principal moments about the COM {eig.tolist()} [kg m^2] violate the triangle inequality"
     return None
 
 
 def nearest_physical_inertia(inertia_com: np.ndarray, floor: float = 1e-7) -> np.ndarray:
-    """The nearest physical COM inertia in the eigenbasis: principal moments raised to at
-    least ``floor`` [kg m^2] and, where needed, the largest lowered to the triangle bound."""
-    eig, vec = np.linalg.eigh(inertia_com)
-    eig = np.maximum(eig, floor)
-    eig[2] = min(eig[2], eig[0] + eig[1])
-    return vec @ np.diag(eig) @ vec.T
+    """The nearest physical COM inertia (Frobenius norm): same principal axes, principal
+    moments projected onto {λ_i >= ``floor`` [kg m^2], λ_a + λ_b >= λ_c}. Both conditions are
+    spectral, so the projection keeps the eigenvectors; the moments are projected exactly
+    (an active-set enumeration over the six linear constraints)."""
+    eig, vec = np.linalg.eigh(np.asarray(inertia_com, dtype=float))
+    # rows of A λ >= b: λ_i >= floor, and λ_a + λ_b - λ_c >= 0 for each c
+    A = np.vstack([np.eye(3), np.ones((3, 3)) - 2.0 * np.eye(3)])
+    b = np.array([floor] * 3 + [0.0] * 3)
+    tol = 1e-9 * max(float(np.abs(eig).max()), floor)  # feasibility slack for round-off
+    best, best_dist = None, np.inf
+    for size in range(4):
+        for rows in combinations(range(6), size):
+            As = A[list(rows)]
+            if size and np.linalg.matrix_rank(As) < size:
+                continue
+            lam = eig - (As.T @ np.linalg.solve(As @ As.T, As @ eig - b[list(rows)]) if size else 0.0)
+            dist = float(np.sum((lam - eig) ** 2))
+            if np.all(A @ lam >= b - tol) and dist < best_dist:
+                best, best_dist = lam, dist
+    return vec @ np.diag(best) @ vec.T
 
 
 @dataclass(frozen=True, eq=False)
