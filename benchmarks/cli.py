@@ -90,9 +90,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _extra_commands():
     """Subcommands defined next to the code they run (bench, sweep, simulate)."""
-    from benchmarks import commands
+    from benchmarks import bench, commands, sweep
 
-    return commands.REGISTER
+    return [bench.add_parser, sweep.add_parser, *commands.REGISTER]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -14,6 +14,7 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 import dynamics
+from allocation import get_allocator
 from dynamics import LEG_NAMES
 from benchmarks.energy import energy_report, joint_torques
 from benchmarks.figures import plot_foot_forces, plot_joint_torques
@@ -134,10 +135,10 @@ def reproduce(
     config = config if isinstance(config, dynamics.Config) else dynamics.load_config(config)
     trajectory = dynamics.walk(config)
     names = [*APPROACHES.values(), *EXTRA_ALLOCATORS]
+    allocators = {n: get_allocator(n, **({"solver": qp_solver} if n.startswith("qp-") else {})) for n in names}
     forces, torques, rows = {}, {}, []
     for name in tqdm(names, desc="allocators", disable=not progress, leave=False):
-        options = {"solver": qp_solver} if name.startswith("qp-") else {}
-        result = allocate_trajectory(trajectory, name, mu=mu if name.startswith(("qp-", "min-abs")) else None, **options)
+        result = allocate_trajectory(trajectory, allocators[name], mu=mu)  # closed forms ignore mu
         forces[name] = np.asarray(result.forces)
         torques[name] = joint_torques(trajectory, forces[name])
         report = energy_report(trajectory, forces[name], mu=mu)

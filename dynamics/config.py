@@ -290,7 +290,8 @@ def _read_toml(path: Path) -> dict[str, Any]:
 def _resolve(name_or_path: str | Path, seen: tuple[str, ...] = ()) -> tuple[dict[str, Any], str]:
     text = str(name_or_path)
     path = Path(text)
-    if text.endswith(".toml") or path.is_file():  # a directory named like a preset is not a config
+    from_file = text.endswith(".toml") or path.is_file()  # a directory named like a preset is not a config
+    if from_file:
         tree, name = _read_toml(path), path.stem
     elif text in available_presets():
         tree, name = _read_toml(PRESETS_DIR / f"{text}.toml"), text
@@ -303,8 +304,8 @@ def _resolve(name_or_path: str | Path, seen: tuple[str, ...] = ()) -> tuple[dict
         raise ConfigError(f"base in {text!r} must be a preset name or path, got {base!r}")
     if base in seen:
         raise ConfigError(f"config {text!r} has a circular base chain: {' -> '.join(seen + (base,))}")
-    if base.endswith(".toml") and not Path(base).is_absolute():
-        base = str(path.parent / base) if text.endswith(".toml") or path.is_file() else base  # relative to this file
+    if from_file and base.endswith(".toml") and not Path(base).is_absolute():
+        base = str(path.parent / base)  # a relative base file is found beside this file
     merged, _ = _resolve(base, seen + (text,))
     for section, keys in tree.items():
         if not isinstance(keys, Mapping):

@@ -320,3 +320,12 @@ def test_physical_consistency_warning_is_a_user_warning():
         warnings.simplefilter("always")
         paper_leg()
     assert [type(w.message) for w in record] == [PhysicalConsistencyWarning]
+
+
+def test_relative_base_file_is_found_beside_the_config(tmp_path, monkeypatch):
+    (tmp_path / "cfg").mkdir()
+    (tmp_path / "cfg" / "a.toml").write_text('base = "paper"\n[gait]\nstep_height = 0.011\n')
+    (tmp_path / "cfg" / "b.toml").write_text('base = "a.toml"\n[robot]\ntrunk_mass = 0.5\n')
+    monkeypatch.chdir(tmp_path)
+    config = dynamics.load_config("cfg/b.toml")
+    assert config.gait.step_height == 0.011 and config.robot.trunk_mass == 0.5
