@@ -1,0 +1,768 @@
+"""``footforce bench energy`` and ``footforce bench timing``: allocators compared as rows of
+a fixed-schema CSV report (DESIGN.md, "Reports"; qpbenchmark's lesson, STYLE.md 9).
+
+- :func:`run_energy`: configs x allocators x solvers x mu, one gait cycle each, the energy
+  metrics of :mod:`benchmarks.energy` -> ``energy.csv``, one row per (config, allocator,
+  solver, settings, mu).
+- :func:`run_timing`: allocators x installed solvers on allocation problems of a scenario
+  (the paper trajectory's instants, random 4-foot problems, an infeasible set) ->
+  ``timing.csv``, runtime median / p95 [us], found share, residual, violations; in the
+  same run the baselines a user would compare against -- a raw ``daqp.solve`` on the
+  same matrices as ``qp-force`` (pyramid), and the same QP as a parametrised cvxpy
+  Problem solved by Clarabel -- and each row's median relative to both.
+
+Failures are rows (``found`` false, ``error`` says why), never a lost run; rows already in
+a report are skipped by key unless ``rerun``; every write is atomic (write, then rename).
+
+An allocator is given as ``NAME`` or ``NAME:OPTION=VALUE,...`` (e.g.
+``qp-force:cone=cone,solver=clarabel``); the options other than ``solver`` form the
+``settings`` column ("default" when there are none). Allocators that take a QP backend
+(``qp-*``) run once per solver unless the spec fixes one; the others once, with ``solver``
+the backend they use ("highs" for ``min-abs-power``) or "none" (closed forms).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from tqdm.auto import tqdm
+
+import dynamics
+from allocation import AllocationProblem, BatchProblem, Status, available_allocators, available_solvers, get_allocator
+from allocation.result import Allocation
+from benchmarks.energy import energy_report
+from benchmarks.problems import batch_problem, wrench_residuals
+from benchmarks.reports import Schema, ensure_folder, key_set, merge_rows, read_report, write_report
+from footforce.errors import FootforceError, ProblemError
+
+#: the energy metrics of :meth:`benchmarks.energy.EnergyReport.as_row`, with their dtypes
+METRIC_COLUMNS = {
+    "power_W": "float64",
+    "positive_power_W": "float64",
+    "joule_power_W": "float64",
+    "cost_of_transport": "float64",
+    "peak_force_N": "float64",
+    "peak_normal_force_N": "float64",
+    "peak_tangential_force_N": "float64",
+    "peak_torque_j1_Nm": "float64",
+    "peak_torque_j2_Nm": "float64",
+    "peak_torque_j3_Nm": "float64",
+    "outside_pyramid_share": "float64",
+    "outside_cone_share": "float64",
+    "negative_normal_share": "float64",
+}
+#: outcome columns of an energy row: every instant OPTIMAL?, why not, share OPTIMAL,
+#: worst ||C F - W||_inf over the cycle [N or N m]
+OUTCOME_COLUMNS = {"found": "bool", "error": "string", "ok_share": "float64", "max_wrench_residual": "float64"}
+
+ENERGY = Schema(
+    {"config": "string", "allocator": "string", "solver": "string", "settings": "string", "mu": "float64",
+     **OUTCOME_COLUMNS, **METRIC_COLUMNS},
+    keys=("config", "allocator", "solver", "settings", "mu"),
+)
+
+TIMING = Schema(
+    {
+        "scenario": "string",  # paper | random | infeasible
+        "allocator": "string",  # or a baseline: raw-daqp | cvxpy-clarabel
+        "solver": "string",
+        "settings": "string",
+        "path": "string",  # single: allocate() per problem; batched: allocate_batch() / N
+        "n_problems": "int64",
+        "stance_feet": "int64",  # largest number of stance feet in the scenario's problems
+        "runtime_median_us": "float64",
+        "runtime_p95_us": "float64",
+        "runtime_min_us": "float64",
+        "found": "bool",  # every problem solved (OPTIMAL)
+        "found_share": "float64",
+        "max_wrench_residual": "float64",  # over the solved problems [N or N m]
+        "max_friction_violation_N": "float64",  # of the row's own friction model (cone setting)
+        "max_cone_violation_N": "float64",  # of the exact cone ||(fx, fy)|| <= mu fz
+        "median_vs_raw_daqp": "float64",  # runtime_median_us / raw-daqp's, same scenario
+        "median_vs_cvxpy": "float64",  # runtime_median_us / cvxpy-clarabel's, same scenario
+        "error": "string",
+    },
+    keys=("scenario", "allocator", "solver", "settings", "path"),
+)
+
+SCENARIOS = ("paper", "random", "infeasible")
+BASELINES = ("raw-daqp", "cvxpy-clarabel")
+DEFAULT_ENERGY_ALLOCATORS = ("min-force", "min-torque", "min-power", "min-abs-power", "qp-force", "qp-torque", "qp-power")
+NO_SOLVER = "none"
+DEFAULT_SETTINGS = "default"
+
+
+# --------------------------------------------------------------------------- allocator specs
+
+
+def _parse_value(text: str):
+    low = text.lower()
+    if low in ("none", "null"):
+        return None
+    if low in ("true", "false"):
+        return low == "true"
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+@dataclass(frozen=True)
+class AllocatorSpec:
+    """An allocator name with options, e.g. ``AllocatorSpec.parse("qp-force:cone=cone")``."""
+
+    name: str
+    options: tuple[tuple[str, object], ...] = ()
+
+    @classmethod
+    def parse(cls, text: "str | AllocatorSpec") -> "AllocatorSpec":
+        """``NAME`` or ``NAME:KEY=VALUE,KEY=VALUE`` (values: numbers, true/false, none, text)."""
+        if isinstance(text, AllocatorSpec):
+            return text
+        name, _, rest = str(text).partition(":")
+        options = {}
+        for item in filter(None, (part.strip() for part in rest.split(","))):
+            key, sep, value = item.partition("=")
+            if not sep or not key.strip():
+                raise ProblemError(f"allocator spec {text!r}: option {item!r} is not KEY=VALUE")
+            options[key.strip()] = _parse_value(value.strip())
+        return cls(name.strip(), tuple(sorted(options.items())))
+
+    @property
+    def settings(self) -> str:
+        """The options other than ``solver``, as ``key=value;...`` ("default" if none)."""
+        items = [f"{k}={v}" for k, v in self.options if k != "solver"]
+        return ";".join(items) or DEFAULT_SETTINGS
+
+    @property
+    def fixed_solver(self) -> str | None:
+        return dict(self.options).get("solver")
+
+    @property
+    def takes_solver(self) -> bool:
+        """Whether the allocator runs on a QP backend chosen by ``solver=``."""
+        return self.name.startswith("qp-")
+
+    @property
+    def cone(self) -> str:
+        """The friction model the allocator respects (pyramid for those that ignore mu)."""
+        return str(dict(self.options).get("cone", "pyramid"))
+
+    def build(self, solver: str | None = None):
+        """A new allocator instance. Raises AllocatorNotFound, SolverNotFound, or
+        ProblemError for an option the allocator does not take or a bad option value."""
+        options = dict(self.options)
+        if solver is not None and self.takes_solver:
+            options["solver"] = solver
+        try:
+            return get_allocator(self.name, **options)
+        except TypeError as exc:  # get_allocator's message names the option
+            raise ProblemError(str(exc)) from None
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One (allocator, solver, settings) combination of a benchmark, validated."""
+
+    spec: AllocatorSpec
+    solver: str | None  # the solver= passed to build (None: the allocator's own)
+    solver_label: str
+
+    def build(self):
+        return self.spec.build(self.solver)
+
+
+def expand_allocators(allocators: Iterable, solvers: Sequence[str] | None = None) -> list[Entry]:
+    """Allocator specs x solvers, each built once up front so that a bad name, option or
+    solver fails before anything runs (AllocatorNotFound / SolverNotFound / ProblemError).
+
+    ``solvers`` applies to the ``qp-*`` allocators (default: ``["daqp"]``). A solver
+    that cannot run a spec's options (e.g. ``cone=cone`` needs clarabel) is left out of
+    that spec's expansion; if none can, the first ProblemError is raised.
+    """
+    solvers = list(solvers) if solvers else ["daqp"]
+    entries, seen = [], set()
+    for text in allocators:
+        spec = AllocatorSpec.parse(text)
+        choices = [spec.fixed_solver] if spec.fixed_solver or not spec.takes_solver else solvers
+        built, first_error = [], None
+        for solver in choices:
+            try:
+                built.append((solver, spec.build(solver)))
+            except ProblemError as exc:
+                first_error = first_error or exc
+        if not built:
+            raise first_error
+        for solver, instance in built:
+            label = getattr(instance, "solver", None) or NO_SOLVER
+            key = (spec.name, label, spec.settings)
+            if key not in seen:
+                seen.add(key)
+                entries.append(Entry(spec, solver, label))
+    return entries
+
+
+# --------------------------------------------------------------------------- energy
+
+
+def _describe_failures(status: np.ndarray, reasons: list[str], t: np.ndarray | None = None) -> str:
+    bad = [k for k, s in enumerate(status) if not s.ok]
+    if not bad:
+        return ""
+    k = bad[0]
+    when = f"t = {t[k]:.3f} s" if t is not None else f"problem {k}"
+    return f"{len(bad)} of {len(status)} not optimal; first at {when}: {status[k].value}: {reasons[k] or 'no reason given'}"
+
+
+def energy_row(trajectory, allocator, mu: float | None) -> dict:
+    """Outcome and energy metrics of ``allocator`` over one cycle of ``trajectory``.
+
+    The metrics are NaN when an instant failed without a fallback (its forces are zeros,
+    so a cycle average would mean nothing); ``found`` is true only if every instant is
+    OPTIMAL. A :class:`FootforceError` from the allocator (e.g. a singular leg Jacobian)
+    is the row's ``error``.
+    """
+    nan_metrics = dict.fromkeys(METRIC_COLUMNS, math.nan)
+    try:
+        result = allocator.allocate_batch(batch_problem(trajectory, mu=mu))
+    except FootforceError as exc:
+        return {"found": False, "error": f"{type(exc).__name__}: {exc}", "ok_share": 0.0,
+                "max_wrench_residual": math.nan, **nan_metrics}
+    ok = result.ok_mask
+    forces = np.asarray(result.forces)
+    usable = all(s.ok or s.is_fallback for s in result.status)
+    metrics = energy_report(trajectory, forces, mu=mu).as_row() if usable else nan_metrics
+    return {
+        "found": bool(ok.all()),
+        "error": _describe_failures(result.status, result.reason, trajectory.t),
+        "ok_share": float(ok.mean()),
+        "max_wrench_residual": float(wrench_residuals(trajectory, forces).max()),
+        **{k: metrics[k] for k in METRIC_COLUMNS},
+    }
+
+
+def _failed_energy_row(error: str) -> dict:
+    return {"found": False, "error": error, "ok_share": 0.0, "max_wrench_residual": math.nan,
+            **dict.fromkeys(METRIC_COLUMNS, math.nan)}
+
+
+def _read(path: Path, schema: Schema, rerun: bool) -> tuple[pd.DataFrame, set]:
+    existing = read_report(path, schema)
+    existing["error"] = existing["error"].fillna("")
+    return existing, (set() if rerun else key_set(existing, schema))
+
+
+def run_energy(
+    configs: Sequence = ("paper",),
+    allocators: Sequence = DEFAULT_ENERGY_ALLOCATORS,
+    mus: Sequence[float] = (0.6,),
+    solvers: Sequence[str] | None = ("daqp",),
+    out: str | Path | None = "out/bench",
+    rerun: bool = False,
+    progress: bool = True,
+) -> pd.DataFrame:
+    """Energy metrics of every (config, allocator, solver, settings, mu) over one gait
+    cycle, as the :data:`ENERGY` table; with ``out`` merged into ``out/energy.csv``.
+
+    ``configs``: preset names, TOML paths or :class:`dynamics.Config` objects (their
+    ``config`` column is the name given, or ``Config.name``). A config that loads but
+    cannot walk (e.g. a body height beyond the leg's reach) gives failed rows; an unknown
+    config, allocator, option or solver raises before anything runs. Rows already in the
+    report are skipped unless ``rerun``. Returns the whole report (or this run's rows
+    when ``out`` is None).
+    """
+    mus = [float(m) for m in mus]
+    for mu in mus:
+        if not (math.isfinite(mu) and mu > 0):
+            raise ProblemError(f"mu must be a positive number, got {mu}")
+    entries = expand_allocators(allocators, solvers)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", dynamics.PhysicalConsistencyWarning)
+        loaded = [(c.name, c) if isinstance(c, dynamics.Config) else (str(c), dynamics.load_config(c)) for c in configs]
+    path = ensure_folder(out) / "energy.csv" if out is not None else None
+    existing, done = _read(path, ENERGY, rerun) if path is not None else (ENERGY.empty(), set())
+    todo = [
+        (label, config, entry, mu)
+        for label, config in loaded
+        for entry in entries
+        for mu in mus
+        if (label, entry.spec.name, entry.solver_label, entry.spec.settings, mu) not in done
+    ]
+    rows: list[dict] = []
+    bar = tqdm(total=len(todo), desc="bench energy", disable=not progress, leave=False)
+    for label, config in loaded:
+        mine = [t for t in todo if t[0] == label]
+        if not mine:
+            continue
+        try:
+            trajectory, walk_error = dynamics.walk(config), ""
+        except FootforceError as exc:
+            trajectory, walk_error = None, f"{type(exc).__name__}: {exc}"
+        for _, _, entry, mu in mine:
+            bar.set_postfix_str(f"{label} {entry.spec.name}/{entry.solver_label} mu={mu:g}")
+            row = {"config": label, "allocator": entry.spec.name, "solver": entry.solver_label,
+                   "settings": entry.spec.settings, "mu": mu}
+            row |= _failed_energy_row(walk_error) if trajectory is None else energy_row(trajectory, entry.build(), mu)
+            rows.append(row)
+            bar.update()
+        if path is not None:  # one atomic write per config: a crash loses at most one config
+            existing = merge_rows(existing, pd.DataFrame(rows), ENERGY)
+            write_report(existing, path, ENERGY)
+            rows = []
+    bar.close()
+    if path is None:
+        return ENERGY.conform(pd.DataFrame(rows)) if rows else ENERGY.empty()
+    if rows:
+        existing = merge_rows(existing, pd.DataFrame(rows), ENERGY)
+    write_report(existing, path, ENERGY)
+    return existing
+
+
+# --------------------------------------------------------------------------- timing problems
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A set of allocation problems to time: one by one, and as one :class:`BatchProblem`."""
+
+    name: str
+    problems: list[AllocationProblem]
+    batch: BatchProblem
+
+
+def _paper_trajectory():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", dynamics.PhysicalConsistencyWarning)
+        return dynamics.walk(dynamics.load_config("paper"))
+
+
+def _sub_batch(arrays: dict, idx, mu: float) -> BatchProblem:
+    return BatchProblem(
+        arrays["feet"][idx], arrays["stance"][idx], arrays["wrench"][idx],
+        jacobians=arrays["jacobians"][idx], rotations=arrays["rotations"], joint_rates=arrays["joint_rates"][idx],
+        free_torques=arrays["free_torques"][idx], mu=mu,
+    )
+
+
+def make_scenario(name: str, n: int = 100, *, mu: float = 0.6, seed: int = 0, trajectory=None) -> Scenario:
+    """The problems of a timing scenario, with friction coefficient ``mu``.
+
+    - ``paper``: ``n`` instants evenly spread over the paper preset's gait cycle (three
+      stance feet each, in cycle order so that warm starts act as in a controller);
+    - ``random``: ``n`` seeded 4-foot problems: each leg in a posture drawn from its
+      stance phase of the paper cycle (Jacobians, rates and free torques with it), the
+      weight scaled by U(0.8, 1.2), a horizontal force up to 0.3 mu of it and the
+      resultant through a point near the feet's centroid -- friction-feasible;
+    - ``infeasible``: the ``random`` problems with a horizontal force of 2 mu times the
+      normal force: no allocation respects friction (a forced failure of every
+      friction-constrained allocator; the closed forms, which ignore friction, solve it).
+    """
+    if name not in SCENARIOS:
+        raise ProblemError(f"scenario must be one of {SCENARIOS}, got {name!r}")
+    if n < 1:
+        raise ProblemError(f"a scenario needs at least one problem, got n = {n}")
+    trajectory = trajectory if trajectory is not None else _paper_trajectory()
+    if name == "paper":
+        arrays = {"feet": trajectory.feet, "stance": trajectory.stance, "wrench": trajectory.wrench,
+                  "jacobians": trajectory.jacobians, "rotations": trajectory.rotations,
+                  "joint_rates": trajectory.qd, "free_torques": trajectory.free_torques}
+        idx = np.unique(np.linspace(0, len(trajectory.t) - 1, n).round().astype(int))
+        batch = _sub_batch(arrays, idx, mu)
+    else:
+        rng = np.random.default_rng(seed)
+        legs = np.arange(4)
+        picks = np.stack([rng.choice(np.flatnonzero(trajectory.stance[:, leg]), size=n) for leg in legs], axis=1)
+        feet = trajectory.feet[picks, legs]  # (n, 4, 3)
+        weight = trajectory.wrench[0, 2] * rng.uniform(0.8, 1.2, size=n)
+        share = 2.0 if name == "infeasible" else rng.uniform(0.0, 0.3, size=n)
+        angle = rng.uniform(0, 2 * np.pi, size=n)
+        force = np.stack([share * mu * weight * np.cos(angle), share * mu * weight * np.sin(angle), weight], axis=1)
+        centroid = feet.mean(axis=1)
+        point = centroid + np.concatenate([rng.uniform(-0.01, 0.01, size=(n, 2)), np.zeros((n, 1))], axis=1)
+        wrench = np.concatenate([force, np.cross(point, force)], axis=1)
+        arrays = {"feet": feet, "stance": np.ones((n, 4), dtype=bool), "wrench": wrench,
+                  "jacobians": trajectory.jacobians[picks, legs], "rotations": trajectory.rotations,
+                  "joint_rates": trajectory.qd[picks, legs], "free_torques": trajectory.free_torques[picks, legs]}
+        batch = _sub_batch(arrays, slice(None), mu)
+    return Scenario(name, [batch.instant(k) for k in range(len(batch))], batch)
+
+
+# --------------------------------------------------------------------------- timing
+
+
+@dataclass
+class _Outcome:
+    """Per-problem timings [us] and the first pass's allocations (or failure reasons)."""
+
+    times_us: np.ndarray
+    allocations: list  # Allocation, or None where the call raised
+    reasons: list[str]
+
+
+def _time_calls(call, problems, repeats: int) -> _Outcome:
+    """Time ``call(problem)`` on each problem in order, ``repeats`` passes; a problem's
+    time is its fastest pass (noise on shared cores only ever adds time)."""
+    times = np.empty((repeats, len(problems)))
+    allocations, reasons = [None] * len(problems), [""] * len(problems)
+    clock = time.perf_counter_ns
+    for r in range(repeats):
+        for k, problem in enumerate(problems):
+            start = clock()
+            try:
+                result = call(problem)
+            except FootforceError as exc:  # bad input for this allocator (e.g. singular J)
+                result = exc
+            times[r, k] = (clock() - start) / 1e3
+            if r == 0:
+                if isinstance(result, FootforceError):
+                    reasons[k] = f"{type(result).__name__}: {result}"
+                else:
+                    allocations[k], reasons[k] = result, result.reason
+    return _Outcome(times.min(axis=0), allocations, reasons)
+
+
+def _grade(outcome: _Outcome, cone: str) -> dict:
+    found = [a is not None and a.status.ok for a in outcome.allocations]
+    good = [a for a, f in zip(outcome.allocations, found) if f]
+    first_bad = next((k for k, f in enumerate(found) if not f), None)
+    error = ""
+    if first_bad is not None:
+        a = outcome.allocations[first_bad]
+        label = a.status.value if a is not None else "error"
+        error = (f"{len(found) - sum(found)} of {len(found)} not optimal; first at problem {first_bad}: "
+                 f"{label}: {outcome.reasons[first_bad] or 'no reason given'}")
+    t = outcome.times_us
+    return {
+        "n_problems": len(t),
+        "runtime_median_us": float(np.median(t)),
+        "runtime_p95_us": float(np.percentile(t, 95)),
+        "runtime_min_us": float(t.min()),
+        "found": bool(all(found)),
+        "found_share": float(np.mean(found)),
+        "max_wrench_residual": max((a.wrench_residual() for a in good), default=math.nan),
+        "max_friction_violation_N": max((a.friction_violation(cone=cone) for a in good), default=math.nan),
+        "max_cone_violation_N": max((a.friction_violation(cone="cone") for a in good), default=math.nan),
+        "error": error,
+    }
+
+
+def _time_batched(allocator, scenario: Scenario, repeats: int) -> dict:
+    """The batched path: ``repeats`` calls of ``allocate_batch``, each's time / N."""
+    n = len(scenario.batch)
+    per_instant = np.empty(repeats)
+    for r in range(repeats):
+        start = time.perf_counter_ns()
+        result = allocator.allocate_batch(scenario.batch)
+        per_instant[r] = (time.perf_counter_ns() - start) / 1e3 / n
+    ok = result.ok_mask
+    F = np.asarray(result.forces)
+    fx, fy, fz = F[..., 0], F[..., 1], F[..., 2]
+    mu, stance = scenario.batch.mu, scenario.batch.stance
+    pyramid = np.where(stance, np.maximum(np.abs(fx), np.abs(fy)) - mu * fz, -np.inf).max(axis=1)
+    cone = np.where(stance, np.hypot(fx, fy) - mu * fz, -np.inf).max(axis=1)
+    return {
+        "n_problems": n,
+        "runtime_median_us": float(np.median(per_instant)),
+        "runtime_p95_us": float(np.percentile(per_instant, 95)),
+        "runtime_min_us": float(per_instant.min()),
+        "found": bool(ok.all()),
+        "found_share": float(ok.mean()),
+        "max_wrench_residual": float(result.wrench_residual()[ok].max()) if ok.any() else math.nan,
+        "max_friction_violation_N": float(np.maximum(pyramid[ok], 0).max()) if ok.any() else math.nan,
+        "max_cone_violation_N": float(np.maximum(cone[ok], 0).max()) if ok.any() else math.nan,
+        "error": _describe_failures(result.status, result.reason),
+    }
+
+
+def friction_pyramid_qp(problem: AllocationProblem):
+    """``qp-force`` with the friction pyramid as plain matrices, written out independently
+    of :mod:`allocation`: min 1/2 ||F||^2 s.t. C F = W, fz_min <= fz <= fz_max,
+    |fx|, |fy| <= mu fz. Returns (H, f, A, upper, lower, sense) in DAQP's form."""
+    n = problem.n_feet
+    m = 3 * n
+    normal = np.zeros((n, m))
+    normal[np.arange(n), 3 * np.arange(n) + 2] = 1.0
+    rows = [problem.equilibrium_matrix(), normal]
+    upper = [problem.wrench, np.full(n, problem.fz_max)]
+    lower = [problem.wrench, np.full(n, problem.fz_min)]
+    if problem.mu is not None:
+        pyramid = np.zeros((4 * n, m))
+        for i in range(n):
+            for j, (axis, sign) in enumerate(((0, 1), (0, -1), (1, 1), (1, -1))):
+                pyramid[4 * i + j, 3 * i + axis] = sign
+                pyramid[4 * i + j, 3 * i + 2] = -problem.mu
+        rows.append(pyramid)
+        upper.append(np.zeros(4 * n))
+        lower.append(np.full(4 * n, -np.inf))
+    A = np.vstack(rows)
+    sense = np.zeros(len(A), dtype=np.int32)
+    sense[:6] = 5  # equality rows
+    return np.eye(m), np.zeros(m), A, np.concatenate(upper), np.concatenate(lower), sense
+
+
+def _raw_daqp_call():
+    import daqp
+
+    prepared: dict[int, tuple] = {}
+
+    def call(problem: AllocationProblem) -> Allocation:
+        data = prepared.get(id(problem))
+        if data is None:  # matrices built outside the timed call, on the first pass
+            raise RuntimeError("problem not prepared")
+        start = time.perf_counter()
+        x, _, exitflag, _ = daqp.solve(*data)
+        elapsed = time.perf_counter() - start
+        ok = exitflag >= 1
+        forces = x.reshape(-1, 3) if ok else np.zeros((problem.n_feet, 3))
+        return Allocation(problem, forces, None, Status.OPTIMAL if ok else Status.INFEASIBLE, "daqp", elapsed,
+                          "" if ok else f"daqp exitflag {exitflag}")
+
+    def prepare(problems):
+        for p in problems:
+            prepared[id(p)] = friction_pyramid_qp(p)
+
+    return call, prepare
+
+
+def _cvxpy_call():
+    import cvxpy as cp
+
+    models: dict[int, tuple] = {}
+
+    def model(problem: AllocationProblem):
+        n = problem.n_feet
+        if n not in models:
+            x = cp.Variable(3 * n)
+            C, W = cp.Parameter((6, 3 * n)), cp.Parameter(6)
+            fx, fy, fz = x[0::3], x[1::3], x[2::3]
+            constraints = [C @ x == W, fz >= problem.fz_min]
+            if math.isfinite(problem.fz_max):
+                constraints.append(fz <= problem.fz_max)
+            if problem.mu is not None:
+                mu = problem.mu
+                constraints += [fx <= mu * fz, -fx <= mu * fz, fy <= mu * fz, -fy <= mu * fz]
+            models[n] = (cp.Problem(cp.Minimize(0.5 * cp.sum_squares(x)), constraints), x, C, W)
+        return models[n]
+
+    def call(problem: AllocationProblem) -> Allocation:
+        qp, x, C, W = model(problem)
+        C.value, W.value = problem.equilibrium_matrix(), problem.wrench
+        start = time.perf_counter()
+        try:
+            qp.solve(solver=cp.CLARABEL)
+            status = qp.status
+        except cp.error.SolverError as exc:
+            status = f"solver error: {exc}"
+        elapsed = time.perf_counter() - start
+        ok = status == cp.OPTIMAL and x.value is not None
+        forces = x.value.reshape(-1, 3) if ok else np.zeros((problem.n_feet, 3))
+        failure = Status.INFEASIBLE if status == cp.INFEASIBLE else Status.SOLVER_ERROR
+        return Allocation(problem, forces, None, Status.OPTIMAL if ok else failure, "clarabel", elapsed,
+                          "" if ok else f"cvxpy status {status}")
+
+    def prepare(problems):  # compile each problem size once: the parametrised fast path
+        for n in sorted({p.n_feet for p in problems}):
+            call(next(p for p in problems if p.n_feet == n))
+
+    return call, prepare
+
+
+def _add_ratios(table: pd.DataFrame) -> pd.DataFrame:
+    """runtime_median_us relative to each scenario's baselines (NaN where absent)."""
+    table = table.copy()
+    for column, baseline in (("median_vs_raw_daqp", "raw-daqp"), ("median_vs_cvxpy", "cvxpy-clarabel")):
+        base = table[table.allocator == baseline].set_index("scenario")["runtime_median_us"]
+        table[column] = table["runtime_median_us"] / table["scenario"].map(base).astype("float64")
+    return table
+
+
+def run_timing(
+    allocators: Sequence | None = None,
+    solvers: Sequence[str] | None = None,
+    out: str | Path | None = "out/bench",
+    *,
+    scenarios: Sequence[str] = ("paper", "random"),
+    instants: int = 100,
+    mu: float = 0.6,
+    seed: int = 0,
+    repeats: int = 3,
+    baselines: bool = True,
+    rerun: bool = False,
+    progress: bool = True,
+) -> pd.DataFrame:
+    """Time every (allocator, solver, settings) on each scenario's problems (see
+    :func:`make_scenario`), as the :data:`TIMING` table; with ``out`` merged into
+    ``out/timing.csv``.
+
+    ``allocators`` default to every registered one, ``solvers`` (for ``qp-*``) to every
+    installed backend. Each problem is timed as one ``allocate`` call, in order (warm
+    starts act as in a controller), the fastest of ``repeats`` passes; closed forms get a
+    second row with ``path = batched`` (one ``allocate_batch`` over the scenario, per
+    instant). ``baselines`` adds ``raw-daqp`` (only the ``daqp.solve`` call is timed;
+    the matrices are built beforehand) and ``cvxpy-clarabel`` (``Problem.solve`` with the
+    parameters set; compiled once before timing) on the same problems, and the ratio
+    columns divide each row's median by theirs.
+    """
+    if repeats < 1 or instants < 1:
+        raise ProblemError(f"repeats and instants must be >= 1, got {repeats} and {instants}")
+    if not (math.isfinite(mu) and mu > 0):
+        raise ProblemError(f"mu must be a positive number, got {mu}")
+    for name in scenarios:
+        if name not in SCENARIOS:
+            raise ProblemError(f"scenario must be one of {SCENARIOS}, got {name!r}")
+    entries = expand_allocators(allocators or available_allocators(), solvers or available_solvers())
+    path = ensure_folder(out) / "timing.csv" if out is not None else None
+    existing, done = _read(path, TIMING, rerun) if path is not None else (TIMING.empty(), set())
+
+    jobs = []  # (scenario, allocator label, solver label, settings, path, runner)
+    for scenario in scenarios:
+        for entry in entries:
+            label = (scenario, entry.spec.name, entry.solver_label, entry.spec.settings)
+            jobs.append((*label, "single", entry))
+            if entry.solver_label == NO_SOLVER:
+                jobs.append((*label, "batched", entry))
+        if baselines:
+            jobs.append((scenario, "raw-daqp", "daqp", "cone=pyramid", "single", "raw-daqp"))
+            jobs.append((scenario, "cvxpy-clarabel", "clarabel", "cone=pyramid", "single", "cvxpy-clarabel"))
+    jobs = [job for job in jobs if job[:5] not in done]
+
+    trajectory = _paper_trajectory() if jobs else None
+    rows: list[dict] = []
+    bar = tqdm(total=len(jobs), desc="bench timing", disable=not progress, leave=False)
+    for scenario_name in scenarios:
+        mine = [job for job in jobs if job[0] == scenario_name]
+        if not mine:
+            continue
+        scenario = make_scenario(scenario_name, instants, mu=mu, seed=seed, trajectory=trajectory)
+        stance_feet = max(p.n_feet for p in scenario.problems)
+        for name, allocator_label, solver_label, settings, kind, what in mine:
+            bar.set_postfix_str(f"{name} {allocator_label}/{solver_label} {kind}")
+            if what in BASELINES:
+                call, prepare = _raw_daqp_call() if what == "raw-daqp" else _cvxpy_call()
+                prepare(scenario.problems)
+                graded = _grade(_best_of(call, scenario.problems, repeats), "pyramid")
+            elif kind == "batched":
+                graded = _time_batched(what.build(), scenario, max(10, 3 * repeats))
+            else:
+                allocator = what.build()
+                graded = _grade(_time_calls(allocator.allocate, scenario.problems, repeats), what.spec.cone)
+            rows.append({"scenario": name, "allocator": allocator_label, "solver": solver_label, "settings": settings,
+                         "path": kind, "stance_feet": stance_feet, "median_vs_raw_daqp": math.nan,
+                         "median_vs_cvxpy": math.nan, **graded})
+            bar.update()
+        if path is not None:  # one atomic write per scenario
+            existing = _add_ratios(merge_rows(existing, pd.DataFrame(rows), TIMING))
+            write_report(existing, path, TIMING)
+            rows = []
+    bar.close()
+    if path is None:
+        return TIMING.conform(_add_ratios(pd.DataFrame(rows))) if rows else TIMING.empty()
+    existing = _add_ratios(merge_rows(existing, pd.DataFrame(rows), TIMING) if rows else existing)
+    write_report(existing, path, TIMING)
+    return TIMING.conform(existing)
+
+
+def _best_of(call, problems, repeats: int) -> _Outcome:
+    """Like :func:`_time_calls`, but the time is the one the call measured around the
+    solve itself (``Allocation.solve_time``): for baselines, so that only the vendor call
+    counts, not our grading wrapper."""
+    times = np.empty((repeats, len(problems)))
+    first = None
+    for r in range(repeats):
+        outcome = [call(p) for p in problems]
+        times[r] = [a.solve_time * 1e6 for a in outcome]
+        first = first or outcome
+    return _Outcome(times.min(axis=0), first, [a.reason for a in first])
+
+
+# --------------------------------------------------------------------------- summaries
+
+
+def timing_headline(table: pd.DataFrame, scenario: str = "random") -> str:
+    """One line: qp-force/daqp (pyramid) against the baselines on ``scenario``."""
+    rows = table[(table.scenario == scenario) & (table.allocator == "qp-force") & (table.solver == "daqp")
+                 & (table.settings == DEFAULT_SETTINGS) & (table.path == "single")]
+    if rows.empty or rows.median_vs_raw_daqp.isna().all():
+        return ""
+    r = rows.iloc[0]
+    return (f"{scenario}: qp-force/daqp median {r.runtime_median_us:.1f} us = {r.median_vs_raw_daqp:.2f} x raw daqp.solve, "
+            f"1/{1 / r.median_vs_cvxpy:.0f} of cvxpy+clarabel")
+
+
+def _print_table(table: pd.DataFrame, columns: list[str]) -> None:
+    with pd.option_context("display.width", 200, "display.max_rows", 500, "display.max_columns", 50):
+        print(table[columns].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+
+
+# --------------------------------------------------------------------------- CLI
+
+
+def _cmd_energy(args) -> int:
+    table = run_energy(args.configs, args.allocators, args.mu, args.solvers, args.out, rerun=args.rerun,
+                       progress=not args.quiet)
+    if not args.quiet:
+        _print_table(table, ["config", "allocator", "solver", "settings", "mu", "found", "power_W", "ok_share",
+                             "outside_pyramid_share"])
+        print(f"wrote {Path(args.out) / 'energy.csv'} ({len(table)} rows, {int((~table.found).sum())} not found)")
+    return 0
+
+
+def _cmd_timing(args) -> int:
+    table = run_timing(args.allocators, args.solvers, args.out, scenarios=args.scenarios, instants=args.instants,
+                       mu=args.mu, seed=args.seed, repeats=args.repeats, baselines=not args.no_baselines,
+                       rerun=args.rerun, progress=not args.quiet)
+    if not args.quiet:
+        _print_table(table, ["scenario", "allocator", "solver", "settings", "path", "runtime_median_us",
+                             "runtime_p95_us", "found_share", "median_vs_raw_daqp", "median_vs_cvxpy"])
+        for scenario in args.scenarios:
+            line = timing_headline(table, scenario)
+            if line:
+                print(line)
+        print(f"wrote {Path(args.out) / 'timing.csv'} ({len(table)} rows)")
+    return 0
+
+
+def add_parser(subparsers) -> None:
+    """Register ``bench energy`` and ``bench timing`` on the CLI's subparsers."""
+    from benchmarks.cli import _positive_float, _positive_int
+
+    bench = subparsers.add_parser("bench", help="energy and timing benchmarks of the allocators (CSV reports)")
+    sub = bench.add_subparsers(dest="bench_command", required=True, metavar="BENCH")
+    spec_help = "allocators, each NAME or NAME:KEY=VALUE,... (e.g. qp-force:cone=cone,solver=clarabel)"
+
+    energy = sub.add_parser("energy", help="energy metrics of allocators x configs x mu over one gait cycle")
+    energy.add_argument("--configs", nargs="+", default=["paper"], metavar="CONFIG",
+                        help="presets or TOML files (default: paper)")
+    energy.add_argument("--allocators", nargs="+", default=list(DEFAULT_ENERGY_ALLOCATORS), metavar="ALLOCATOR",
+                        help=f"{spec_help} (default: {' '.join(DEFAULT_ENERGY_ALLOCATORS)})")
+    energy.add_argument("--mu", nargs="+", type=_positive_float, default=[0.6], help="friction coefficients (default: 0.6)")
+    energy.add_argument("--solvers", nargs="+", default=["daqp"], metavar="SOLVER",
+                        help="QP backends for the qp-* allocators (default: daqp)")
+    energy.add_argument("--out", type=Path, default=Path("out/bench"), help="output folder (default: out/bench)")
+    energy.add_argument("--rerun", action="store_true", help="recompute rows already in energy.csv")
+    energy.set_defaults(func=_cmd_energy)
+
+    timing = sub.add_parser("timing", help="runtimes of allocators x solvers, with raw-daqp and cvxpy baselines")
+    timing.add_argument("--allocators", nargs="+", default=None, metavar="ALLOCATOR",
+                        help=f"{spec_help} (default: all registered)")
+    timing.add_argument("--solvers", nargs="+", default=None, metavar="SOLVER",
+                        help="QP backends for the qp-* allocators (default: all installed)")
+    timing.add_argument("--scenarios", nargs="+", choices=SCENARIOS, default=["paper", "random"],
+                        help="problem sets (default: paper random)")
+    timing.add_argument("--instants", type=_positive_int, default=100, help="problems per scenario (default: 100)")
+    timing.add_argument("--repeats", type=_positive_int, default=3, help="passes; each problem keeps its fastest (default: 3)")
+    timing.add_argument("--mu", type=_positive_float, default=0.6, help="friction coefficient (default: 0.6)")
+    timing.add_argument("--seed", type=int, default=0, help="seed of the random problems (default: 0)")
+    timing.add_argument("--no-baselines", action="store_true", help="skip raw-daqp and cvxpy-clarabel")
+    timing.add_argument("--out", type=Path, default=Path("out/bench"), help="output folder (default: out/bench)")
+    timing.add_argument("--rerun", action="store_true", help="recompute rows already in timing.csv")
+    timing.set_defaults(func=_cmd_timing)

@@ -1,0 +1,552 @@
+"""Closed loop: the robot walking in MuJoCo, its foot forces from any allocator.
+
+:func:`simulate` builds the MuJoCo model of a config (:mod:`dynamics.mujoco_model`), plans
+one gait cycle with :func:`dynamics.walk` (periodic in the body frame, repeated for every
+cycle while the body moves forward at v) and runs a controller at ``dt_control``
+(1 kHz by default). Each control step, from the *measured* state:
+
+1. stance legs from the gait schedule (the planned contact state of this instant);
+2. stance feet from forward kinematics of the measured joint angles, body frame, then
+   turned by the measured trunk orientation into the *level* frame (world axes at the
+   trunk origin; ``frame="body"`` keeps body axes): the friction cone's axis is then the
+   true vertical. Jacobians of the measured q, leg->frame rotations R_wb R_i;
+3. the wrench W = the weight (``config.wrench.weight``: "total" robot or "trunk" only)
+   plus a PD correction of the trunk's height, position along the planned straight path
+   (x = x0 + v t, y = y0) and orientation (roll, pitch, yaw -> 0), moments about the trunk
+   origin (its centre of mass);
+4. an :class:`~allocation.AllocationProblem` (feet, W, jacobians, rotations, measured
+   joint rates, planned free torques, ``mu``) solved by the allocator;
+5. joint torques: feedforward eq. (10) with the allocated forces,
+   ``tau = free_torques(planned q, qd, qdd) - J^T R^T F`` on stance legs (free torques
+   only on swing legs), plus joint PD on the planned q, qd.
+
+Start-up: the robot is placed in the planned posture of t = 0 with the trunk at body height
+h (a small seeded perturbation of the trunk pose, ``SimOptions.init_noise``) and settles
+for ``SimOptions.settle_time`` on four feet holding that posture; the clock t = 0 of the
+gait starts after it. A run stops early when the robot falls (trunk origin below
+``fall_height`` x h, or |roll| or |pitch| above ``fall_angle_deg``).
+
+Measurements per control step go into :attr:`SimulationResult.steps` (a DataFrame) and a
+summary dict; :meth:`SimulationResult.write` writes ``steps.csv`` and ``summary.csv``.
+:func:`simulate` itself writes nothing. Needs ``pip install footforce[sim]``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import pandas as pd
+
+import dynamics
+from allocation import AllocationProblem, Status, get_allocator
+from benchmarks.reports import write_atomic
+from dynamics import kinematics
+from dynamics.config import LEG_NAMES, Config
+from dynamics.leg import PhysicalConsistencyWarning
+from dynamics.mujoco_model import FOOT_GEOMS, build_mjcf, import_mujoco, sim_inertials
+from footforce.errors import ConfigError, ProblemError
+
+FRAMES = ("level", "body")
+#: Summary entries that measure the computer, not the run (differ between identical runs).
+TIMING_KEYS = ("alloc_median_us", "wall_time_s")
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Controller gains (SI). Trunk PD acts on the wrench, joint PD on the torques.
+
+    ``kp_pos``/``kd_pos`` [N/m, N s/m] per axis x, y, z (world); ``kp_rot``/``kd_rot``
+    [N m/rad, N m s/rad] per axis roll, pitch, yaw; ``kp_joint``/``kd_joint`` [N m/rad,
+    N m s/rad] per joint 1..3 of a swing leg, ``kp_joint_stance``/``kd_joint_stance`` of a
+    (planned) stance leg (None: the swing gains), the same for every leg.
+
+    The knee gains are small because the paper's link 3 has its centre of mass 3 mm from
+    the knee: the knee of a swinging leg has an inertia of only 7.3e-6 kg m^2, and a
+    joint PD sampled at 1 kHz is unstable above kd ~ 2 I / dt = 0.015 N m s/rad (and
+    kp ~ 4 I / dt^2 = 29 N m/rad, in practice far less). A loaded stance leg tolerates
+    about twice the swing gains (``kp3 = 10`` diverges on the paper preset).
+    """
+
+    kp_pos: tuple[float, float, float] = (150.0, 150.0, 400.0)
+    kd_pos: tuple[float, float, float] = (15.0, 15.0, 25.0)
+    kp_rot: tuple[float, float, float] = (8.0, 8.0, 4.0)
+    kd_rot: tuple[float, float, float] = (0.4, 0.4, 0.2)
+    kp_joint: tuple[float, float, float] = (10.0, 10.0, 1.0)
+    kd_joint: tuple[float, float, float] = (0.1, 0.1, 0.004)
+    kp_joint_stance: tuple[float, float, float] | None = (10.0, 10.0, 5.0)
+    kd_joint_stance: tuple[float, float, float] | None = (0.1, 0.1, 0.01)
+
+
+@dataclass(frozen=True)
+class SimOptions:
+    """Simulation settings beyond :func:`simulate`'s arguments.
+
+    ``timestep`` MuJoCo step [s] (must divide ``dt_control``); ``settle_time`` [s] on four
+    feet before the gait starts; ``init_noise`` standard deviations of the seeded initial
+    trunk perturbation (x, y [m], roll, pitch, yaw [rad]); ``fall_height`` fraction of h
+    below which the robot has fallen; ``fall_angle_deg`` roll/pitch limit [deg];
+    ``frame`` "level" or "body" (allocation frame, see the module docstring);
+    ``foot_radius`` [m]; ``impratio`` MuJoCo friction impedance ratio;
+    ``contact_timeconst`` [s] foot-floor contact stiffness (MuJoCo solref); ``fz_min`` [N]
+    lower bound on normal forces given to the allocator.
+    """
+
+    timestep: float = 5e-4
+    settle_time: float = 0.25
+    init_noise: tuple[float, float, float, float, float] = (1e-3, 1e-3, 0.003, 0.003, 0.003)
+    fall_height: float = 0.5
+    fall_angle_deg: float = 30.0
+    frame: str = "level"
+    foot_radius: float = 0.005
+    impratio: float = 10.0
+    contact_timeconst: float = 4e-3
+    fz_min: float = 0.0
+
+
+@dataclass(eq=False)
+class SimulationResult:
+    """One closed-loop run: per-step ``steps`` (DataFrame) and a ``summary`` dict.
+
+    ``steps`` columns: ``t`` [s]; trunk pose ``x_m, y_m, z_m, roll_deg, pitch_deg,
+    yaw_deg``; per leg L in LF RF LH RH: ``L_stance`` (planned), ``L_contact`` (measured),
+    ``L_fx_N, L_fy_N, L_fz_N`` (measured ground reaction on the foot, world axes),
+    ``L_slip_m`` (horizontal foot travel in this step while planned stance and in contact);
+    ``power_W`` (sum |tau qd| over the 12 actuators), ``alloc_ok``, ``alloc_us``.
+    ``model_report``: lines about inertias the simulation model replaced.
+    """
+
+    steps: pd.DataFrame
+    summary: dict[str, Any]
+    config: Config
+    model_report: tuple[str, ...] = field(default=())
+
+    def write(self, out_dir: str | Path) -> list[Path]:
+        """Write ``steps.csv`` and ``summary.csv`` (one row) into ``out_dir`` atomically."""
+        out = Path(out_dir)
+        steps = write_atomic(out / "steps.csv", lambda tmp: self.steps.to_csv(tmp, index=False))
+        summary = write_atomic(out / "summary.csv", lambda tmp: pd.DataFrame([self.summary]).to_csv(tmp, index=False))
+        return [steps, summary]
+
+    def __str__(self) -> str:
+        s = self.summary
+        return (
+            f"{s['allocator']} at mu = {s['mu']:g}, {s['cycles']} cycles: "
+            f"{s['distance_m']:.4f} of {s['planned_distance_m']:.4f} m ({s['distance_ratio']:.1%}), "
+            f"height error mean {s['height_error_mean_m'] * 1e3:.2f} / max {s['height_error_max_m'] * 1e3:.2f} mm, "
+            f"|roll| {s['roll_max_deg']:.2f} deg, |pitch| {s['pitch_max_deg']:.2f} deg, "
+            f"slip {s['slip_total_m'] * 1e3:.2f} mm (max {s['slip_max_per_stance_m'] * 1e3:.2f} mm per stance), "
+            f"power {s['power_mean_W']:.3f} W, peak |F| {s['peak_contact_force_N']:.2f} N, "
+            + (f"FELL at {s['fell_at_s']:.3f} s: {s['failure']}" if s["fell"] else "no fall")
+        )
+
+    __repr__ = __str__
+
+
+# ---------------------------------------------------------------------------- helpers
+def _quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    w, x, y, z = q / math.sqrt(q @ q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def _rpy(R: np.ndarray) -> tuple[float, float, float]:
+    """ZYX Euler angles (roll, pitch, yaw) [rad] of a world<-body rotation."""
+    return (
+        math.atan2(R[2, 1], R[2, 2]),
+        -math.asin(max(-1.0, min(1.0, R[2, 0]))),
+        math.atan2(R[1, 0], R[0, 0]),
+    )
+
+
+def _rotvec(q: np.ndarray) -> np.ndarray:
+    """Rotation vector of a unit quaternion (w, x, y, z) [rad]."""
+    w, v = q[0], q[1:]
+    if w < 0:
+        w, v = -w, -v
+    s = math.sqrt(v @ v)
+    if s < 1e-12:
+        return 2.0 * v
+    return 2.0 * math.atan2(s, w) / s * v
+
+
+def _quat_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return np.array(
+        [cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy]
+    )
+
+
+def _check_inputs(mu, cycles, dt_control, options: SimOptions) -> None:
+    if isinstance(mu, bool) or not isinstance(mu, (int, float)) or not math.isfinite(mu) or mu <= 0:
+        raise ConfigError(f"mu must be a finite number > 0, got {mu!r}")
+    if isinstance(cycles, bool) or not isinstance(cycles, (int, np.integer)) or cycles <= 0:
+        raise ConfigError(f"cycles must be a positive integer, got {cycles!r}")
+    if isinstance(dt_control, bool) or not isinstance(dt_control, (int, float)) or not dt_control > 0:
+        raise ConfigError(f"dt_control must be a number > 0 [s], got {dt_control!r}")
+    n_sub = dt_control / options.timestep
+    if not options.timestep > 0 or abs(n_sub - round(n_sub)) > 1e-9 * n_sub or round(n_sub) < 1:
+        raise ConfigError(
+            f"SimOptions.timestep = {options.timestep!r} s must divide dt_control = {dt_control!r} s"
+        )
+    if options.frame not in FRAMES:
+        raise ConfigError(f"SimOptions.frame must be one of {FRAMES}, got {options.frame!r}")
+    if options.settle_time < 0:
+        raise ConfigError(f"SimOptions.settle_time must be >= 0 [s], got {options.settle_time!r}")
+
+
+def _make_allocator(allocator, options: Mapping[str, Any] | None):
+    if not isinstance(allocator, str):
+        if not hasattr(allocator, "allocate"):
+            raise ConfigError(f"allocator must be a registered name or have .allocate(problem), got {allocator!r}")
+        if options:
+            raise ConfigError("allocator_options apply only to an allocator given by name")
+        return allocator, getattr(allocator, "name", type(allocator).__name__)
+    opts = dict(options or {})
+    if allocator.startswith("qp-"):
+        # a friction-limited wrench may be infeasible: relax the equilibrium, keep the cone
+        opts.setdefault("fallback", "soft")
+    return get_allocator(allocator, **opts), allocator  # AllocatorNotFound names the known ones
+
+
+# ---------------------------------------------------------------------------- simulate
+def simulate(
+    config: Config | str = "paper",
+    allocator: Any = "min-force",
+    cycles: int = 3,
+    mu: float = 0.6,
+    seed: int = 0,
+    dt_control: float = 1e-3,
+    allocator_options: Mapping[str, Any] | None = None,
+    progress: bool = True,
+    *,
+    gains: Gains | None = None,
+    options: SimOptions | None = None,
+) -> SimulationResult:
+    """Walk ``cycles`` gait cycles of ``config`` in MuJoCo on friction ``mu``.
+
+    Parameters
+    ----------
+    config : a :class:`~dynamics.config.Config` or a preset name / TOML path.
+    allocator : a registered allocator name (:func:`allocation.available_allocators`) or
+        an object with ``allocate(problem) -> Allocation`` (used as is, warm state kept).
+    cycles : gait cycles to walk (> 0).
+    mu : Coulomb friction of feet and floor in the simulation (> 0); also the problem's
+        ``mu`` (only friction-constrained allocators use it).
+    seed : seeds the initial trunk perturbation (:class:`SimOptions`); same seed, same run.
+    dt_control : control period [s]; must divide the cycle time.
+    allocator_options : options for :func:`allocation.get_allocator` (QP allocators get
+        ``fallback="soft"`` unless given).
+    progress : show a tqdm progress bar.
+    gains, options : :class:`Gains`, :class:`SimOptions` (defaults when None).
+
+    Raises :class:`~footforce.errors.ConfigError` for mu <= 0, cycles <= 0 or a bad
+    setting, :class:`~footforce.errors.AllocatorNotFound` for an unknown allocator name,
+    ImportError naming ``pip install footforce[sim]`` without mujoco.
+    """
+    gains = gains or Gains()
+    options = options or SimOptions()
+    _check_inputs(mu, cycles, dt_control, options)
+    alloc, alloc_name = _make_allocator(allocator, allocator_options)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PhysicalConsistencyWarning)  # reported in model_report
+        if not isinstance(config, Config):
+            config = dynamics.load_config(config)
+        plan_config = config if abs(config.gait.dt - dt_control) < 1e-15 else config.with_overrides({"gait.dt": dt_control}, config.name)
+        trajectory = dynamics.walk(plan_config)
+        xml = build_mjcf(config, mu, foot_radius=options.foot_radius, timestep=options.timestep,
+                         impratio=options.impratio, contact_timeconst=options.contact_timeconst)
+    mujoco = import_mujoco()
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    runner = _Runner(config, trajectory, model, data, mujoco, alloc, gains, options, mu, dt_control)
+    try:
+        runner.start(np.random.default_rng(seed))
+    except ProblemError as exc:
+        runner.fail(0.0, f"allocation problem rejected while settling: {exc}")
+    n_steps = int(round(cycles * config.gait.cycle_time / dt_control))
+    wall = time.perf_counter()
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=n_steps, desc=f"simulate {alloc_name} mu={mu:g}", unit="step", leave=False, mininterval=0.5)
+    try:
+        for k in range(n_steps if runner.fell_at is None else 0):
+            try:
+                runner.step(k)
+            except ProblemError as exc:  # e.g. a stretched (singular) leg: the controller failed
+                runner.fail(k * dt_control, f"allocation problem rejected: {exc}")
+            if bar is not None and k % 200 == 199:
+                bar.update(200)
+            if runner.fell_at is not None:
+                break
+    finally:
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - wall
+    steps = runner.steps_frame()
+    summary = runner.summary(alloc_name, cycles, seed, wall)
+    return SimulationResult(steps, summary, config, sim_inertials(config.robot.leg).report)
+
+
+class _Runner:
+    """The controller and its measurement log (one run)."""
+
+    def __init__(self, config, trajectory, model, data, mujoco, allocator, gains, options, mu, dt_control):
+        self.config, self.traj, self.model, self.data, self.mj = config, trajectory, model, data, mujoco
+        self.allocator, self.gains, self.options, self.mu, self.dt = allocator, gains, options, float(mu), dt_control
+        robot = config.robot
+        self.leg, self.hips, self.R_leg = robot.leg, robot.hips, robot.rotations
+        self.h, self.v = config.gait.body_height, config.gait.body_speed
+        self.mass = robot.total_mass if config.wrench.weight == "total" else robot.trunk_mass
+        self.g = config.wrench.gravity
+        self.n_sub = int(round(dt_control / options.timestep))
+        self.N = len(trajectory)
+        self.kp_pos, self.kd_pos = np.array(gains.kp_pos), np.array(gains.kd_pos)
+        self.kp_rot, self.kd_rot = np.array(gains.kp_rot), np.array(gains.kd_rot)
+        kp_sw, kd_sw = np.array(gains.kp_joint, float), np.array(gains.kd_joint, float)
+        kp_st = kp_sw if gains.kp_joint_stance is None else np.array(gains.kp_joint_stance, float)
+        kd_st = kd_sw if gains.kd_joint_stance is None else np.array(gains.kd_joint_stance, float)
+        self.kp_j, self.kd_j = np.stack([kp_sw, kp_st]), np.stack([kd_sw, kd_st])  # [swing, stance]
+        self.foot_geoms = np.array([model.geom(n).id for n in FOOT_GEOMS])
+        self.foot_sites = np.array([model.site(n).id for n in FOOT_GEOMS])
+        self.floor = model.geom("floor").id
+        self.fell_at: float | None = None
+        self.failure = ""
+        self.walking = False
+        self.origin = np.zeros(2)
+        self.stance_slip = np.zeros(4)  # slip of the current stance per leg [m]
+        self.stance_slips: list[float] = []  # slip of each finished stance [m]
+        self.records: list[np.ndarray] = []
+        self.alloc_ok: list[bool] = []
+        self.alloc_fallback = 0
+        self.alloc_us: list[float] = []
+        self._wrench_force = np.zeros(6)
+
+    # ------------------------------------------------------------------ state
+    def _measure(self):
+        d = self.data
+        quat = d.qpos[3:7].copy()
+        R = _quat_to_matrix(quat)
+        return d.qpos[:3].copy(), quat, R, d.qvel[:3].copy(), R @ d.qvel[3:6], d.qpos[7:].reshape(4, 3).copy(), d.qvel[6:].reshape(4, 3).copy()
+
+    def _contact_forces(self):
+        """Per leg: in contact with the floor, world-frame force on the foot (4, 3) [N]."""
+        d, mj = self.data, self.mj
+        forces = np.zeros((4, 3))
+        contact = np.zeros(4, bool)
+        f6 = np.zeros(6)
+        for c in range(d.ncon):
+            con = d.contact[c]
+            g1, g2 = int(con.geom1), int(con.geom2)
+            other = g2 if g1 == self.floor else g1 if g2 == self.floor else -1
+            hits = np.flatnonzero(self.foot_geoms == other)
+            if other < 0 or hits.size == 0:
+                continue
+            leg = int(hits[0])
+            mj.mj_contactForce(self.model, d, c, f6)
+            frame = con.frame.reshape(3, 3)  # rows: normal, tangent 1, tangent 2 (world)
+            f = frame.T @ f6[:3]  # force of geom1 on geom2 ... sign below
+            forces[leg] += f if g1 == self.floor else -f
+            contact[leg] = contact[leg] or f6[0] > 0
+        return contact, forces
+
+    # ------------------------------------------------------------------ start
+    def start(self, rng: np.random.Generator) -> None:
+        mj, d, m = self.mj, self.data, self.model
+        noise = np.asarray(self.options.init_noise, dtype=float) * rng.standard_normal(5)
+        d.qpos[:3] = [noise[0], noise[1], self.h]
+        d.qpos[3:7] = _quat_from_rpy(*noise[2:])
+        d.qpos[7:] = self.traj.q[0].ravel()
+        d.qvel[:] = 0.0
+        mj.mj_forward(m, d)
+        # settle on four feet holding the t = 0 posture
+        n_settle = int(round(self.options.settle_time / self.dt))
+        stance = np.ones(4, bool)
+        q_ref, qd_ref = self.traj.q[0], np.zeros((4, 3))
+        gravity_leg = np.einsum("lji,j->li", self.R_leg, [0.0, 0.0, -self.g])
+        free = self.leg.gravity_torques(q_ref, gravity_leg)
+        self.origin = np.array([d.qpos[0], d.qpos[1]])
+        for _ in range(n_settle):
+            self._control(0.0, stance, q_ref, qd_ref, free)
+            self._advance()
+            if self._diverged():
+                self.fail(0.0, "the simulation diverged while settling (MuJoCo: bad qacc)")
+                return
+        pos = d.qpos[:3]
+        self.origin = np.array([pos[0], pos[1]])
+        self.prev_feet = np.array([d.site_xpos[s].copy() for s in self.foot_sites])
+        self.prev_stance = self.traj.stance[0].copy()
+        self.walking = True
+
+    def _advance(self) -> None:
+        for _ in range(self.n_sub):
+            self.mj.mj_step(self.model, self.data)
+
+    # ------------------------------------------------------------------ control
+    def _control(self, t, stance, q_ref, qd_ref, free):
+        pos, quat, R, vel, omega, q, qd = self._measure()
+        # feet and Jacobians from our forward kinematics of the measured q
+        P = kinematics.frames(self.leg, q)
+        z_axes, origins, p_leg = P[:, :3, :3, 2], P[:, :3, :3, 3], P[:, 3, :3, 3]
+        J = np.swapaxes(np.cross(z_axes, p_leg[:, None, :] - origins), -1, -2)
+        feet_body = np.einsum("lij,lj->li", self.R_leg, p_leg) + self.hips
+        A = R if self.options.frame == "level" else np.eye(3)
+        feet = feet_body @ A.T
+        rotations = A @ self.R_leg
+        # wrench: weight + trunk PD, world axes, moments about the trunk origin
+        if self.walking:
+            target = np.array([self.origin[0] + self.v * t, self.origin[1], self.h])
+            v_ref = np.array([self.v, 0.0, 0.0])
+        else:
+            target, v_ref = np.array([self.origin[0], self.origin[1], self.h]), np.zeros(3)
+        force = self.kp_pos * (target - pos) + self.kd_pos * (v_ref - vel)
+        force[2] += self.mass * self.g
+        moment = -self.kp_rot * _rotvec(quat) - self.kd_rot * omega
+        if self.options.frame == "body":
+            force, moment = R.T @ force, R.T @ moment
+        W = np.concatenate([force, moment])
+        idx = np.flatnonzero(stance)
+        problem = AllocationProblem(
+            feet[idx], W, jacobians=J[idx], rotations=rotations[idx], joint_rates=qd[idx],
+            free_torques=free[idx], mu=self.mu, fz_min=self.options.fz_min,
+        )
+        allocation = self.allocator.allocate(problem)
+        status = allocation.status
+        tau = np.array(free, dtype=float, copy=True)
+        if allocation.contact_torques is not None:
+            tau[idx] -= allocation.contact_torques
+        else:
+            F_leg = np.einsum("nji,nj->ni", rotations[idx], allocation.forces)
+            tau[idx] -= np.einsum("nji,nj->ni", J[idx], F_leg)
+        st = stance.astype(int)
+        tau += self.kp_j[st] * (q_ref - q) + self.kd_j[st] * (qd_ref - qd)
+        self.data.ctrl[:] = tau.ravel()
+        return status, allocation.solve_time, pos, R, q, qd
+
+    def step(self, k: int) -> None:
+        t = k * self.dt
+        i = k % self.N
+        traj = self.traj
+        stance = traj.stance[i]
+        status, solve_time, pos, R, q, qd = self._control(t, stance, traj.q[i], traj.qd[i], traj.free_torques[i])
+        self.alloc_ok.append(status is Status.OPTIMAL)
+        self.alloc_fallback += bool(status.is_fallback)
+        self.alloc_us.append(solve_time * 1e6)
+        power = float(np.abs(self.data.ctrl * self.data.qvel[6:]).sum())
+        self._advance()
+        # measurements after the step
+        contact, forces = self._contact_forces()
+        feet = np.array([self.data.site_xpos[s] for s in self.foot_sites])
+        travel = np.hypot(*(feet[:, :2] - self.prev_feet[:, :2]).T)
+        counted = stance & contact & self.prev_stance
+        slip = np.where(counted, travel, 0.0)
+        # per-stance accumulation: a stance ends when the plan leaves stance
+        for leg in range(4):
+            if self.prev_stance[leg] and not stance[leg]:
+                self.stance_slips.append(self.stance_slip[leg])
+                self.stance_slip[leg] = 0.0
+        self.stance_slip += slip
+        self.prev_feet, self.prev_stance = feet, stance.copy()
+        pos = self.data.qpos[:3]
+        roll, pitch, yaw = _rpy(_quat_to_matrix(self.data.qpos[3:7]))
+        row = np.concatenate([[t + self.dt, pos[0], pos[1], pos[2], roll, pitch, yaw, power],
+                              stance, contact, forces.ravel(), slip])
+        self.records.append(row)
+        limit = math.radians(self.options.fall_angle_deg)
+        if self._diverged():
+            self.fail(t + self.dt, "the simulation diverged (MuJoCo: bad qacc)")
+        elif pos[2] < self.options.fall_height * self.h:
+            self.fail(t + self.dt, f"trunk height {pos[2]:.4f} m below {self.options.fall_height:g} h")
+        elif abs(roll) > limit or abs(pitch) > limit:
+            self.fail(t + self.dt, f"|roll| or |pitch| above {self.options.fall_angle_deg:g} deg")
+
+    def _diverged(self) -> bool:
+        d = self.data
+        return not np.all(np.isfinite(d.qpos)) or d.warning[self.mj.mjtWarning.mjWARN_BADQACC].number > 0
+
+    def fail(self, t: float, reason: str) -> None:
+        """Stop the run: the robot fell (or the controller could not go on)."""
+        if self.fell_at is None:
+            self.fell_at, self.failure = t, reason
+
+    # ------------------------------------------------------------------ output
+    def steps_frame(self) -> pd.DataFrame:
+        rec = np.array(self.records, dtype=float).reshape(len(self.records), 32)
+        cols: dict[str, Any] = {
+            "t": rec[:, 0], "x_m": rec[:, 1], "y_m": rec[:, 2], "z_m": rec[:, 3],
+            "roll_deg": np.degrees(rec[:, 4]), "pitch_deg": np.degrees(rec[:, 5]), "yaw_deg": np.degrees(rec[:, 6]),
+        }
+        for leg, name in enumerate(LEG_NAMES):
+            cols[f"{name}_stance"] = rec[:, 8 + leg].astype(bool)
+            cols[f"{name}_contact"] = rec[:, 12 + leg].astype(bool)
+            for a, axis in enumerate("xyz"):
+                cols[f"{name}_f{axis}_N"] = rec[:, 16 + 3 * leg + a]
+            cols[f"{name}_slip_m"] = rec[:, 28 + leg]
+        cols["power_W"] = rec[:, 7]
+        cols["alloc_ok"] = np.array(self.alloc_ok, bool)
+        cols["alloc_us"] = np.array(self.alloc_us)
+        return pd.DataFrame(cols)
+
+    def summary(self, name: str, cycles: int, seed: int, wall: float) -> dict[str, Any]:
+        steps = self.steps_frame()
+        planned = self.v * cycles * self.config.gait.cycle_time
+        nan = float("nan")
+
+        def peak(values) -> float:
+            values = np.asarray(values, dtype=float)
+            return float(np.nanmax(values)) if values.size else nan
+
+        x = steps["x_m"].to_numpy() if len(steps) else np.array([self.data.qpos[0]])
+        distance = float(x[-1] - self.origin[0])
+        height_error = np.abs(steps["z_m"].to_numpy() - self.h)
+        forces = steps[[f"{n}_f{a}_N" for n in LEG_NAMES for a in "xyz"]].to_numpy().reshape(-1, 4, 3)
+        contact = steps[[f"{n}_contact" for n in LEG_NAMES]].to_numpy(dtype=bool)
+        fn, ft = forces[..., 2], np.hypot(forces[..., 0], forces[..., 1])
+        loaded = contact & (fn > 0.05 * self.mass * self.g / 4)
+        slips = self.stance_slips + [s for s in self.stance_slip if s > 0]
+        return {
+            "config": self.config.name,
+            "allocator": name,
+            "mu": self.mu,
+            "cycles": int(cycles),
+            "seed": int(seed),
+            "dt_control_s": self.dt,
+            "timestep_s": self.options.timestep,
+            "planned_distance_m": planned,
+            "distance_m": distance,
+            "distance_ratio": distance / planned if planned > 0 else nan,
+            "lateral_drift_m": peak(np.abs(steps["y_m"].to_numpy() - self.origin[1])),
+            "height_error_mean_m": float(height_error.mean()) if height_error.size else nan,
+            "height_error_max_m": peak(height_error),
+            "roll_max_deg": peak(steps["roll_deg"].abs()),
+            "pitch_max_deg": peak(steps["pitch_deg"].abs()),
+            "yaw_max_deg": peak(steps["yaw_deg"].abs()),
+            "slip_total_m": float(steps[[f"{n}_slip_m" for n in LEG_NAMES]].to_numpy().sum()),
+            "slip_max_per_stance_m": float(max(slips)) if slips else 0.0,
+            "peak_contact_force_N": peak(np.linalg.norm(forces, axis=-1)),
+            "peak_normal_force_N": peak(fn),
+            "max_friction_ratio": peak(ft[loaded] / fn[loaded]) if loaded.any() else 0.0,
+            "power_mean_W": float(steps["power_W"].mean()) if len(steps) else nan,
+            "fell": self.fell_at is not None,
+            "fell_at_s": float(self.fell_at) if self.fell_at is not None else nan,
+            "failure": self.failure,
+            "alloc_not_optimal": int((~steps["alloc_ok"].to_numpy(dtype=bool)).sum()),
+            "alloc_fallbacks": int(self.alloc_fallback),
+            "alloc_median_us": float(steps["alloc_us"].median()) if len(steps) else nan,
+            "steps": int(len(steps)),
+            "wall_time_s": wall,
+        }

@@ -1,0 +1,430 @@
+"""``footforce sweep GRID.toml``: a Cartesian grid over config keys, mu and allocators, run
+on Dask distributed, one CSV row per (case, allocator, solver).
+
+A grid file::
+
+    description = "what the grid asks"      # optional
+    config      = "paper"                   # preset or TOML file the cases start from
+    allocators  = ["min-force", "min-torque", "min-power"]   # NAME or NAME:KEY=VALUE,...
+    solver      = "daqp"                    # backend of the qp-* allocators (optional)
+    mu          = [0.6]                     # friction coefficient(s) (default 0.6; or in [grid])
+
+    [grid]                                  # every combination of these is one case
+    "gait.foot_lateral_offset" = [0.13, 0.153, 0.17]
+    "robot.trunk_mass"         = [0.297, 0.6]
+
+A grid key is any config key (``dynamics.known_keys()``) or ``mu``; an unknown key is a
+:class:`~footforce.errors.ConfigError` naming it, raised before anything is submitted.
+A value is only checked when its case runs: a bad one (e.g. a body height beyond the
+leg's reach) makes that case's rows carry the error, the rest of the sweep goes on.
+
+Each case (one config: walk once, then every allocator on it) is one Dask task. Rows
+already in ``OUT/sweep.csv`` are skipped by key, so an interrupted sweep resumes where it
+stopped; results are merged into the CSV atomically every few seconds as they arrive.
+Columns: ``config``, one per grid key (named by the key, SI units as in the config
+files; list values as JSON text), ``mu``, ``allocator``, ``solver`` (the keys), then the
+energy rows of ``footforce bench energy`` and ``case_time_s``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import time
+import tomllib
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from tqdm.auto import tqdm
+
+import dynamics
+from benchmarks.bench import METRIC_COLUMNS, OUTCOME_COLUMNS, AllocatorSpec, energy_row, expand_allocators
+from benchmarks.reports import Schema, ensure_folder, key_set, merge_rows, read_report, write_atomic, write_report
+from footforce.errors import ConfigError, FootforceError
+
+GRID_KEYS = ("description", "config", "allocators", "solver", "mu", "grid")
+DEFAULT_ALLOCATORS = ("min-force", "min-torque", "min-power")
+DEFAULT_MU = 0.6  # friction coefficient of the QPs and of the friction-share columns
+GRIDS_DIR = Path(__file__).parent / "grids"
+WRITE_EVERY_S = 5.0
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A validated sweep grid (see the module docstring); :func:`load_grid` reads one."""
+
+    name: str
+    config: str
+    axes: dict[str, list]  # config key -> values (in file order)
+    mus: list[float]
+    allocators: tuple[str, ...]
+    solver: str | None = None
+    description: str = ""
+    entries: list = field(default=None, repr=False, compare=False)
+
+    def cases(self) -> list[tuple[dict, float]]:
+        """Every (overrides, mu) of the Cartesian product, in grid order."""
+        keys = list(self.axes)
+        return [
+            (dict(zip(keys, values)), mu)
+            for values in itertools.product(*(self.axes[k] for k in keys))
+            for mu in self.mus
+        ]
+
+    def schema(self) -> Schema:
+        """The report schema: keys config, the grid keys, mu, allocator, solver."""
+        axes = {key: _axis_dtype(values) for key, values in self.axes.items()}
+        keys = ("config", *axes, "mu", "allocator", "solver")
+        columns = {"config": "string", **axes, "mu": "float64", "allocator": "string", "solver": "string",
+                   **OUTCOME_COLUMNS, **METRIC_COLUMNS, "case_time_s": "float64"}
+        return Schema(columns, keys)
+
+    def key_values(self, overrides: dict, mu) -> dict:
+        """The key columns of a case (list values as JSON text)."""
+        row = {"config": self.config}
+        for key, value in overrides.items():
+            row[key] = _encode(value, _axis_dtype(self.axes[key]))
+        row["mu"] = float(mu)
+        return row
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _axis_dtype(values: list) -> str:
+    return "float64" if all(_is_number(v) for v in values) else "string"
+
+
+def _encode(value, dtype: str):
+    if dtype == "float64":
+        return float(value)
+    return value if isinstance(value, str) else json.dumps(value)
+
+
+def parse_grid(data: dict, name: str = "grid") -> Grid:
+    """A :class:`Grid` from a parsed TOML table; ConfigError naming any bad key or value
+    shape (unknown top-level or grid key, a grid entry that is not a non-empty list, an
+    allocator or solver that does not exist). Grid *values* are checked per case."""
+    unknown = [k for k in data if k not in GRID_KEYS]
+    if unknown:
+        raise ConfigError(f"unknown key {unknown[0]!r} in grid {name!r}; a grid file may have {list(GRID_KEYS)}")
+    grid = data.get("grid", {})
+    if not isinstance(grid, dict) or not grid:
+        raise ConfigError(f"grid {name!r} needs a [grid] table of 'section.key' = [values, ...]")
+    known = set(dynamics.known_keys())
+    axes, mus = {}, data.get("mu", [DEFAULT_MU])
+    for key, values in grid.items():
+        if isinstance(values, dict):  # [grid.gait] step_height = [...] reads as a sub-table
+            raise ConfigError(f"grid key {key!r} in {name!r} is a table; quote dotted keys: \"{key}.<name>\" = [...]")
+        if key != "mu" and key not in known:
+            raise ConfigError(f"unknown grid key {key!r} in {name!r}; known: mu, {', '.join(sorted(known))}")
+        if not isinstance(values, list) or not values:
+            raise ConfigError(f"grid key {key!r} in {name!r} must be a non-empty list of values, got {values!r}")
+        texts = [json.dumps(v) for v in values]
+        if len(set(texts)) < len(texts):
+            raise ConfigError(f"grid key {key!r} in {name!r} repeats a value: {values!r}")
+        if key == "mu":
+            if "mu" in data:
+                raise ConfigError(f"grid {name!r} gives mu both at the top and in [grid]; keep one")
+            mus = values
+        else:
+            axes[key] = values
+    mus = mus if isinstance(mus, list) else [mus]
+    for mu in mus:
+        if not (_is_number(mu) and math.isfinite(mu) and mu > 0):
+            raise ConfigError(f"mu in grid {name!r} must be positive numbers, got {mu!r}")
+    allocators = data.get("allocators", list(DEFAULT_ALLOCATORS))
+    if isinstance(allocators, str):
+        allocators = [allocators]
+    if not allocators or not all(isinstance(a, str) for a in allocators):
+        raise ConfigError(f"allocators in grid {name!r} must be a list of names, got {allocators!r}")
+    solver = data.get("solver")
+    config = data.get("config", "paper")
+    if not isinstance(config, str):
+        raise ConfigError(f"config in grid {name!r} must be a preset name or TOML path, got {config!r}")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", dynamics.PhysicalConsistencyWarning)
+        dynamics.load_config(config)  # an unknown base config fails now, not in every case
+    entries = expand_allocators(allocators, [solver] if solver else None)
+    return Grid(name, config, axes, mus, tuple(allocators), solver, str(data.get("description", "")), entries)
+
+
+def load_grid(path: str | Path) -> Grid:
+    """Read and validate a grid TOML file (a bare name is looked up in benchmarks/grids)."""
+    path = Path(path)
+    if not path.exists() and (GRIDS_DIR / path.with_suffix(".toml").name).exists():
+        path = GRIDS_DIR / path.with_suffix(".toml").name
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"grid {str(path)!r} is not valid TOML: {exc}") from exc
+    except OSError as exc:
+        raise ConfigError(f"cannot read grid {str(path)!r}: {exc.strerror}") from exc
+    return parse_grid(data, path.stem)
+
+
+# --------------------------------------------------------------------------- one case
+
+
+def run_case(base: dynamics.Config, overrides: dict, mu: float, entries: list) -> list[dict]:
+    """The rows of one case: ``base`` with ``overrides``, one walked cycle, each entry
+    (see :func:`benchmarks.bench.expand_allocators`) on it. A FootforceError from the
+    overrides or the walk (a bad value) is every row's error. Runs on a Dask worker; the
+    base config travels with the task, so workers need no access to the grid's files."""
+    start = time.perf_counter()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", dynamics.PhysicalConsistencyWarning)
+            trajectory = dynamics.walk(base.with_overrides(overrides) if overrides else base)
+        error = ""
+    except FootforceError as exc:
+        trajectory, error = None, f"{type(exc).__name__}: {exc}"
+    rows = []
+    for entry in entries:
+        row = {"allocator": entry.spec.name, "solver": entry.solver_label}
+        if trajectory is None:
+            row |= failed_row(error)
+        else:
+            row |= energy_row(trajectory, entry.build(), mu)
+        rows.append(row)
+    for row in rows:
+        row["case_time_s"] = time.perf_counter() - start
+    return rows
+
+
+def failed_row(error: str) -> dict:
+    """Outcome and metric columns of a case that did not run."""
+    return {"found": False, "error": error, "ok_share": 0.0, "max_wrench_residual": math.nan,
+            **dict.fromkeys(METRIC_COLUMNS, math.nan), "case_time_s": math.nan}
+
+
+# --------------------------------------------------------------------------- the sweep
+
+
+@dataclass
+class SweepResult:
+    """What :func:`run_sweep` did: the whole report, and this run's counts."""
+
+    table: pd.DataFrame
+    path: Path
+    computed: int  # rows computed by this run
+    skipped: int  # rows already in the report
+    elapsed_s: float
+    files: list[Path] = field(default_factory=list)
+
+    def summary(self, numerator: str = "min-power", denominator: str = "min-force") -> str:
+        lines = [f"{self.computed} rows computed, {self.skipped} already in {self.path} "
+                 f"({self.elapsed_s:.1f} s); {int((self.table.error.fillna('') != '').sum())} rows with an error"]
+        ratio = power_ratio(self.table, numerator, denominator)
+        if ratio is not None and ratio.notna().any():
+            r = ratio.dropna()
+            lines.append(f"{numerator}/{denominator} power ratio: {r.min():.3f} .. {r.max():.3f}; "
+                         f"{numerator} is the lower in {int((r < 1).sum())} of {len(r)} cases")
+        return "\n".join(lines)
+
+
+def _key_tuples(rows: list[dict], schema: Schema) -> list[tuple]:
+    keys = list(schema.keys)
+    frame = pd.DataFrame(rows, columns=keys).astype({k: schema.columns[k] for k in keys})
+    return list(frame.astype(object).itertuples(index=False, name=None))
+
+
+def _client(workers: int, scheduler: str | None):
+    """A Dask client: on ``scheduler`` if given, else on a new LocalCluster of
+    ``workers`` single-threaded processes (closed with the client)."""
+    import logging
+
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            return Client(scheduler, timeout="10s")
+        except OSError as exc:
+            raise ConfigError(f"cannot connect to the Dask scheduler {scheduler!r}: {exc}") from exc
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                           silence_logs=logging.ERROR)
+    client = Client(cluster)
+    client._footforce_cluster = cluster  # closed in _close
+    return client
+
+
+def _close(client) -> None:
+    cluster = getattr(client, "_footforce_cluster", None)
+    client.close()
+    if cluster is not None:
+        cluster.close()
+
+
+def run_sweep(
+    grid: str | Path | Grid,
+    out: str | Path = "out/sweep",
+    *,
+    workers: int = 2,
+    scheduler: str | None = None,
+    rerun: bool = False,
+    progress: bool = True,
+    plot: bool = True,
+) -> SweepResult:
+    """Run every case of ``grid`` not yet in ``out/sweep.csv`` (all of them if
+    ``rerun``) on Dask, merging rows into the CSV as they arrive; with ``plot`` also
+    write ``out/ratio_A3_A1.png`` when the grid has min-power and min-force.
+
+    A case whose task raises something unexpected on the worker is kept as rows with the
+    exception's type and message, like a case with a bad value.
+    """
+    start = time.perf_counter()
+    grid = grid if isinstance(grid, Grid) else load_grid(grid)
+    if workers < 1:
+        raise ConfigError(f"workers must be >= 1, got {workers}")
+    schema = grid.schema()
+    path = ensure_folder(out) / "sweep.csv"
+    existing = read_report(path, schema)
+    existing["error"] = existing["error"].fillna("")
+    done = set() if rerun else key_set(existing, schema)
+
+    tasks, skipped = [], 0  # (case key columns, entries to run)
+    for overrides, mu in grid.cases():
+        keys = grid.key_values(overrides, mu)
+        candidates = [{**keys, "allocator": e.spec.name, "solver": e.solver_label} for e in grid.entries]
+        todo = [e for e, k in zip(grid.entries, _key_tuples(candidates, schema)) if k not in done]
+        skipped += len(grid.entries) - len(todo)
+        if todo:
+            tasks.append((overrides, mu, keys, todo))
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", dynamics.PhysicalConsistencyWarning)
+        base = dynamics.load_config(grid.config)
+    computed = 0
+    if tasks:
+        from dask.distributed import as_completed
+
+        client = _client(workers, scheduler)
+        pending: list[dict] = []
+        last_write = time.perf_counter()
+        try:
+            futures = {
+                client.submit(run_case, base, overrides, mu, todo, pure=False): (keys, todo)
+                for overrides, mu, keys, todo in tasks
+            }
+            bar = tqdm(total=len(futures), desc=f"sweep {grid.name}", unit="case", disable=not progress)
+            for future in as_completed(futures):
+                keys, todo = futures.pop(future)
+                try:
+                    rows = future.result()
+                except Exception as exc:  # noqa: BLE001 -- a worker-side bug is a row, not a lost sweep
+                    rows = [{"allocator": e.spec.name, "solver": e.solver_label,
+                             **failed_row(f"{type(exc).__name__}: {exc}")} for e in todo]
+                pending += [{**keys, **row} for row in rows]
+                computed += len(rows)
+                bar.update()
+                if time.perf_counter() - last_write > WRITE_EVERY_S:
+                    existing = merge_rows(existing, pd.DataFrame(pending), schema)
+                    write_report(existing, path, schema)
+                    pending, last_write = [], time.perf_counter()
+            bar.close()
+        finally:  # also on Ctrl-C: keep what arrived
+            if pending:
+                existing = merge_rows(existing, pd.DataFrame(pending), schema)
+            write_report(existing, path, schema)
+            _close(client)
+    elif not path.exists():
+        write_report(existing, path, schema)
+    existing["error"] = existing["error"].fillna("")
+    result = SweepResult(existing, path, computed, skipped, time.perf_counter() - start, [path])
+    if plot and {"min-power", "min-force"} <= set(existing.allocator) and grid.axes:
+        result.files.append(plot_power_ratio(existing, grid, path.parent / "ratio_A3_A1.png", base=base.values))
+    return result
+
+
+# --------------------------------------------------------------------------- the plot
+
+
+def power_ratio(table: pd.DataFrame, numerator: str = "min-power", denominator: str = "min-force") -> pd.Series | None:
+    """power_W of ``numerator`` / ``denominator`` per case (indexed by the case keys), or
+    None if the table lacks either."""
+    if not {numerator, denominator} <= set(table.allocator):
+        return None
+    case_keys = [c for c in table.columns[: list(table.columns).index("allocator")]]
+    powers = table.pivot_table(index=case_keys, columns="allocator", values="power_W", dropna=False, aggfunc="first")
+    return powers[numerator] / powers[denominator]
+
+
+def plot_power_ratio(table: pd.DataFrame, grid: Grid, path: str | Path, *, base: dict | None = None,
+                     numerator: str = "min-power", denominator: str = "min-force") -> Path:
+    """One panel per numeric grid key: the power ratio ``numerator``/``denominator``
+    (approach 3 / approach 1 by default) against the key's value, one thin line per
+    combination of the other keys, the line through the base config's values (the
+    ``paper`` preset) in bold; ratio 1 dashed: above it, approach 3 is not the most
+    efficient. Writes a PNG atomically and returns its path."""
+    import matplotlib
+    import matplotlib.ticker
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ratio = power_ratio(table, numerator, denominator).rename("ratio").reset_index()
+    axes_keys = [k for k in grid.axes if _axis_dtype(grid.axes[k]) == "float64"]
+    if len(grid.mus) > 1:
+        axes_keys.append("mu")
+    fig, panels = plt.subplots(1, max(1, len(axes_keys)), figsize=(4.2 * max(1, len(axes_keys)), 3.8),
+                               sharey=True, constrained_layout=True, squeeze=False)
+    for ax, key in zip(panels[0], axes_keys):
+        others = [k for k in axes_keys if k != key]
+        groups = ratio.groupby(others, dropna=False) if others else [((), ratio)]
+        for values, group in groups:
+            group = group.sort_values(key)
+            values = values if isinstance(values, tuple) else (values,)
+            at_base = base is not None and all(
+                np.isclose(v, base.get(k, np.nan)) for k, v in zip(others, values) if k != "mu")
+            ax.plot(group[key], group["ratio"], color="C3" if at_base else "0.6", lw=2.2 if at_base else 0.7,
+                    alpha=1.0 if at_base else 0.6, marker="o" if at_base else None, ms=4,
+                    label="others at base config" if at_base else None, zorder=3 if at_base else 2)
+        if base is not None and key in base and _is_number(base[key]):
+            ax.axvline(base[key], color="C0", lw=0.8, ls=":", label=f"base: {base[key]:g}")
+        ax.axhline(1.0, color="k", lw=0.9, ls="--")
+        ax.set_xlabel(key)
+        ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(5))
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+    panels[0][0].set_ylabel(f"power {numerator} / {denominator}")
+    r = ratio["ratio"].dropna()
+    fig.suptitle(f"{grid.name}: approach 3 / approach 1 average power; below 1 in {int((r < 1).sum())} of {len(r)} cases",
+                 fontsize=10)
+    write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+    plt.close(fig)
+    return Path(path)
+
+
+# --------------------------------------------------------------------------- CLI
+
+
+def _cmd_sweep(args) -> int:
+    result = run_sweep(args.grid, args.out, workers=args.workers or 2, scheduler=args.scheduler, rerun=args.rerun,
+                       progress=not args.quiet, plot=not args.no_plot)
+    if not args.quiet:
+        print(result.summary())
+        for path in result.files:
+            print(f"wrote {path}")
+    return 0
+
+
+def add_parser(subparsers) -> None:
+    """Register ``sweep`` on the CLI's subparsers."""
+    from benchmarks.cli import _positive_int
+
+    sweep = subparsers.add_parser("sweep", help="a Cartesian grid over config keys, mu and allocators, on Dask")
+    sweep.add_argument("grid", help="grid TOML file (or the name of one in benchmarks/grids)")
+    sweep.add_argument("--out", type=Path, default=Path("out/sweep"), help="output folder (default: out/sweep)")
+    where = sweep.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786")
+    where.add_argument("--workers", type=_positive_int, default=None,
+                       help="processes of the local cluster (default: 2)")
+    sweep.add_argument("--rerun", action="store_true", help="recompute rows already in sweep.csv")
+    sweep.add_argument("--no-plot", action="store_true", help="skip the A3/A1 ratio figure")
+    sweep.set_defaults(func=_cmd_sweep)

@@ -1,0 +1,43 @@
+"""The CLI's bad inputs: non-zero exit codes with a one-line message, no traceback."""
+
+import pytest
+
+from benchmarks.cli import EXIT_INPUT, EXIT_OUTPUT, main
+
+
+def _one_line_error(capsys) -> str:
+    err = capsys.readouterr().err.strip()
+    assert "Traceback" not in err
+    assert len(err.splitlines()) == 1, err
+    return err
+
+
+def test_unknown_config(capsys, tmp_path):
+    assert main(["--quiet", "reproduce", "--config", "no-such-robot", "--out", str(tmp_path)]) == EXIT_INPUT
+    assert "no-such-robot" in _one_line_error(capsys)
+
+
+def test_bad_config_key(capsys, tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text('base = "paper"\n[gait]\nstep_hieght = 0.01\n')
+    assert main(["--quiet", "reproduce", "--config", str(path), "--out", str(tmp_path)]) == EXIT_INPUT
+    assert "step_hieght" in _one_line_error(capsys)
+
+
+def test_unwritable_out(capsys, tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    assert main(["--quiet", "reproduce", "--out", str(blocker / "sub")]) == EXIT_OUTPUT
+    assert "a-file" in _one_line_error(capsys)
+
+
+def test_unknown_solver(capsys, tmp_path):
+    assert main(["--quiet", "reproduce", "--solver", "gurobi-nope", "--out", str(tmp_path)]) == EXIT_INPUT
+    assert "gurobi-nope" in _one_line_error(capsys)
+
+
+def test_bad_mu_is_a_usage_error(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["reproduce", "--mu", "-1"])
+    assert exc.value.code == 2
+    assert "-1" in capsys.readouterr().err

@@ -1,0 +1,73 @@
+"""Energy metrics against hand-computed cases and an independent torque path."""
+
+import numpy as np
+import pytest
+
+import dynamics
+from benchmarks.energy import MotorModel, energy_report, joint_torques, mechanical_power
+from footforce.errors import ProblemError
+
+
+@pytest.fixture(scope="module")
+def trajectory():
+    return dynamics.walk(dynamics.load_config("paper"))
+
+
+def test_mechanical_power_of_one_joint_matches_the_integral():
+    # τ = sin t, θ̇ = cos t over T = 2π: (1/T) ∫ |sin t cos t| dt = 1/π exactly
+    T, n = 2 * np.pi, 4000
+    dt = T / n
+    t = (np.arange(n) + 0.5) * dt
+    p = mechanical_power(np.sin(t), np.cos(t), dt, T)
+    assert p == pytest.approx(1 / np.pi, rel=1e-6)
+    # constant torque and rate: |τ θ̇| exactly
+    assert mechanical_power(np.full(10, -2.0), np.full(10, 0.25), 0.1, 1.0) == pytest.approx(0.5)
+
+
+def test_joule_losses_by_hand():
+    motor = MotorModel(torque_constant=0.05, winding_resistance=3.0, gear_ratio=10.0)
+    # τ = 1 N m at the joint -> 0.1 N m at the motor -> 2 A -> 12 W
+    assert motor.joule_power(np.array(1.0)) == pytest.approx(12.0)
+    with pytest.raises(ProblemError, match="gear_ratio.*-1"):
+        MotorModel(gear_ratio=-1.0)
+
+
+def test_joint_torques_equal_leg_inverse_dynamics_with_leg_frame_force(trajectory):
+    rng = np.random.default_rng(3)
+    forces = rng.normal(size=trajectory.q.shape) * trajectory.stance[..., None]
+    tau = joint_torques(trajectory, forces)
+    leg = trajectory.config.robot.leg
+    for i in range(4):
+        R = trajectory.rotations[i]
+        expected = leg.inverse_dynamics(
+            trajectory.q[:, i], trajectory.qd[:, i], trajectory.qdd[:, i], foot_force=forces[:, i] @ R, gravity=R.T @ [0, 0, -9.81]
+        )
+        np.testing.assert_allclose(tau[:, i], expected, atol=1e-12)
+
+
+def test_report_bounds_and_shares(trajectory):
+    rng = np.random.default_rng(4)
+    forces = np.zeros(trajectory.q.shape)
+    forces[..., 2] = 5.0
+    forces[..., 0] = rng.uniform(-4, 4, size=forces.shape[:2])
+    forces *= trajectory.stance[..., None]
+    report = energy_report(trajectory, forces, mu=0.5)
+    assert 0 < report.positive_power_W <= report.power_W
+    # share outside the pyramid, counted by hand over stance samples
+    fx = forces[..., 0][trajectory.stance]
+    assert report.outside_pyramid_share == pytest.approx(np.mean(np.abs(fx) > 2.5))
+    assert report.negative_normal_share == 0.0
+    assert report.peak_normal_force_N == pytest.approx(5.0)
+    m, g, v = trajectory.config.robot.total_mass, 9.81, trajectory.config.gait.body_speed
+    assert report.cost_of_transport == pytest.approx(report.power_W / (m * g * v))
+
+
+def test_bad_forces_are_typed_errors(trajectory):
+    with pytest.raises(ProblemError, match=r"\(2000, 4, 3\).*\(2000, 4\)"):
+        joint_torques(trajectory, np.zeros((2000, 4)))
+    bad = np.zeros(trajectory.q.shape)
+    bad[3, 1, 2] = np.nan
+    with pytest.raises(ProblemError, match="finite"):
+        joint_torques(trajectory, bad)
+    with pytest.raises(ProblemError, match="mu.*-0.2"):
+        energy_report(trajectory, np.zeros(trajectory.q.shape), mu=-0.2)
