@@ -1,0 +1,201 @@
+"""A whole trajectory as one problem: L legs, N instants, a stance mask per instant.
+
+:class:`BatchProblem` is validated once, vectorised; ``instant(k)`` gives the
+:class:`~allocation.problem.AllocationProblem` over the stance feet of instant k.
+:class:`BatchAllocation` holds the forces of every leg at every instant (zero for swing
+legs), with per-instant statuses.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from allocation.problem import (
+    AllocationProblem,
+    as_float_array,
+    broadcast_torque_limits,
+    check_scalars,
+    equilibrium_matrices,
+)
+from allocation.result import Allocation, Status
+from footforce.errors import ProblemError
+
+
+@dataclass(frozen=True, eq=False)
+class BatchProblem:
+    """N instants of an L-legged robot (arrays over all legs; ``stance`` selects).
+
+    Parameters
+    ----------
+    feet : (N, L, 3) foot positions, body frame [m].
+    stance : (N, L) bool, True where a foot is on the ground.
+    wrench : (N, 6) body wrench per instant [N, N m].
+    jacobians : (N, L, 3, 3) leg-frame foot Jacobians, or None.
+    rotations : (L, 3, 3) or (N, L, 3, 3) leg -> body rotations; identity if omitted.
+    joint_rates : (N, L, 3) [rad/s], or None.
+    free_torques : (N, L, 3) eq.-10 torques without contact forces [N m]; zeros if
+        omitted.
+    mu, fz_min, fz_max : as in :class:`AllocationProblem`, the same for all instants.
+    torque_limits : scalar, (3,) or (L, 3) [N m], or None.
+
+    Raises :class:`ProblemError` naming the value (and the instant, where one is at fault).
+    """
+
+    feet: np.ndarray
+    stance: np.ndarray
+    wrench: np.ndarray
+    jacobians: np.ndarray | None = None
+    rotations: np.ndarray | None = None
+    joint_rates: np.ndarray | None = None
+    free_torques: np.ndarray | None = None
+    mu: float | None = None
+    fz_min: float = 0.0
+    fz_max: float = math.inf
+    torque_limits: np.ndarray | None = None
+    _groups: list = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        put = object.__setattr__
+        feet = as_float_array("feet", self.feet, (None, None, 3))
+        N, L, _ = feet.shape
+        stance = np.array(self.stance)
+        if stance.shape != (N, L) or stance.dtype != bool:
+            raise ProblemError(
+                f"stance must be a bool array of shape {(N, L)}, got {stance.dtype} "
+                f"{stance.shape}")
+        stance.flags.writeable = False
+        wrench = as_float_array("wrench", self.wrench, (N, 6))
+        lonely = (stance.sum(axis=1) < 2) & wrench.any(axis=1)
+        if lonely.any():
+            k = int(np.argmax(lonely))
+            raise ProblemError(
+                f"instant {k}: {int(stance[k].sum())} stance feet cannot supply the "
+                f"nonzero wrench {wrench[k].tolist()}")
+        check_scalars(self.mu, self.fz_min, self.fz_max)
+        put(self, "feet", feet)
+        put(self, "stance", stance)
+        put(self, "wrench", wrench)
+        for name, shape in {"jacobians": (N, L, 3, 3), "joint_rates": (N, L, 3),
+                            "free_torques": (N, L, 3)}.items():
+            if getattr(self, name) is not None:
+                put(self, name, as_float_array(name, getattr(self, name), shape))
+        if self.rotations is not None:
+            rotations = np.asarray(self.rotations, dtype=np.float64)
+            shape = (L, 3, 3) if rotations.ndim == 3 else (N, L, 3, 3)
+            rotations = as_float_array("rotations", rotations, shape)
+            put(self, "rotations", np.broadcast_to(rotations, (N, L, 3, 3)))
+        elif self.jacobians is not None:
+            put(self, "rotations", np.broadcast_to(np.eye(3), (N, L, 3, 3)))
+        if self.free_torques is None:
+            put(self, "free_torques", np.broadcast_to(np.zeros(3), (N, L, 3)))
+        if self.torque_limits is not None:
+            if self.jacobians is None:
+                raise ProblemError("torque_limits need jacobians (tau = free - J^T R^T F)")
+            put(self, "torque_limits", broadcast_torque_limits(self.torque_limits, L))
+        patterns, inverse = np.unique(stance, axis=0, return_inverse=True)
+        inverse = inverse.ravel()
+        put(self, "_groups", [(mask, np.flatnonzero(inverse == g))
+                              for g, mask in enumerate(patterns)])
+
+    def __len__(self) -> int:
+        return self.feet.shape[0]
+
+    @property
+    def n_legs(self) -> int:
+        """Number of legs L."""
+        return self.feet.shape[1]
+
+    def stance_groups(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """[(mask (L,), instants (Ng,)), ...]: the instants sharing each stance pattern."""
+        return self._groups
+
+    def instant(self, k: int) -> AllocationProblem:
+        """The :class:`AllocationProblem` of instant ``k`` over its stance feet."""
+        s = self.stance[k]
+
+        def pick(array):
+            return None if array is None else array[k, s]
+
+        return AllocationProblem(
+            self.feet[k, s], self.wrench[k], jacobians=pick(self.jacobians),
+            rotations=pick(self.rotations), joint_rates=pick(self.joint_rates),
+            free_torques=pick(self.free_torques), mu=self.mu, fz_min=self.fz_min,
+            fz_max=self.fz_max,
+            torque_limits=None if self.torque_limits is None else self.torque_limits[s])
+
+
+@dataclass(frozen=True, eq=False)
+class BatchAllocation:
+    """Allocations of a :class:`BatchProblem`.
+
+    Attributes
+    ----------
+    batch : the problem.
+    forces : (N, L, 3) body-frame foot forces [N], zero for swing legs.
+    contact_torques : (N, L, 3) tau_c = J^T R^T F [N m] (zero for swing legs), or None.
+    status : (N,) object array of :class:`Status`.
+    solve_time : (N,) wall time per instant [s] (a vectorised solve's time is shared
+        equally among its instants).
+    reason : list of N strings, "" where the status is OPTIMAL.
+    solver : backend name, or None for closed forms.
+    """
+
+    batch: BatchProblem
+    forces: np.ndarray
+    contact_torques: np.ndarray | None
+    status: np.ndarray
+    solve_time: np.ndarray
+    reason: list[str]
+    solver: str | None = None
+
+    @classmethod
+    def from_allocations(cls, batch: BatchProblem, allocations: list[Allocation]
+                         ) -> BatchAllocation:
+        """Scatter per-instant allocations (over stance feet) into (N, L, 3) arrays."""
+        N, L = batch.stance.shape
+        forces = np.zeros((N, L, 3))
+        torques = None if batch.jacobians is None else np.zeros((N, L, 3))
+        for k, allocation in enumerate(allocations):
+            forces[k, batch.stance[k]] = allocation.forces
+            if torques is not None:
+                torques[k, batch.stance[k]] = allocation.contact_torques
+        return cls(batch, forces, torques,
+                   np.array([a.status for a in allocations], dtype=object),
+                   np.array([a.solve_time for a in allocations]),
+                   [a.reason for a in allocations],
+                   allocations[0].solver if allocations else None)
+
+    @property
+    def ok_mask(self) -> np.ndarray:
+        """(N,) bool, True where the status is OPTIMAL."""
+        return np.array([s is Status.OPTIMAL for s in self.status], dtype=bool)
+
+    def wrench_residual(self) -> np.ndarray:
+        """(N,) ||C F - W||_inf per instant [N or N m] (swing feet carry zero force)."""
+        C = equilibrium_matrices(self.batch.feet)
+        N = len(self.batch)
+        return np.abs(np.einsum("nij,nj->ni", C, self.forces.reshape(N, -1))
+                      - self.batch.wrench).max(axis=1)
+
+    def joint_torques(self) -> np.ndarray:
+        """(N, L, 3) full joint torques free - tau_c of every leg [N m] (eq. 10)."""
+        if self.contact_torques is None:
+            raise ProblemError("joint torques need jacobians; the batch has none")
+        return self.batch.free_torques - self.contact_torques
+
+    def power(self) -> np.ndarray:
+        """(N,) sum over stance joints of |tau_j qd_j| [W]."""
+        if self.batch.joint_rates is None:
+            raise ProblemError("power needs joint_rates; the batch has none")
+        p = np.abs(self.joint_torques() * self.batch.joint_rates)
+        return (p * self.batch.stance[..., None]).sum(axis=(1, 2))
+
+
+def allocate_sequentially(allocator, batch: BatchProblem) -> BatchAllocation:
+    """Solve the instants of ``batch`` one after the other with ``allocator``, so each
+    solve warm-starts from the previous instant's."""
+    return BatchAllocation.from_allocations(
+        batch, [allocator.allocate(batch.instant(k)) for k in range(len(batch))])

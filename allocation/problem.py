@@ -1,0 +1,238 @@
+"""The allocation problem of one instant, as validated data.
+
+An :class:`AllocationProblem` holds the stance feet of one instant and everything an
+allocator may use: the body wrench W the feet must supply, the legs' Jacobians and
+mounting rotations, joint rates, the joint torques that do not depend on contact forces,
+and the constraints (friction coefficient, normal-force bounds, joint-torque limits). It
+is built once and solved by any allocator, so closed forms and QPs are compared on the
+very same instance, and a failing instance can be saved and replayed.
+
+Conventions (DESIGN.md): body frame x forward, y left, z up; ``F_i`` is the ground
+reaction force *on* foot i in body-frame components [N]; W = (Fx, Fy, Fz, Mx, My, Mz)
+[N, N m] with moments about the body origin; equilibrium C F = W (eq. 11) with
+C = [I ... I; [r_1]x ... [r_n]x]. Contact torques tau_c,i = J_i^T R_i^T F_i [N m] and
+full joint torques tau_i = free_i - tau_c,i (eq. 10).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from footforce.errors import ProblemError
+
+#: |det J| below this fraction of the product of J's column norms is a singular leg.
+SINGULAR_JACOBIAN_RTOL = 1e-9
+
+
+def as_float_array(name: str, value, shape: tuple) -> np.ndarray:
+    """Return ``value`` as a read-only float64 copy of ``shape``, finite everywhere.
+
+    ``shape`` entries that are ``None`` match any length. Raises :class:`ProblemError`
+    naming ``name`` and both shapes on a mismatch, or the first non-finite entry.
+    """
+    try:
+        array = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ProblemError(f"{name} is not a numeric array: {value!r}") from exc
+    if array.ndim != len(shape) or any(
+        want is not None and got != want for got, want in zip(array.shape, shape)
+    ):
+        expected = "(" + ", ".join("*" if s is None else str(s) for s in shape) + ")"
+        raise ProblemError(f"{name} has shape {array.shape}, expected {expected}")
+    if not np.isfinite(array).all():
+        where = tuple(int(i) for i in np.argwhere(~np.isfinite(array))[0])
+        raise ProblemError(f"{name} is not finite at index {where}: {array[where]}")
+    array.flags.writeable = False
+    return array
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis (broadcast), without np.cross's axis shuffling."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+def inverse_transpose(jacobians: np.ndarray, label: str = "foot") -> np.ndarray:
+    """J^-T of every leg Jacobian in ``(..., 3, 3)``, by the adjugate (columns c_k of J:
+    J^-T = [c1 x c2, c2 x c0, c0 x c1] / det J), vectorised over the leading axes.
+
+    Raises :class:`ProblemError` if a Jacobian is singular: ``|det J|`` below
+    ``SINGULAR_JACOBIAN_RTOL`` times the product of its column norms (Hadamard's bound,
+    so the test is scale-free), e.g. a fully stretched leg. The message names the index
+    (``label``: foot, or instant and foot) and the determinant.
+    """
+    c0, c1, c2 = jacobians[..., :, 0], jacobians[..., :, 1], jacobians[..., :, 2]
+    adjugate_t = np.stack([cross(c1, c2), cross(c2, c0), cross(c0, c1)], axis=-1)
+    det = np.einsum("...i,...i->...", c0, adjugate_t[..., 0])
+    bound = np.sqrt(np.einsum("...ik,...ik->...k", jacobians, jacobians).prod(axis=-1))
+    singular = ~(np.abs(det) > SINGULAR_JACOBIAN_RTOL * bound)
+    if singular.any():
+        where = tuple(int(i) for i in np.argwhere(singular)[0])
+        raise ProblemError(
+            f"leg Jacobian of {label} {where if len(where) > 1 else where[0]} is singular "
+            f"(det J = {det[where]:.3e}, column-norm product {bound[where]:.3e}): "
+            "torque-based allocation needs J^-T"
+        )
+    return adjugate_t / det[..., None, None]
+
+
+def equilibrium_matrices(feet: np.ndarray) -> np.ndarray:
+    """C = [I ... I; [r_1]x ... [r_n]x] for feet ``(..., n, 3)`` [m] -> ``(..., 6, 3n)``."""
+    *lead, n, _ = feet.shape
+    C = np.zeros((*lead, 6, n, 3))
+    x, y, z = feet[..., 0], feet[..., 1], feet[..., 2]
+    for k in range(3):
+        C[..., k, :, k] = 1.0
+    C[..., 3, :, 1], C[..., 3, :, 2] = -z, y
+    C[..., 4, :, 0], C[..., 4, :, 2] = z, -x
+    C[..., 5, :, 0], C[..., 5, :, 1] = -y, x
+    return C.reshape(*lead, 6, 3 * n)
+
+
+def broadcast_torque_limits(torque_limits, n: int) -> np.ndarray:
+    """Torque limits (scalar, ``(3,)`` or ``(n, 3)``, >= 0, may be inf) -> ``(n, 3)`` [N m]."""
+    try:
+        limits = np.array(torque_limits, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ProblemError(f"torque_limits is not numeric: {torque_limits!r}") from exc
+    if limits.ndim > 2 or (limits.ndim >= 1 and limits.shape[-1] != 3) or (
+        limits.ndim == 2 and limits.shape[0] != n
+    ):
+        raise ProblemError(
+            f"torque_limits has shape {limits.shape}, expected (), (3,) or ({n}, 3)"
+        )
+    if np.isnan(limits).any() or (limits < 0).any():
+        bad = limits[np.isnan(limits) | (limits < 0)].flat[0]
+        raise ProblemError(f"torque_limits must be >= 0 (may be inf), got {bad}")
+    out = np.broadcast_to(limits, (n, 3)).copy()
+    out.flags.writeable = False
+    return out
+
+
+def check_scalars(mu, fz_min: float, fz_max: float) -> None:
+    """Validate the friction coefficient and the normal-force bounds [N]."""
+    if mu is not None and not (isinstance(mu, (int, float)) and math.isfinite(mu) and mu > 0):
+        raise ProblemError(f"mu must be a finite number > 0 or None, got {mu!r}")
+    if not (isinstance(fz_min, (int, float)) and math.isfinite(fz_min) and fz_min >= 0):
+        raise ProblemError(f"fz_min must be a finite number >= 0, got {fz_min!r}")
+    if not (isinstance(fz_max, (int, float)) and not math.isnan(fz_max)):
+        raise ProblemError(f"fz_max must be a number (inf allowed), got {fz_max!r}")
+    if fz_min > fz_max:
+        raise ProblemError(f"fz_min = {fz_min} is above fz_max = {fz_max}")
+
+
+@dataclass(frozen=True, eq=False)
+class AllocationProblem:
+    """Foot-force allocation at one instant over ``n`` stance feet (all in SI units).
+
+    Parameters
+    ----------
+    feet : (n, 3) stance-foot positions r_i in the body frame [m].
+    wrench : (6,) body wrench W = (Fx, Fy, Fz, Mx, My, Mz) the feet must supply
+        [N, N m], moments about the body origin.
+    jacobians : (n, 3, 3) leg-frame foot Jacobians J_i [m/rad], or None (force-only).
+    rotations : (n, 3, 3) leg -> body rotations R_i; identity when omitted.
+    joint_rates : (n, 3) stance joint rates theta-dot [rad/s], or None.
+    free_torques : (n, 3) eq.-10 joint torques without contact forces [N m]; zeros when
+        omitted.
+    mu : friction coefficient > 0, or None for no friction constraint.
+    fz_min, fz_max : bounds on each normal force fz [N], 0 <= fz_min <= fz_max (inf ok).
+    torque_limits : |tau| bound on the full joint torque, scalar, (3,) or (n, 3) [N m],
+        >= 0; None for no limit. Needs ``jacobians``.
+
+    Raises
+    ------
+    ProblemError
+        On a shape mismatch, a non-finite value, mu <= 0, fz_min > fz_max, a negative
+        torque limit, or fewer than 2 feet with a nonzero wrench. The message names the
+        value. With 0 or 1 foot and a zero wrench the problem is valid (zero forces).
+    """
+
+    feet: np.ndarray
+    wrench: np.ndarray
+    jacobians: np.ndarray | None = None
+    rotations: np.ndarray | None = None
+    joint_rates: np.ndarray | None = None
+    free_torques: np.ndarray | None = None
+    mu: float | None = None
+    fz_min: float = 0.0
+    fz_max: float = math.inf
+    torque_limits: np.ndarray | None = None
+    _C: np.ndarray = field(init=False, repr=False)
+    _B: np.ndarray | None = field(init=False, repr=False)
+    _scale: float = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        put = object.__setattr__
+        feet = as_float_array("feet", self.feet, (None, 3))
+        n = feet.shape[0]
+        wrench = as_float_array("wrench", self.wrench, (6,))
+        if n < 2 and wrench.any():
+            raise ProblemError(
+                f"{n} stance feet cannot supply the nonzero wrench {wrench.tolist()}"
+            )
+        check_scalars(self.mu, self.fz_min, self.fz_max)
+        put(self, "feet", feet)
+        put(self, "wrench", wrench)
+        optional = {"jacobians": (n, 3, 3), "rotations": (n, 3, 3), "joint_rates": (n, 3),
+                    "free_torques": (n, 3)}
+        for name, shape in optional.items():
+            if getattr(self, name) is not None:
+                put(self, name, as_float_array(name, getattr(self, name), shape))
+        if self.jacobians is not None and self.rotations is None:
+            put(self, "rotations", _read_only(np.broadcast_to(np.eye(3), (n, 3, 3))))
+        if self.free_torques is None:
+            put(self, "free_torques", _read_only(np.zeros((n, 3))))
+        if self.torque_limits is not None:
+            if self.jacobians is None:
+                raise ProblemError("torque_limits need jacobians (tau = free - J^T R^T F)")
+            put(self, "torque_limits", broadcast_torque_limits(self.torque_limits, n))
+        put(self, "_C", _read_only(equilibrium_matrices(feet)))
+        B = None
+        if self.jacobians is not None:  # B_i = J_i^T R_i^T maps F_i to tau_c,i
+            B = _read_only(np.matmul(self.jacobians.transpose(0, 2, 1),
+                                     self.rotations.transpose(0, 2, 1)))
+        put(self, "_B", B)
+        put(self, "_scale", max(1.0, float(np.abs(wrench).max())))
+
+    @property
+    def n_feet(self) -> int:
+        """Number of stance feet n."""
+        return self.feet.shape[0]
+
+    @property
+    def scale(self) -> float:
+        """max(1, ||W||_inf) [N or N m]: tolerances are relative to this."""
+        return self._scale
+
+    def equilibrium_matrix(self) -> np.ndarray:
+        """C (6, 3n) of eq. 11, read-only (built once at construction)."""
+        return self._C
+
+    def contact_map(self, *, regular: bool = False) -> np.ndarray:
+        """Blocks B_i = J_i^T R_i^T (n, 3, 3) with tau_c,i = B_i F_i.
+
+        With ``regular=True`` a singular leg Jacobian raises :class:`ProblemError`
+        naming the foot and det (the torque-based objectives need J^-T).
+        """
+        if self._B is None:
+            raise ProblemError("this allocation needs jacobians; the problem has none")
+        if regular:
+            inverse_transpose(self.jacobians)
+        return self._B
+
+    def require_joint_rates(self) -> np.ndarray:
+        """The joint rates (n, 3) [rad/s]; :class:`ProblemError` if they are missing."""
+        if self.joint_rates is None:
+            raise ProblemError("this allocation needs joint_rates; the problem has none")
+        return self.joint_rates
+
+
+def _read_only(array: np.ndarray) -> np.ndarray:
+    array = np.ascontiguousarray(array)
+    array.flags.writeable = False
+    return array

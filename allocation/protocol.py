@@ -1,0 +1,31 @@
+"""The one interface every allocator has."""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+from allocation.batch import BatchAllocation, BatchProblem
+from allocation.problem import AllocationProblem
+from allocation.result import Allocation
+
+
+@runtime_checkable
+class Allocator(Protocol):
+    """Distributes a body wrench over the stance feet.
+
+    Allocators may keep warm-start state between calls (sequential calls warm-start
+    from the previous instant); ``reset()`` clears it. An instance is not thread-safe.
+    """
+
+    #: registry name, e.g. "qp-force"
+    name: str
+
+    def allocate(self, problem: AllocationProblem) -> Allocation:
+        """Forces for one instant. Bad input raises ProblemError; a failed solve is a
+        status (or, with ``fallback="raise"``, NoSolution)."""
+
+    def allocate_batch(self, batch: BatchProblem) -> BatchAllocation:
+        """Forces for every instant of a trajectory."""
+
+    def reset(self) -> None:
+        """Forget warm-start state."""

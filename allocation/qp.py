@@ -1,0 +1,163 @@
+"""QP allocators: the paper's objectives subject to the problem's constraints.
+
+``qp-force``, ``qp-torque``, ``qp-power`` minimise ||F||^2, ||tau_c||^2 and
+sum (qd^2 + eps) tau_c^2 (see :mod:`allocation.qp_form`) under fz bounds, a friction
+model and torque limits, with the equilibrium C F = W as an equality ("hard") or as a
+weighted tracking term ("soft"). The backend's answer is checked against the QP's own
+rows before it is called OPTIMAL; a failure is a status with a reason and zero forces,
+or -- with ``fallback`` -- the fallback's forces under a FALLBACK_* status.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from allocation.batch import BatchAllocation, BatchProblem, allocate_sequentially
+from allocation.closed_form import ClosedFormAllocator, check_eps
+from allocation.constraints import CONES, check_cone
+from allocation.problem import AllocationProblem
+from allocation.qp_form import QPForm
+from allocation.result import Allocation, Status
+from allocation.solvers import QP, make_backend
+from footforce.errors import NoSolution, ProblemError
+
+FALLBACKS = ("raise", "soft", "previous", "closed-form", None)
+EQUILIBRIA = ("hard", "soft")
+
+
+def check_choice(name: str, value, choices: tuple) -> None:
+    """ProblemError naming the option unless ``value`` is one of ``choices``."""
+    if value not in choices:
+        raise ProblemError(f"{name} must be one of {choices}, got {value!r}")
+
+
+class QPAllocator:
+    """A constrained allocator for ``objective`` "force" | "torque" | "power".
+
+    Parameters
+    ----------
+    solver : backend name (see :func:`allocation.available_solvers`); default "daqp",
+        or "clarabel" for ``cone="cone"`` (the only backend with second-order cones).
+    cone : "pyramid" (|fx|, |fy| <= mu fz), "inner-pyramid" (mu / sqrt 2) or "cone"
+        (exact ||(fx, fy)|| <= mu fz, an SOCP). Ignored when the problem's mu is None.
+    equilibrium : "hard" (C F = W) or "soft" (w/2 ||C F - W||^2 in the objective, w =
+        ``wrench_weight`` x the objective's mean Hessian diagonal; OPTIMAL then means
+        the soft QP was solved, its wrench residual is the weight's trade-off).
+    eps : floor of the power weights qd^2 + eps [rad^2/s^2] (qp-power only).
+    wrench_weight : relative weight of the soft wrench term (> 0).
+    fallback : what a failed solve returns: None (zero forces, the failure status),
+        "raise" (:class:`NoSolution`), "soft" (the soft-equilibrium QP, constraints
+        kept), "previous" (the last OPTIMAL forces, if they had as many feet),
+        "closed-form" (the same objective's closed form, constraints ignored).
+
+    State: an instance warm-starts each solve from the previous one (the backend's
+    active set / iterate) and remembers its last OPTIMAL allocation for
+    ``fallback="previous"``; ``reset()`` forgets both. Not thread-safe.
+    """
+
+    def __init__(self, objective: str, *, solver: str | None = None,
+                 cone: str = "pyramid", equilibrium: str = "hard", eps: float = 1e-8,
+                 wrench_weight: float = 1e6, fallback: str | None = None) -> None:
+        check_cone(cone, CONES)
+        check_choice("equilibrium", equilibrium, EQUILIBRIA)
+        check_choice("fallback", fallback, FALLBACKS)
+        if not (isinstance(wrench_weight, (int, float)) and math.isfinite(wrench_weight)
+                and wrench_weight > 0):
+            raise ProblemError(f"wrench_weight must be a finite number > 0, got "
+                               f"{wrench_weight!r}")
+        self.objective, self.cone, self.fallback = objective, cone, fallback
+        self.name = f"qp-{objective}"
+        solver = solver or ("clarabel" if cone == "cone" else "daqp")
+        self._backend = make_backend(solver)
+        if cone == "cone" and not self._backend.supports_soc:
+            raise ProblemError(f"cone='cone' (the exact second-order cone) needs "
+                               f"solver='clarabel', got solver={solver!r}")
+        self.solver = self._backend.name
+        eps = check_eps(eps)
+        self._form = QPForm(objective, cone, equilibrium == "soft", eps, wrench_weight)
+        self._soft_form = QPForm(objective, cone, True, eps, wrench_weight)
+        self._closed_form = ClosedFormAllocator(objective, eps=eps)
+        self._previous: Allocation | None = None
+
+    def __repr__(self) -> str:
+        return (f"QPAllocator({self.objective!r}, solver={self.solver!r}, "
+                f"cone={self.cone!r}, fallback={self.fallback!r})")
+
+    def reset(self) -> None:
+        """Forget the warm start and the last good allocation."""
+        self._backend.reset()
+        self._previous = None
+
+    def allocate_batch(self, batch: BatchProblem) -> BatchAllocation:
+        """Solve the instants in order, each warm-started from the previous one."""
+        return allocate_sequentially(self, batch)
+
+    def allocate(self, problem: AllocationProblem) -> Allocation:
+        """Forces for ``problem``; see the class docstring for statuses and fallbacks."""
+        start = time.perf_counter()
+        if problem.n_feet == 0:
+            return Allocation.zeros(problem, Status.OPTIMAL, self.solver,
+                                    time.perf_counter() - start)
+        qp = self._form.build(problem)
+        status, reason, x = self._solve_checked(qp, problem)
+        if status is Status.OPTIMAL:
+            allocation = self._allocation(problem, x, status, "", start)
+            self._previous = allocation
+            return allocation
+        return self._fail(problem, status, f"{self.name}/{self.solver}: {reason}", start)
+
+    def _solve_checked(self, qp: QP, problem: AllocationProblem
+                       ) -> tuple[Status, str, np.ndarray | None]:
+        """Solve and verify the answer against the QP's rows and cones."""
+        result = self._backend.solve(qp)
+        if result.status is not Status.OPTIMAL:
+            return result.status, result.reason, None
+        x = result.x
+        tol = self._backend.tolerance * problem.scale
+        worst = qp.violation(x)
+        if not worst <= tol:  # also catches NaN / inf in x
+            return (Status.SOLVER_ERROR, f"backend reported optimal, but its answer "
+                    f"violates a constraint by {worst:.3e} (tolerance {tol:.1e})", None)
+        return Status.OPTIMAL, "", x
+
+    def _allocation(self, problem, x, status, reason, start, fallback_from=None):
+        F = x.reshape(-1, 3)
+        tau_c = None if problem.jacobians is None else (
+            problem.contact_map() @ F[..., None])[..., 0]
+        return Allocation(problem, F, tau_c, status, self.solver,
+                          time.perf_counter() - start, reason, fallback_from)
+
+    def _fail(self, problem: AllocationProblem, status: Status, reason: str,
+              start: float) -> Allocation:
+        """The failed allocation (zero forces), or the fallback's."""
+        n = problem.n_feet
+        if self.fallback == "soft":
+            soft_status, soft_reason, x = self._solve_checked(
+                self._soft_form.build(problem), problem)
+            if soft_status is Status.OPTIMAL:
+                residual = np.abs(problem.equilibrium_matrix() @ x - problem.wrench).max()
+                return self._allocation(
+                    problem, x, Status.FALLBACK_SOFT,
+                    f"{reason}; soft equilibrium used, residual {residual:.3e}", start, status)
+            reason += f"; soft fallback failed too: {soft_reason}"
+        elif self.fallback == "previous":
+            if self._previous is not None and self._previous.problem.n_feet == n:
+                return self._allocation(problem, self._previous.forces.ravel(),
+                                        Status.FALLBACK_PREVIOUS,
+                                        reason + "; previous forces used", start, status)
+            reason += f"; no previous allocation over {n} feet to fall back on"
+        elif self.fallback == "closed-form":
+            closed = self._closed_form.allocate(problem)
+            return self._allocation(
+                problem, closed.forces.ravel(), Status.FALLBACK_CLOSED_FORM,
+                f"{reason}; {self._closed_form.name} forces used "
+                "(constraints ignored)" + (f"; {closed.reason}" if closed.reason else ""),
+                start, status)
+        failed = Allocation.zeros(problem, status, self.solver, time.perf_counter() - start,
+                                  reason)
+        if self.fallback == "raise":
+            raise NoSolution(reason, allocation=failed)
+        return failed

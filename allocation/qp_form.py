@@ -1,0 +1,128 @@
+"""Turn an :class:`AllocationProblem` into the :class:`~allocation.solvers.QP` of a QP
+allocator, in preallocated buffers.
+
+Variables x = F = (F_1, ..., F_n) [N]. Objectives, with tau_c = B F, B = blockdiag(J_i^T
+R_i^T):
+
+- "force":  1/2 ||F||^2                      (P = I)
+- "torque": 1/2 ||tau_c||^2                  (P_i = B_i^T B_i)
+- "power":  1/2 sum_j (qd_j^2 + eps) tau_c,j^2  (P_i = B_i^T diag(qd_i^2 + eps) B_i)
+
+Rows: equilibrium C F = W (hard) -- or, soft, the term w/2 ||C F - W||^2 added to the
+objective with w = wrench_weight x mean(diag P) --; fz_min <= fz_i <= fz_max; friction
+pyramid |fx_i|, |fy_i| <= mu_e fz_i (or the exact cone S_i F in SOC(3)); torque limits
+free - lim <= B F <= free + lim. Everything that does not change between instants of the
+same structure (n, mu, bounds, limits present) is built once and cached: on the hot path
+(qp-force, hard, pyramid) only C and W are written per call.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from allocation.constraints import (
+    block_diagonal_index,
+    cone_matrices,
+    normal_rows,
+    pyramid_rows,
+    torque_bounds,
+)
+from allocation.problem import AllocationProblem
+from allocation.solvers import QP
+
+_MAX_TEMPLATES = 32
+
+
+@dataclass(slots=True)
+class _Template:
+    qp: QP
+    tau_rows: tuple[np.ndarray, np.ndarray] | None  # fancy index of B's blocks in A
+    tau_slice: slice | None
+
+
+class QPForm:
+    """Builds the QP of one objective / friction model / equilibrium mode.
+
+    Parameters: ``objective`` "force" | "torque" | "power"; ``cone`` "pyramid" |
+    "inner-pyramid" | "cone"; ``soft`` wrench tracking instead of the equality;
+    ``eps`` the power weights' floor [rad^2/s^2]; ``wrench_weight`` w relative to the
+    objective's mean Hessian diagonal (soft only).
+
+    The returned QP's buffers are reused by the next ``build`` call of the same
+    structure: a backend must not keep them.
+    """
+
+    def __init__(self, objective: str, cone: str, soft: bool, eps: float,
+                 wrench_weight: float) -> None:
+        self.objective, self.cone, self.soft = objective, cone, soft
+        self.eps, self.wrench_weight = eps, wrench_weight
+        self._templates: dict[tuple, _Template] = {}
+
+    def build(self, problem: AllocationProblem) -> QP:
+        """The QP of ``problem`` (raises ProblemError for a singular Jacobian or missing
+        data the objective needs)."""
+        key = (problem.n_feet, problem.mu, problem.fz_min, problem.fz_max,
+               problem.torque_limits is not None)
+        template = self._templates.get(key)
+        if template is None:
+            template = self._new_template(*key)
+        qp = template.qp
+        C, W = problem.equilibrium_matrix(), problem.wrench
+        if not self.soft:
+            qp.A[:6] = C
+            qp.l[:6] = W
+            qp.u[:6] = W
+        if template.tau_rows is not None:
+            qp.A[template.tau_rows] = problem.contact_map()
+            qp.l[template.tau_slice], qp.u[template.tau_slice] = torque_bounds(problem)
+        if self.objective != "force" or self.soft:
+            self._objective(problem, qp, C, W)
+        return qp
+
+    def _objective(self, problem: AllocationProblem, qp: QP, C, W) -> None:
+        n = problem.n_feet
+        if self.objective == "force":
+            qp.P[:] = np.eye(3 * n)
+        else:
+            B = problem.contact_map(regular=True)
+            weights = 1.0
+            if self.objective == "power":
+                weights = (problem.require_joint_rates() ** 2 + self.eps)[..., None]
+            qp.P[:] = 0.0
+            qp.P[block_diagonal_index(n)] = B.swapaxes(1, 2) @ (weights * B)
+        if self.soft:
+            w = self.wrench_weight * np.trace(qp.P) / (3 * n)
+            qp.P += w * (C.T @ C)
+            qp.q[:] = -w * (C.T @ W)
+
+    def _new_template(self, n: int, mu, fz_min: float, fz_max: float,
+                      has_limits: bool) -> _Template:
+        m = 3 * n
+        blocks = [np.zeros((0 if self.soft else 6, m)), normal_rows(n)]
+        lower = [np.zeros(0 if self.soft else 6), np.full(n, fz_min)]
+        upper = [np.zeros(0 if self.soft else 6), np.full(n, fz_max)]
+        soc = None
+        if mu is not None and self.cone == "cone":
+            soc = cone_matrices(n, mu)
+        elif mu is not None:
+            blocks.append(pyramid_rows(n, mu, self.cone))
+            lower.append(np.full(4 * n, -np.inf))
+            upper.append(np.zeros(4 * n))
+        tau_rows = tau_slice = None
+        if has_limits:
+            start = sum(len(b) for b in blocks)
+            rows, cols = block_diagonal_index(n)
+            tau_rows, tau_slice = (rows + start, cols), slice(start, start + m)
+            blocks.append(np.zeros((m, m)))
+            lower.append(np.zeros(m))
+            upper.append(np.zeros(m))
+        qp = QP(P=np.eye(m), q=np.zeros(m), A=np.vstack(blocks), l=np.concatenate(lower),
+                u=np.concatenate(upper), n_eq=0 if self.soft else 6, soc=soc,
+                fixed_objective=self.objective == "force" and not self.soft)
+        if len(self._templates) >= _MAX_TEMPLATES:
+            self._templates.clear()
+        template = _Template(qp, tau_rows, tau_slice)
+        self._templates[(n, mu, fz_min, fz_max, has_limits)] = template
+        return template

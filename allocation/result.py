@@ -1,0 +1,135 @@
+"""The outcome of one allocation: a status, and forces that grade themselves.
+
+:class:`Allocation` never trusts solver flags for its quality: its residual and
+violations are recomputed from the :class:`~allocation.problem.AllocationProblem`.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+
+from allocation.problem import AllocationProblem
+from footforce.errors import ProblemError
+
+
+class Status(enum.Enum):
+    """How an allocation ended. Only ``OPTIMAL`` is ``ok``; failures carry a reason."""
+
+    OPTIMAL = "optimal"
+    INFEASIBLE = "infeasible"
+    MAX_ITER = "max_iter"
+    SOLVER_ERROR = "solver_error"
+    #: The wrench is not exactly reachable (e.g. two feet): least-squares forces returned.
+    OUT_OF_REACH = "out_of_reach"
+    FALLBACK_SOFT = "fallback_soft"
+    FALLBACK_PREVIOUS = "fallback_previous"
+    FALLBACK_CLOSED_FORM = "fallback_closed_form"
+
+    @property
+    def ok(self) -> bool:
+        """True only for OPTIMAL."""
+        return self is Status.OPTIMAL
+
+    @property
+    def is_fallback(self) -> bool:
+        """True when the forces come from a fallback after a failed solve."""
+        return self.name.startswith("FALLBACK")
+
+
+FRICTION_CONES = ("pyramid", "inner-pyramid", "cone")
+
+
+@dataclass(frozen=True, eq=False, slots=True)
+class Allocation:
+    """Foot forces for one :class:`AllocationProblem`, with their status.
+
+    Attributes
+    ----------
+    problem : the problem solved.
+    forces : (n, 3) ground reaction forces on the stance feet, body frame [N]. Always
+        finite; zeros when a solve failed without fallback.
+    contact_torques : (n, 3) tau_c = J^T R^T F [N m], or None without jacobians.
+    status : :class:`Status`.
+    solver : backend name, or None for closed forms.
+    solve_time : wall time of ``allocate`` [s].
+    reason : why the status is not OPTIMAL ("" when it is).
+    fallback_from : the failed status a fallback replaced, else None.
+    """
+
+    problem: AllocationProblem
+    forces: np.ndarray
+    contact_torques: np.ndarray | None
+    status: Status
+    solver: str | None
+    solve_time: float
+    reason: str = ""
+    fallback_from: Status | None = None
+
+    @classmethod
+    def zeros(cls, problem: AllocationProblem, status: Status, solver: str | None,
+              solve_time: float, reason: str = "") -> Allocation:
+        """Zero forces (and contact torques): a failed solve's, or 0 feet's answer."""
+        n = problem.n_feet
+        return cls(problem, np.zeros((n, 3)),
+                   None if problem.jacobians is None else np.zeros((n, 3)), status, solver,
+                   solve_time, reason)
+
+    def wrench_residual(self) -> float:
+        """||C F - W||_inf [N or N m]."""
+        p = self.problem
+        return float(np.abs(p.equilibrium_matrix() @ self.forces.ravel() - p.wrench).max())
+
+    def friction_violation(self, mu: float | None = None, cone: str = "cone") -> float:
+        """Largest friction-cone violation over the feet [N]; 0.0 without friction.
+
+        ``cone="cone"``: max(0, ||(fx, fy)||_2 - mu fz); ``"pyramid"``: max(0, |fx| -
+        mu fz, |fy| - mu fz); ``"inner-pyramid"``: the pyramid with mu / sqrt(2).
+        ``mu`` defaults to the problem's.
+        """
+        mu = self.problem.mu if mu is None else mu
+        if mu is None or self.problem.n_feet == 0:
+            return 0.0
+        fx, fy, fz = self.forces.T
+        if cone == "cone":
+            excess = np.hypot(fx, fy) - mu * fz
+        elif cone in ("pyramid", "inner-pyramid"):
+            mu_edge = mu / np.sqrt(2.0) if cone == "inner-pyramid" else mu
+            excess = np.maximum(np.abs(fx), np.abs(fy)) - mu_edge * fz
+        else:
+            raise ProblemError(f"cone must be one of {FRICTION_CONES}, got {cone!r}")
+        return float(max(0.0, excess.max()))
+
+    def unilateral_violation(self) -> float:
+        """max(0, fz_min - fz, fz - fz_max) over the feet [N]."""
+        if self.problem.n_feet == 0:
+            return 0.0
+        fz = self.forces[:, 2]
+        p = self.problem
+        return float(max(0.0, (p.fz_min - fz).max(), (fz - p.fz_max).max()))
+
+    def torque_violation(self) -> float:
+        """max(0, |tau| - limit) over stance joints, full torque tau [N m]; 0 without limits."""
+        limits = self.problem.torque_limits
+        if limits is None or self.problem.n_feet == 0:
+            return 0.0
+        return float(max(0.0, (np.abs(self.joint_torques()) - limits).max()))
+
+    def joint_torques(self) -> np.ndarray:
+        """Full stance joint torques tau = free - tau_c (n, 3) [N m] (eq. 10)."""
+        if self.contact_torques is None:
+            raise ProblemError("joint torques need jacobians; the problem has none")
+        return self.problem.free_torques - self.contact_torques
+
+    def power(self) -> float:
+        """Instantaneous mechanical power sum_j |tau_j qd_j| over stance joints [W]."""
+        qd = self.problem.require_joint_rates()
+        return float(np.abs(self.joint_torques() * qd).sum())
+
+    def is_feasible(self, tol: float = 1e-6, cone: str = "cone") -> bool:
+        """True if residual and every violation are <= ``tol`` x ``problem.scale``."""
+        worst = max(self.wrench_residual(), self.friction_violation(cone=cone),
+                    self.unilateral_violation(), self.torque_violation())
+        return worst <= tol * self.problem.scale

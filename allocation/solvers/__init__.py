@@ -1,0 +1,66 @@
+"""QP backends: one small module per vendor, one :class:`Backend` signature.
+
+The five backends footforce ships with (``pip install footforce`` installs them) are
+called through their own APIs -- DAQP, OSQP, ProxQP, quadprog, Clarabel -- because
+qpsolvers' generic wrapper costs more than these small solves. Any other backend that
+qpsolvers finds installed (e.g. highs, scs) is reachable by its qpsolvers name.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+import qpsolvers
+
+from allocation.solvers.base import QP, Backend, BackendResult, one_sided
+from allocation.solvers.qpsolvers_ import QpsolversBackend
+from footforce.errors import SolverNotFound
+
+#: name -> (module, class) of the directly wrapped backends
+_DIRECT = {
+    "clarabel": ("allocation.solvers.clarabel_", "ClarabelBackend"),
+    "daqp": ("allocation.solvers.daqp_", "DaqpBackend"),
+    "osqp": ("allocation.solvers.osqp_", "OsqpBackend"),
+    "proxqp": ("allocation.solvers.proxsuite_", "ProxsuiteBackend"),
+    "quadprog": ("allocation.solvers.quadprog_", "QuadprogBackend"),
+}
+ALIASES = {"proxsuite": "proxqp"}
+_installed: dict[str, type | None] = {}
+
+
+def _direct_class(name: str) -> type | None:
+    """The backend class, or None if its vendor package does not import."""
+    if name not in _installed:
+        module, cls = _DIRECT[name]
+        try:
+            _installed[name] = getattr(importlib.import_module(module), cls)
+        except ImportError:
+            _installed[name] = None
+    return _installed[name]
+
+
+def available_solvers() -> list[str]:
+    """Sorted names of the installed backends an allocator accepts as ``solver=``."""
+    direct = {name for name in _DIRECT if _direct_class(name) is not None}
+    return sorted(direct | set(qpsolvers.available_solvers))
+
+
+def make_backend(name: str) -> Backend:
+    """A new backend instance (with its own warm-start state) for ``name``.
+
+    Raises :class:`SolverNotFound` listing the installed backends and how to get more.
+    """
+    key = ALIASES.get(name, name)
+    if key in _DIRECT and _direct_class(key) is not None:
+        return _direct_class(key)()
+    if key in qpsolvers.available_solvers and key not in _DIRECT:
+        return QpsolversBackend(key)
+    raise SolverNotFound(
+        f"QP solver {name!r} is unknown or not installed; installed: "
+        f"{', '.join(available_solvers())}. `pip install footforce` ships osqp, clarabel, "
+        f"proxsuite, daqp and quadprog; others: `pip install qpsolvers[{name}]`"
+    )
+
+
+__all__ = ["QP", "Backend", "BackendResult", "available_solvers", "make_backend",
+           "one_sided"]

@@ -1,0 +1,85 @@
+"""The one QP form every backend solves, and the one signature a backend has.
+
+    minimise    1/2 x^T P x + q^T x
+    subject to  l <= A x <= u          (the first ``n_eq`` rows are equalities, l == u)
+                S_k x in SOC(3)        (optional: ||(S_k x)[1:]|| <= (S_k x)[0])
+
+``l``/``u`` may hold -inf/+inf. The two-sided row form is DAQP's and OSQP's native one,
+so the hot path (DAQP) needs no conversion; backends with one-sided forms use
+:func:`one_sided`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple, Protocol
+
+import numpy as np
+
+from allocation.result import Status
+
+
+@dataclass(slots=True)
+class QP:
+    """QP data (dense float64 arrays); allocators reuse the buffers between calls."""
+
+    P: np.ndarray  # (m, m) symmetric positive definite
+    q: np.ndarray  # (m,)
+    A: np.ndarray  # (k, m)
+    l: np.ndarray  # (k,)
+    u: np.ndarray  # (k,)
+    n_eq: int
+    soc: np.ndarray | None = None  # (n_cones, 3, m)
+    #: True if P and q are the same in every build of this QP (backends may skip them)
+    fixed_objective: bool = False
+
+    def violation(self, x: np.ndarray) -> float:
+        """Largest violation of the rows (and cones) by ``x``; NaN if x is not finite."""
+        r = self.A @ x
+        worst = _max(np.maximum(self.l - r, r - self.u))
+        if self.soc is not None:
+            s = self.soc @ x
+            worst = max(worst, _max(np.hypot(s[:, 1], s[:, 2]) - s[:, 0]))
+        return float(worst)
+
+
+_max = np.maximum.reduce
+
+
+class BackendResult(NamedTuple):
+    """A backend's raw answer: x is None unless the vendor returned a primal vector."""
+
+    x: np.ndarray | None
+    status: Status
+    reason: str = ""
+
+
+class Backend(Protocol):
+    """A QP backend. Instances are stateful: they warm-start from their previous solve
+    where the vendor supports it, and ``reset()`` forgets that state."""
+
+    #: registry name, e.g. "daqp"
+    name: str
+    #: primal feasibility the backend reaches, relative to ``AllocationProblem.scale``
+    tolerance: float
+    #: True if it accepts ``QP.soc`` (second-order cones)
+    supports_soc: bool
+
+    def solve(self, qp: QP) -> BackendResult:
+        """Solve ``qp``; never raises for an infeasible or failed solve."""
+
+    def reset(self) -> None:
+        """Drop warm-start state."""
+
+
+def one_sided(qp: QP) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Rewrite ``qp``'s rows as equalities ``A_eq x = b_eq`` and ``G x <= h``.
+
+    Infinite sides are dropped: a row with finite u gives ``A x <= u``, one with finite
+    l gives ``-A x <= -l``.
+    """
+    A_in, l_in, u_in = qp.A[qp.n_eq:], qp.l[qp.n_eq:], qp.u[qp.n_eq:]
+    upper, lower = np.isfinite(u_in), np.isfinite(l_in)
+    G = np.vstack([A_in[upper], -A_in[lower]])
+    h = np.concatenate([u_in[upper], -l_in[lower]])
+    return qp.A[:qp.n_eq], qp.l[:qp.n_eq], G, h

@@ -1,0 +1,62 @@
+"""DAQP (dual active-set, dense) called directly: the hot-path backend.
+
+One ``daqp.Model`` workspace per QP shape is kept, so consecutive solves reuse its
+memory and start from the previous active set (DAQP's warm start).
+"""
+
+from __future__ import annotations
+
+import daqp
+import numpy as np
+
+from allocation.result import Status
+from allocation.solvers.base import QP, BackendResult
+
+_EXITFLAGS = {
+    -1: (Status.INFEASIBLE, "primal infeasible"),
+    -2: (Status.SOLVER_ERROR, "cycling detected"),
+    -3: (Status.SOLVER_ERROR, "unbounded"),
+    -4: (Status.MAX_ITER, "iteration limit reached"),
+    -5: (Status.SOLVER_ERROR, "nonconvex problem"),
+    -6: (Status.SOLVER_ERROR, "initial working set overdetermined"),
+}
+
+
+class DaqpBackend:
+    """DAQP through ``daqp.Model`` (setup once per shape, then update + solve)."""
+
+    name = "daqp"
+    tolerance = 1e-6  # DAQP's default primal_tol (absolute)
+    supports_soc = False
+
+    def __init__(self) -> None:
+        self._models: dict[tuple[int, int, int], daqp.Model] = {}
+
+    def reset(self) -> None:
+        self._models.clear()
+
+    def solve(self, qp: QP) -> BackendResult:
+        key = (*qp.A.shape, qp.n_eq)
+        model = self._models.get(key)
+        if model is None:
+            sense = np.zeros(qp.A.shape[0], dtype=np.int32)
+            sense[:qp.n_eq] = 5  # DAQP's code for an equality row
+            model = daqp.Model()
+            exitflag, _ = model.setup(qp.P, qp.q, qp.A, qp.u, qp.l, sense)
+            if exitflag < 0:  # e.g. dependent equality rows (two feet)
+                return _failure(exitflag, "setup")
+            self._models[key] = model
+        elif qp.fixed_objective:  # no sense: the workspace keeps its active set (warm start)
+            model.update(A=qp.A, bupper=qp.u, blower=qp.l)
+        else:
+            model.update(H=qp.P, f=qp.q, A=qp.A, bupper=qp.u, blower=qp.l)
+        x, _, exitflag, _ = model.solve()
+        if exitflag >= 1:
+            return BackendResult(x, Status.OPTIMAL)
+        del self._models[key]  # a failed workspace is no start for the next instant
+        return _failure(exitflag, "solve")
+
+
+def _failure(exitflag: int, stage: str) -> BackendResult:
+    status, text = _EXITFLAGS.get(exitflag, (Status.SOLVER_ERROR, "unknown failure"))
+    return BackendResult(None, status, f"daqp {stage}: {text} (exitflag {exitflag})")

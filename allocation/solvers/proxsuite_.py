@@ -1,0 +1,55 @@
+"""ProxQP (proxsuite, dense backend) called directly; one solver object per QP shape,
+updated each call and warm-started from its previous result."""
+
+from __future__ import annotations
+
+import numpy as np
+from proxsuite import proxqp
+
+from allocation.result import Status
+from allocation.solvers.base import QP, BackendResult
+
+_INF = 1e20  # proxsuite's infinity
+_STATUSES = {
+    proxqp.PROXQP_SOLVED: Status.OPTIMAL,
+    proxqp.PROXQP_PRIMAL_INFEASIBLE: Status.INFEASIBLE,
+    proxqp.PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE: Status.INFEASIBLE,
+    proxqp.PROXQP_MAX_ITER_REACHED: Status.MAX_ITER,
+}
+
+
+class ProxsuiteBackend:
+    """proxsuite.proxqp.dense.QP with eps_abs = 1e-9."""
+
+    name = "proxqp"
+    tolerance = 1e-6
+    supports_soc = False
+
+    def __init__(self) -> None:
+        self._solvers: dict[tuple[int, int, int], proxqp.dense.QP] = {}
+
+    def reset(self) -> None:
+        self._solvers.clear()
+
+    def solve(self, qp: QP) -> BackendResult:
+        m, k, n_eq = qp.q.size, qp.l.size, qp.n_eq
+        data = (qp.P, qp.q, qp.A[:n_eq], qp.l[:n_eq], qp.A[n_eq:],
+                np.maximum(qp.l[n_eq:], -_INF), np.minimum(qp.u[n_eq:], _INF))
+        solver = self._solvers.get((m, k, n_eq))
+        if solver is None:
+            solver = proxqp.dense.QP(m, n_eq, k - n_eq)
+            solver.settings.eps_abs = 1e-9
+            solver.settings.eps_rel = 0.0
+            solver.settings.verbose = False
+            solver.init(*data)
+            self._solvers[(m, k, n_eq)] = solver
+        else:
+            solver.update(*data)
+        solver.solve()
+        status = _STATUSES.get(solver.results.info.status, Status.SOLVER_ERROR)
+        if status is not Status.OPTIMAL:
+            del self._solvers[(m, k, n_eq)]
+            return BackendResult(None, status, f"proxqp: {solver.results.info.status}")
+        # only once a result exists (warm-starting the very first solve crashes proxsuite)
+        solver.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        return BackendResult(solver.results.x.copy(), status)

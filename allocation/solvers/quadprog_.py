@@ -1,0 +1,32 @@
+"""quadprog (Goldfarb-Idnani dual active set) called directly. It has no warm start."""
+
+from __future__ import annotations
+
+import numpy as np
+import quadprog
+
+from allocation.result import Status
+from allocation.solvers.base import QP, BackendResult, one_sided
+
+
+class QuadprogBackend:
+    """quadprog.solve_qp: min 1/2 x'Gx - a'x s.t. C'x >= b, the first meq equalities."""
+
+    name = "quadprog"
+    tolerance = 1e-8
+    supports_soc = False
+
+    def reset(self) -> None:
+        """Nothing to forget: quadprog always starts cold."""
+
+    def solve(self, qp: QP) -> BackendResult:
+        A_eq, b_eq, G, h = one_sided(qp)
+        C = np.vstack([A_eq, -G]).T
+        b = np.concatenate([b_eq, -h])
+        try:
+            x = quadprog.solve_qp(qp.P, -qp.q, C, b, qp.n_eq)[0]
+        except ValueError as exc:  # quadprog reports failures as ValueError text
+            text = str(exc)
+            status = Status.INFEASIBLE if "inconsistent" in text else Status.SOLVER_ERROR
+            return BackendResult(None, status, f"quadprog: {text}")
+        return BackendResult(x, Status.OPTIMAL)

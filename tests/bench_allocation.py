@@ -1,0 +1,184 @@
+"""Allocation speed: pytest-benchmark cases, and a script that prints the ratios.
+
+Not collected by default (the name is not test_*.py). Run either
+
+    pytest tests/bench_allocation.py --benchmark-only
+    python tests/bench_allocation.py            # medians and ratios, one run
+
+Targets (issue 3): qp-force / pyramid / 4 feet / daqp ``allocate()`` within 2x of a raw
+``daqp.solve`` on the same matrices and >= 100x faster than the same problem as a
+parametrised cvxpy problem solved by Clarabel; closed forms batched over a 2000-sample
+4-leg trajectory with 3 stance feet <= 1 us per instant.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+
+import cvxpy as cp
+import daqp
+import numpy as np
+import pytest
+
+from allocation import (AllocationProblem, BatchProblem, available_solvers,
+                        get_allocator)
+
+FEET = np.array([[0.177, 0.203, -0.13], [0.177, -0.203, -0.13],
+                 [-0.177, 0.203, -0.13], [-0.177, -0.203, -0.13]])
+WRENCH = np.array([0.8, -0.3, 14.6, 0.05, -0.12, 0.02])
+MU = 0.6
+
+
+def rz(angle):
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def leg_jacobian(q, a=(0.085, 0.115, 0.100)):
+    """Eq. 9 of the paper."""
+    reach = a[0] + a[1] * math.cos(q[1]) + a[2] * math.cos(q[1] + q[2])
+    up = a[1] * math.sin(q[1]) + a[2] * math.sin(q[1] + q[2])
+    s23, c23 = math.sin(q[1] + q[2]), math.cos(q[1] + q[2])
+    c1, s1 = math.cos(q[0]), math.sin(q[0])
+    return np.array([[-reach * s1, -up * c1, -a[2] * s23 * c1],
+                     [reach * c1, -up * s1, -a[2] * s23 * s1],
+                     [0.0, a[1] * math.cos(q[1]) + a[2] * c23, a[2] * c23]])
+
+
+def four_foot_problem(rng=None):
+    """A 4-foot instant with Jacobians and rates (random bent-knee angles)."""
+    rng = rng or np.random.default_rng(0)
+    J = np.array([leg_jacobian([rng.uniform(-0.3, 0.3), -0.6, -1.2]) for _ in range(4)])
+    R = np.array([rz(math.pi / 2 if y > 0 else -math.pi / 2) for y in FEET[:, 1]])
+    return AllocationProblem(FEET, WRENCH, jacobians=J, rotations=R,
+                             joint_rates=rng.uniform(-1, 1, (4, 3)), mu=MU)
+
+
+def trajectory(N=2000):
+    """A 2000-sample 4-leg trajectory, always 3 stance feet, feet sliding back."""
+    rng = np.random.default_rng(1)
+    t = (np.arange(N) + 0.5) / N
+    feet = np.repeat(FEET[None], N, axis=0)
+    feet[..., 0] += 0.075 - 0.15 * ((t[:, None] * 4 + np.arange(4) / 4) % 1.0)
+    stance = np.ones((N, 4), bool)
+    stance[np.arange(N), (np.arange(N) * 4 // N)] = False
+    q = np.stack([rng.uniform(-0.3, 0.3, (N, 4)), np.full((N, 4), -0.6),
+                  np.full((N, 4), -1.2)], axis=-1)
+    J = np.array([[leg_jacobian(q[k, i]) for i in range(4)] for k in range(N)])
+    R = np.array([rz(math.pi / 2 if y > 0 else -math.pi / 2) for y in FEET[:, 1]])
+    wrench = np.tile([0, 0, 14.6, 0, 0, 0.0], (N, 1))
+    return BatchProblem(feet, stance, wrench, jacobians=J, rotations=R,
+                        joint_rates=rng.uniform(-1, 1, (N, 4, 3)))
+
+
+def cvxpy_qp_force():
+    """qp-force / pyramid as a parametrised (DPP) cvxpy problem: C and W parameters."""
+    C, W = cp.Parameter((6, 12)), cp.Parameter(6)
+    F = cp.Variable((4, 3))
+    f = cp.reshape(F, 12, order="C")
+    cons = [C @ f == W, F[:, 2] >= 0, cp.abs(F[:, 0]) <= MU * F[:, 2],
+            cp.abs(F[:, 1]) <= MU * F[:, 2]]
+    problem = cp.Problem(cp.Minimize(cp.sum_squares(f)), cons)
+    C.value = AllocationProblem(FEET, WRENCH).equilibrium_matrix()
+    W.value = WRENCH
+    return problem
+
+
+def median_time(fn, repeat=2000, warmup=50) -> float:
+    """Median wall time of ``fn()`` [s]."""
+    for _ in range(warmup):
+        fn()
+    samples = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        fn()
+        samples.append(time.perf_counter() - start)
+    return statistics.median(samples)
+
+
+def hot_path():
+    """(allocate, raw daqp.solve) callables on the very same matrices."""
+    problem = AllocationProblem(FEET, WRENCH, mu=MU)
+    allocator = get_allocator("qp-force", solver="daqp", cone="pyramid")
+    allocator.allocate(problem)
+    qp = allocator._form.build(problem)  # the matrices allocate() hands to DAQP
+    sense = np.zeros(qp.l.size, dtype=np.int32)
+    sense[:qp.n_eq] = 5
+    P, q, A, u, l = (a.copy() for a in (qp.P, qp.q, qp.A, qp.u, qp.l))
+    return (lambda: allocator.allocate(problem),
+            lambda: daqp.solve(P, q, A, u, l, sense))
+
+
+# ---- pytest-benchmark cases ---------------------------------------------------------
+
+def test_qp_force_daqp_allocate(benchmark):
+    allocate, _ = hot_path()
+    benchmark(allocate)
+
+
+def test_raw_daqp_solve(benchmark):
+    _, raw = hot_path()
+    benchmark(raw)
+
+
+def test_cvxpy_clarabel_parametrised(benchmark):
+    problem = cvxpy_qp_force()
+    benchmark(lambda: problem.solve(solver=cp.CLARABEL))
+
+
+@pytest.mark.parametrize("name", ["min-force", "min-torque", "min-power"])
+def test_closed_form_batched(benchmark, name):
+    batch = trajectory()
+    allocator = get_allocator(name)
+    benchmark(lambda: allocator.allocate_batch(batch))
+
+
+@pytest.mark.parametrize("solver", available_solvers())
+@pytest.mark.parametrize("name", ["qp-force", "qp-torque", "qp-power"])
+def test_qp_allocate(benchmark, name, solver):
+    problem = four_foot_problem()
+    allocator = get_allocator(name, solver=solver)
+    benchmark(lambda: allocator.allocate(problem))
+
+
+# ---- script -------------------------------------------------------------------------
+
+def main() -> None:
+    allocate, raw = hot_path()
+    cvx = cvxpy_qp_force()
+    t_alloc = median_time(allocate, 5000)
+    t_raw = median_time(raw, 5000)
+    t_cvx = median_time(lambda: cvx.solve(solver=cp.CLARABEL), 200, 5)
+    print("qp-force / pyramid / 4 feet (same run, medians)")
+    print(f"  allocate() daqp        {t_alloc * 1e6:9.2f} us")
+    print(f"  raw daqp.solve         {t_raw * 1e6:9.2f} us")
+    print(f"  cvxpy + Clarabel (DPP) {t_cvx * 1e6:9.2f} us")
+    print(f"  allocate / raw daqp    {t_alloc / t_raw:9.2f}   (target <= 2)")
+    print(f"  cvxpy / allocate       {t_cvx / t_alloc:9.1f}   (target >= 100)")
+    problem = four_foot_problem()
+    print("\nmedian allocate() on a 4-foot problem [us]")
+    names = ["qp-force", "qp-torque", "qp-power"]
+    print("  " + "solver".ljust(10) + "".join(n.rjust(11) for n in names))
+    for solver in available_solvers():
+        cells = []
+        for name in names:
+            allocator = get_allocator(name, solver=solver)
+            cells.append(median_time(lambda: allocator.allocate(problem), 200, 5) * 1e6)
+        print("  " + solver.ljust(10) + "".join(f"{c:11.1f}" for c in cells))
+    for name, options in [("qp-force", {"cone": "cone"}), ("min-force", {}),
+                          ("min-torque", {}), ("min-power", {}), ("min-abs-power", {})]:
+        allocator = get_allocator(name, **options)
+        t = median_time(lambda: allocator.allocate(problem), 200, 5)
+        print(f"  {name} {options or ''}: {t * 1e6:.1f}")
+    batch = trajectory()
+    print(f"\nclosed forms batched, {len(batch)} instants, 3 stance feet [us / instant]")
+    for name in ["min-force", "min-torque", "min-power"]:
+        allocator = get_allocator(name)
+        t = median_time(lambda: allocator.allocate_batch(batch), 30, 3)
+        print(f"  {name:11s} {t / len(batch) * 1e6:6.2f}   (target <= 1)")
+
+
+if __name__ == "__main__":
+    main()

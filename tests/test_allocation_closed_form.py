@@ -1,0 +1,161 @@
+"""The paper's approaches 1-3 against their formulas, written out here independently."""
+
+import numpy as np
+import pytest
+
+from allocation import AllocationProblem, BatchProblem, Status, get_allocator
+
+
+def skew(r):
+    return np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+
+
+def C_of(feet):
+    return np.hstack([np.vstack([np.eye(3), skew(r)]) for r in feet])
+
+
+def blockdiag(blocks):
+    n = len(blocks)
+    out = np.zeros((3 * n, 3 * n))
+    for i, b in enumerate(blocks):
+        out[3 * i:3 * i + 3, 3 * i:3 * i + 3] = b
+    return out
+
+
+def D_of(arrays):  # D = blockdiag(R_i J_i^-T)
+    return blockdiag([R @ np.linalg.inv(J).T for R, J in
+                      zip(arrays["rotations"], arrays["jacobians"])])
+
+
+@pytest.mark.parametrize("n", [3, 4])
+@pytest.mark.parametrize("seed", range(5))
+def test_min_force_is_pseudo_inverse(make_instant, n, seed):
+    arrays = make_instant(np.random.default_rng(seed), n)
+    C, W = C_of(arrays["feet"]), arrays["wrench"]
+    expected = C.T @ np.linalg.solve(C @ C.T, W)
+    allocation = get_allocator("min-force").allocate(AllocationProblem(**arrays))
+    assert allocation.status is Status.OPTIMAL
+    np.testing.assert_allclose(allocation.forces.ravel(), expected, atol=1e-10)
+    assert allocation.wrench_residual() < 1e-10
+
+
+@pytest.mark.parametrize("n", [3, 4])
+@pytest.mark.parametrize("seed", range(5))
+def test_min_torque_is_paper_formula(make_instant, n, seed):
+    arrays = make_instant(np.random.default_rng(seed), n)
+    C, W, D = C_of(arrays["feet"]), arrays["wrench"], D_of(arrays)
+    CD = C @ D
+    tau = CD.T @ np.linalg.solve(CD @ CD.T, W)
+    allocation = get_allocator("min-torque").allocate(AllocationProblem(**arrays))
+    np.testing.assert_allclose(allocation.forces.ravel(), D @ tau, atol=1e-9)
+    np.testing.assert_allclose(allocation.contact_torques.ravel(), tau, atol=1e-10)
+
+
+@pytest.mark.parametrize("n", [3, 4])
+@pytest.mark.parametrize("seed", range(5))
+def test_min_power_is_paper_V_formula_at_nonzero_rates(make_instant, n, seed):
+    arrays = make_instant(np.random.default_rng(seed), n)
+    C, W, D = C_of(arrays["feet"]), arrays["wrench"], D_of(arrays)
+    V = np.diag(1.0 / arrays["joint_rates"].ravel())
+    CDV = C @ D @ V
+    P = CDV.T @ np.linalg.solve(CDV @ CDV.T, W)  # joint powers, paper eq. 19
+    expected = D @ V @ P
+    allocation = get_allocator("min-power", eps=1e-14).allocate(AllocationProblem(**arrays))
+    np.testing.assert_allclose(allocation.forces.ravel(), expected, rtol=1e-6, atol=1e-8)
+    # the default eps = 1e-8 stays within 1e-6 N of the paper's formula here
+    default = get_allocator("min-power").allocate(AllocationProblem(**arrays))
+    np.testing.assert_allclose(default.forces.ravel(), expected, atol=1e-5)
+
+
+@pytest.mark.parametrize("zeros", [1, 3])
+def test_min_power_finite_at_zero_rates_and_continuous(make_instant, zeros):
+    arrays = make_instant(np.random.default_rng(7), 4, zero_rate_joints=zeros)
+    allocation = get_allocator("min-power").allocate(AllocationProblem(**arrays))
+    assert allocation.status is Status.OPTIMAL
+    assert np.isfinite(allocation.forces).all()
+    assert allocation.wrench_residual() < 1e-6
+    # the weighted form written out: min sum (qd^2 + eps) tau^2 s.t. C D tau = W
+    eps = 1e-8
+    C, W, D = C_of(arrays["feet"]), arrays["wrench"], D_of(arrays)
+    Winv = np.diag(1.0 / (arrays["joint_rates"].ravel() ** 2 + eps))
+    CD = C @ D
+    tau = Winv @ CD.T @ np.linalg.solve(CD @ Winv @ CD.T, W)
+    np.testing.assert_allclose(allocation.forces.ravel(), D @ tau, rtol=1e-5, atol=1e-6)
+    # and it is the limit of nonzero rates tending to zero
+    nearby = dict(arrays, joint_rates=np.where(arrays["joint_rates"] == 0, 1e-7,
+                                               arrays["joint_rates"]))
+    near = get_allocator("min-power").allocate(AllocationProblem(**nearby))
+    np.testing.assert_allclose(near.forces, allocation.forces, atol=1e-4)
+
+
+@pytest.mark.parametrize("name", ["min-force", "min-torque", "min-power"])
+def test_two_feet_out_of_reach_reports_least_squares(make_instant, name):
+    arrays = make_instant(np.random.default_rng(3), 2)
+    allocation = get_allocator(name).allocate(AllocationProblem(**arrays))
+    assert allocation.status is Status.OUT_OF_REACH and not allocation.status.ok
+    assert "residual" in allocation.reason
+    assert np.isfinite(allocation.forces).all()
+    # least squares: the residual is orthogonal to the range of C
+    C = C_of(arrays["feet"])
+    r = C @ allocation.forces.ravel() - arrays["wrench"]
+    np.testing.assert_allclose(C.T @ r, 0.0, atol=1e-9)
+    assert allocation.wrench_residual() == pytest.approx(np.abs(r).max())
+    if name == "min-force":
+        np.testing.assert_allclose(allocation.forces.ravel(),
+                                   np.linalg.pinv(C) @ arrays["wrench"], atol=1e-9)
+
+
+def test_two_feet_reachable_wrench_is_optimal(make_instant):
+    arrays = make_instant(np.random.default_rng(4), 2)
+    C = C_of(arrays["feet"])
+    reachable = C @ np.random.default_rng(5).normal(size=6)
+    allocation = get_allocator("min-force").allocate(
+        AllocationProblem(**dict(arrays, wrench=reachable)))
+    assert allocation.status is Status.OPTIMAL
+    np.testing.assert_allclose(allocation.forces.ravel(), np.linalg.pinv(C) @ reachable,
+                               atol=1e-9)
+
+
+@pytest.mark.parametrize("n", [0, 1])
+def test_fewer_than_two_feet_with_zero_wrench_gives_zero_forces(make_instant, n):
+    arrays = make_instant(np.random.default_rng(0), n)
+    arrays["wrench"] = np.zeros(6)
+    for name in ["min-force", "min-torque", "min-power", "qp-force", "qp-power"]:
+        allocation = get_allocator(name).allocate(AllocationProblem(**arrays))
+        assert allocation.status is Status.OPTIMAL, name
+        np.testing.assert_array_equal(allocation.forces, np.zeros((n, 3)))
+
+
+def _trajectory(make_instant, N=60, seed=11):
+    rng = np.random.default_rng(seed)
+    L = 4
+    arrays = [make_instant(rng, L) for _ in range(N)]
+    stance = np.ones((N, L), bool)
+    stance[np.arange(N), rng.integers(0, L, N)] = False  # three feet at a time
+    stance[::7] = True
+    stance[3, :2] = False  # two feet: out of reach
+    stack = {k: np.stack([a[k] for a in arrays]) for k in arrays[0]}
+    return BatchProblem(stack["feet"], stance, stack["wrench"],
+                        jacobians=stack["jacobians"], rotations=stack["rotations"],
+                        joint_rates=stack["joint_rates"], free_torques=stack["free_torques"])
+
+
+@pytest.mark.parametrize("name", ["min-force", "min-torque", "min-power"])
+def test_batched_closed_form_equals_per_instant(make_instant, name):
+    batch = _trajectory(make_instant)
+    allocator = get_allocator(name)
+    result = allocator.allocate_batch(batch)
+    for k in range(len(batch)):
+        single = allocator.allocate(batch.instant(k))
+        np.testing.assert_allclose(result.forces[k][batch.stance[k]], single.forces,
+                                   atol=1e-9, err_msg=f"instant {k}")
+        np.testing.assert_array_equal(result.forces[k][~batch.stance[k]], 0.0)
+        np.testing.assert_allclose(result.contact_torques[k][batch.stance[k]],
+                                   single.contact_torques, atol=1e-10)
+        assert result.status[k] is single.status
+    assert result.status[3] is Status.OUT_OF_REACH and result.reason[3]
+    assert result.ok_mask.sum() == len(batch) - 1
+    np.testing.assert_allclose(result.wrench_residual()[result.ok_mask], 0.0, atol=1e-6)
+    np.testing.assert_allclose(
+        result.power(), [get_allocator(name).allocate(batch.instant(k)).power()
+                         for k in range(len(batch))], rtol=1e-9)
