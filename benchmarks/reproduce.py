@@ -88,7 +88,8 @@ class Reproduction:
             "vs bound: above the per-instant minimum of the same metric (min-abs-power); "
             "slip risk: share of stance samples outside the friction pyramid"
         )
-        return f"{head}\n{shown.to_string(index=False, formatters=fmt, na_rep=\"\")}\n{note}"
+        table = shown.to_string(index=False, formatters=fmt, na_rep="")
+        return f"{head}\n{table}\n{note}"
 
 
 def _tidy_forces(trajectory, name: str, forces: np.ndarray) -> pd.DataFrame:

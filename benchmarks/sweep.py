@@ -42,7 +42,7 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 import dynamics
-from benchmarks.bench import METRIC_COLUMNS, OUTCOME_COLUMNS, AllocatorSpec, energy_row, expand_allocators
+from benchmarks.bench import METRIC_COLUMNS, OUTCOME_COLUMNS, energy_row, expand_allocators
 from benchmarks.reports import Schema, ensure_folder, key_set, merge_rows, read_report, write_atomic, write_report
 from footforce.errors import ConfigError, FootforceError
 
