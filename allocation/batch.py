@@ -95,10 +95,13 @@ class BatchProblem:
             if self.jacobians is None:
                 raise ProblemError("torque_limits need jacobians (tau = free - J^T R^T F)")
             put(self, "torque_limits", broadcast_torque_limits(self.torque_limits, L))
-        patterns, inverse = np.unique(stance, axis=0, return_inverse=True)
-        inverse = inverse.ravel()
-        put(self, "_groups", [(mask, np.flatnonzero(inverse == g))
-                              for g, mask in enumerate(patterns)])
+        counts = stance.sum(axis=1)
+        order = np.argsort(~stance, axis=1, kind="stable")  # stance legs first, in leg order
+        groups = []
+        for n in np.unique(counts):
+            instants = np.flatnonzero(counts == n)
+            groups.append((int(n), instants, order[instants, :n]))
+        put(self, "_groups", groups)
 
     def __len__(self) -> int:
         return self.feet.shape[0]
@@ -108,8 +111,10 @@ class BatchProblem:
         """Number of legs L."""
         return self.feet.shape[1]
 
-    def stance_groups(self) -> list[tuple[np.ndarray, np.ndarray]]:
-        """[(mask (L,), instants (Ng,)), ...]: the instants sharing each stance pattern."""
+    def stance_groups(self) -> list[tuple[int, np.ndarray, np.ndarray]]:
+        """[(n, instants (Ng,), legs (Ng, n)), ...]: the instants with n stance feet and,
+        per instant, its stance legs in leg order (for gathering ``array[instants[:, None],
+        legs]``)."""
         return self._groups
 
     def instant(self, k: int) -> AllocationProblem:

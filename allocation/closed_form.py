@@ -68,24 +68,72 @@ def weighted_min_norm(feet: np.ndarray, wrench: np.ndarray, L: np.ndarray | None
     """Forces (N, n, 3) [N] and residuals ||C F - W||_inf (N,) for N instants of n feet.
 
     ``feet`` (N, n, 3) [m], ``wrench`` (N, 6), ``L`` (N, n, 3, 3) or None (identity).
-    Instants whose solve leaves a residual (rank-deficient C L) are redone by pinv.
+    With A_i = [I; [r_i]x] the blocks of C and Q_i = L_i L_i^T, the multipliers solve
+    (sum_i A_i Q_i A_i^T) y = W and F_i = Q_i A_i^T y = Q_i (y_f + y_m x r_i): one stacked
+    (6, 6) solve and 3x3 block products only. Instants whose solve leaves a residual
+    (rank-deficient C L: two feet, collinear feet) are redone by pinv.
     """
     N, n, _ = feet.shape
-    C = equilibrium_matrices(feet)
-    CL = C if L is None else _times_blocks(feet, L)
-    rhs = wrench[..., None]
     F, residual = np.zeros((N, n, 3)), np.full(N, np.inf)
     if n >= 3:  # two feet never span the six wrench directions
+        Q = None if L is None else L @ L.swapaxes(-1, -2)
         try:
-            z = CL.swapaxes(1, 2) @ np.linalg.solve(CL @ CL.swapaxes(1, 2), rhs)
-            F, residual = _forces(C, L, z, rhs)
+            y = np.linalg.solve(_gram(feet, Q), wrench[..., None])[..., 0]
+            F, residual = _forces(feet, Q, y, wrench)
         except np.linalg.LinAlgError:  # an exactly singular instant: all by pinv below
             pass
     bad = ~(residual <= RESIDUAL_RTOL * np.maximum(1.0, np.abs(wrench).max(axis=1)))
     if bad.any():
-        z = np.linalg.pinv(CL[bad], rcond=1e-12) @ rhs[bad]
-        F[bad], residual[bad] = _forces(C[bad], None if L is None else L[bad], z, rhs[bad])
+        CL = equilibrium_matrices(feet[bad])
+        if L is not None:
+            CL = _times_blocks(feet[bad], L[bad])
+        z = (np.linalg.pinv(CL, rcond=1e-12) @ wrench[bad][..., None]).reshape(-1, n, 3)
+        F[bad] = z if L is None else (L[bad] @ z[..., None])[..., 0]
+        residual[bad] = _residual(feet[bad], F[bad], wrench[bad])
     return F, residual
+
+
+def _skew(r: np.ndarray) -> np.ndarray:
+    """[r]x (..., 3, 3) of vectors r (..., 3)."""
+    S = np.zeros(r.shape + (3,))
+    x, y, z = r[..., 0], r[..., 1], r[..., 2]
+    S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -z, y, -x
+    S[..., 1, 0], S[..., 2, 0], S[..., 2, 1] = z, -y, x
+    return S
+
+
+def _gram(feet: np.ndarray, Q: np.ndarray | None) -> np.ndarray:
+    """C Q C^T = sum_i [Q_i, Q_i S_i^T; S_i Q_i, S_i Q_i S_i^T], S_i = [r_i]x, (N, 6, 6)."""
+    N, n, _ = feet.shape
+    S = _skew(feet)
+    SQ = S if Q is None else S @ Q
+    G = np.empty((N, 6, 6))
+    G[:, :3, :3] = n * np.eye(3) if Q is None else _sum_feet(Q)
+    G[:, 3:, :3] = _sum_feet(SQ)
+    G[:, :3, 3:] = G[:, 3:, :3].swapaxes(1, 2)
+    G[:, 3:, 3:] = _sum_feet(SQ @ S.swapaxes(-1, -2))
+    return G
+
+
+def _sum_feet(blocks: np.ndarray) -> np.ndarray:
+    """Sum over the feet axis 1 of (N, n, ...) (a loop over n <= 4 beats a strided reduce)."""
+    total = blocks[:, 0].copy()
+    for i in range(1, blocks.shape[1]):
+        total += blocks[:, i]
+    return total
+
+
+def _forces(feet, Q, y, wrench):
+    """F_i = Q_i (y_f + y_m x r_i) (N, n, 3) and the residual ||C F - W||_inf (N,)."""
+    v = y[:, None, :3] + cross(y[:, None, 3:], feet)
+    F = v if Q is None else (Q @ v[..., None])[..., 0]
+    return F, _residual(feet, F, wrench)
+
+
+def _residual(feet, F, wrench):
+    """||C F - W||_inf per instant: (sum F_i, sum r_i x F_i) against W."""
+    supplied = np.concatenate([_sum_feet(F), _sum_feet(cross(feet, F))], axis=1)
+    return np.abs(supplied - wrench).max(axis=1)
 
 
 def _times_blocks(feet: np.ndarray, L: np.ndarray) -> np.ndarray:
@@ -93,13 +141,6 @@ def _times_blocks(feet: np.ndarray, L: np.ndarray) -> np.ndarray:
     N, n, _ = feet.shape
     moments = cross(feet[:, :, None, :], L.swapaxes(-1, -2)).swapaxes(-1, -2)
     return np.concatenate([L, moments], axis=2).transpose(0, 2, 1, 3).reshape(N, 6, 3 * n)
-
-
-def _forces(C, L, z, rhs):
-    """F = L z (N, n, 3) and its residual ||C F - W||_inf (N,)."""
-    N, m, _ = z.shape
-    F = z.reshape(N, m // 3, 3) if L is None else (L @ z.reshape(N, m // 3, 3, 1))[..., 0]
-    return F, np.abs(C @ F.reshape(N, m, 1) - rhs)[..., 0].max(axis=1)
 
 
 def _out_of_reach_reason(n: int, residual: float) -> str:
@@ -154,10 +195,10 @@ class ClosedFormAllocator:
         N, L_legs = batch.stance.shape
         forces = np.zeros((N, L_legs, 3))
         residual = np.zeros(N)
-        for mask, idx in batch.stance_groups():
-            if not mask.any():
+        for n, idx, legs in batch.stance_groups():
+            if n == 0:
                 continue  # no stance feet: the wrench is zero (validated), forces too
-            cells = np.ix_(idx, np.flatnonzero(mask))
+            cells = (idx[:, None], legs)
 
             def pick(array):
                 return None if array is None else array[cells]
@@ -168,8 +209,8 @@ class ClosedFormAllocator:
                                                              batch.wrench[idx], L)
         torques = None
         if batch.jacobians is not None:  # tau_c,i = J_i^T R_i^T F_i (zero where F is)
-            RtF = np.einsum("nlkj,nlk->nlj", batch.rotations, forces)
-            torques = np.einsum("nlji,nlj->nli", batch.jacobians, RtF)
+            RtF = batch.rotations.swapaxes(-1, -2) @ forces[..., None]
+            torques = (batch.jacobians.swapaxes(-1, -2) @ RtF)[..., 0]
         scale = np.maximum(1.0, np.abs(batch.wrench).max(axis=1))
         status = np.full(N, Status.OPTIMAL, dtype=object)
         reason = [""] * N
