@@ -36,7 +36,7 @@ from __future__ import annotations
 import math
 import time
 import warnings
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -106,6 +106,7 @@ class SimOptions:
     foot_radius: float = 0.005
     impratio: float = 10.0
     contact_timeconst: float = 4e-3
+    noslip_iterations: int = 0
     fz_min: float = 0.0
 
 
@@ -267,7 +268,8 @@ def simulate(
         plan_config = config if abs(config.gait.dt - dt_control) < 1e-15 else config.with_overrides({"gait.dt": dt_control}, config.name)
         trajectory = dynamics.walk(plan_config)
         xml = build_mjcf(config, mu, foot_radius=options.foot_radius, timestep=options.timestep,
-                         impratio=options.impratio, contact_timeconst=options.contact_timeconst)
+                         impratio=options.impratio, contact_timeconst=options.contact_timeconst,
+                         noslip_iterations=options.noslip_iterations)
     mujoco = import_mujoco()
     model = mujoco.MjModel.from_xml_string(xml)
     data = mujoco.MjData(model)
@@ -388,7 +390,7 @@ class _Runner:
                 return
         pos = d.qpos[:3]
         self.origin = np.array([pos[0], pos[1]])
-        self.prev_feet = np.array([d.site_xpos[s].copy() for s in self.foot_sites])
+        self.sole = self._soles()
         self.prev_stance = self.traj.stance[0].copy()
         self.walking = True
 
@@ -447,11 +449,15 @@ class _Runner:
         self.alloc_fallback += bool(status.is_fallback)
         self.alloc_us.append(solve_time * 1e6)
         power = float(np.abs(self.data.ctrl * self.data.qvel[6:]).sum())
+        sole_local = self._sole_points_local()
         self._advance()
         # measurements after the step
         contact, forces = self._contact_forces()
-        feet = np.array([self.data.site_xpos[s] for s in self.foot_sites])
-        travel = np.hypot(*(feet[:, :2] - self.prev_feet[:, :2]).T)
+        # slip: horizontal travel of the foot's material point that touched the floor at the
+        # start of the step (a rolling sphere's centre moves, its contact point does not)
+        moved = self.data.site_xpos[self.foot_sites] + np.einsum("lij,lj->li", self._site_rotations(), sole_local)
+        travel = np.hypot(*(moved[:, :2] - self.sole[:, :2]).T)
+        self.sole = self._soles()
         counted = stance & contact & self.prev_stance
         slip = np.where(counted, travel, 0.0)
         # per-stance accumulation: a stance ends when the plan leaves stance
@@ -460,7 +466,7 @@ class _Runner:
                 self.stance_slips.append(self.stance_slip[leg])
                 self.stance_slip[leg] = 0.0
         self.stance_slip += slip
-        self.prev_feet, self.prev_stance = feet, stance.copy()
+        self.prev_stance = stance.copy()
         pos = self.data.qpos[:3]
         roll, pitch, yaw = _rpy(_quat_to_matrix(self.data.qpos[3:7]))
         row = np.concatenate([[t + self.dt, pos[0], pos[1], pos[2], roll, pitch, yaw, power],
@@ -473,6 +479,18 @@ class _Runner:
             self.fail(t + self.dt, f"trunk height {pos[2]:.4f} m below {self.options.fall_height:g} h")
         elif abs(roll) > limit or abs(pitch) > limit:
             self.fail(t + self.dt, f"|roll| or |pitch| above {self.options.fall_angle_deg:g} deg")
+
+    def _site_rotations(self) -> np.ndarray:
+        return self.data.site_xmat[self.foot_sites].reshape(4, 3, 3)
+
+    def _soles(self) -> np.ndarray:
+        """World position of the lowest point of each spherical foot, (4, 3) [m]."""
+        return self.data.site_xpos[self.foot_sites] - np.array([0.0, 0.0, self.options.foot_radius])
+
+    def _sole_points_local(self) -> np.ndarray:
+        """The lowest foot points in their link frames (material points), (4, 3) [m]."""
+        down = np.array([0.0, 0.0, -self.options.foot_radius])
+        return np.einsum("lji,j->li", self._site_rotations(), down)
 
     def _diverged(self) -> bool:
         d = self.data

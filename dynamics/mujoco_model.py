@@ -36,7 +36,9 @@ Model
   Only feet (and the trunk box) collide with the floor; links are visual only.
 - **Physics**: timestep ``timestep`` (default 0.5 ms), ``implicitfast`` integrator,
   elliptic friction cones (Coulomb's circle, not MuJoCo's pyramid) with ``impratio``
-  (default 10, little creep of sticking feet), gravity ``(0, 0, -wrench.gravity)``.
+  (default 10, little creep of sticking feet), contact ``solref`` time constant
+  ``contact_timeconst`` (default 4 ms, ~0.1 mm penetration; MuJoCo's 20 ms sinks the feet
+  ~2 mm), optional no-slip iterations, gravity ``(0, 0, -wrench.gravity)``.
 
 ``mujoco`` is an optional dependency (``pip install footforce[sim]``); it is imported only
 by :func:`load_model`, so building the XML needs nothing beyond numpy.
@@ -192,6 +194,7 @@ def build_mjcf(
     timestep: float = TIMESTEP,
     impratio: float = 10.0,
     contact_timeconst: float = CONTACT_TIMECONST,
+    noslip_iterations: int = 0,
     torque_limit: float | None = None,
     trunk_height: float | None = None,
 ) -> str:
@@ -217,6 +220,9 @@ def build_mjcf(
         Time constant [s] of the foot-floor contact (MuJoCo ``solref``, critically damped);
         at least twice ``timestep``. The default 4 ms gives ~0.1 mm static penetration
         (MuJoCo's default 20 ms sinks the feet ~2 mm, a third of the step height).
+    noslip_iterations:
+        MuJoCo's no-slip post-solver iterations (0 = off): removes the creep of soft
+        friction constraints, so that a foot inside its friction cone does not slide.
     torque_limit:
         Symmetric actuator control limit [N m]; None = unlimited.
     trunk_height:
@@ -244,7 +250,7 @@ def build_mjcf(
     w(f'<mujoco model="footforce-{config.name}">')
     w('  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>')
     w(f'  <option timestep="{_num(timestep)}" gravity="0 0 {_num(-g)}" integrator="implicitfast" '
-      f'cone="elliptic" impratio="{_num(impratio)}"/>')
+      f'cone="elliptic" impratio="{_num(impratio)}" noslip_iterations="{int(noslip_iterations)}"/>')
     w('  <default>')
     w('    <joint type="hinge" armature="0" damping="0" frictionloss="0" limited="false"/>')
     w(f'    <geom contype="0" conaffinity="0" condim="3" group="1" rgba="0.55 0.6 0.7 1" solref="{_num(contact_timeconst)} 1"/>')

@@ -1,0 +1,108 @@
+"""Closed loop in MuJoCo: the paper preset walks on any allocator, and friction matters.
+
+Each 3-cycle run is 12 000 control steps at 1 kHz (MuJoCo at 0.5 ms); runs are shared
+between tests through a module-level cache so every (allocator, mu) is simulated once
+(plus one repeat for determinism).
+"""
+
+import math
+import warnings
+from functools import lru_cache
+
+import pandas as pd
+import pytest
+
+from dynamics.leg import PhysicalConsistencyWarning
+from footforce.errors import AllocatorNotFound, ConfigError
+
+pytest.importorskip("mujoco")
+from benchmarks.closed_loop import TIMING_KEYS, SimulationResult, simulate  # noqa: E402
+
+pytestmark = [pytest.mark.sim, pytest.mark.slow]
+
+CYCLES = 3
+OPTIONS = {"qp-torque": {"cone": "pyramid"}}
+
+
+def _run(allocator: str, mu: float, seed: int = 0) -> SimulationResult:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PhysicalConsistencyWarning)
+        return simulate("paper", allocator, cycles=CYCLES, mu=mu, seed=seed,
+                        allocator_options=OPTIONS.get(allocator), progress=False)
+
+
+run = lru_cache(maxsize=None)(_run)
+
+
+@pytest.mark.parametrize("allocator", ["min-force", "qp-force"])
+def test_walks_three_cycles(allocator):
+    result = run(allocator, 0.6)
+    s = result.summary
+    assert not s["fell"], s["failure"]
+    assert s["steps"] == CYCLES * 4000
+    assert s["distance_m"] >= 0.9 * s["planned_distance_m"], s
+    assert s["roll_max_deg"] < 5.0 and s["pitch_max_deg"] < 5.0, s
+    assert s["height_error_max_m"] < 0.01, s
+    steps = result.steps
+    assert len(steps) == s["steps"] and steps["t"].is_monotonic_increasing
+    assert {"LF_fz_N", "RH_slip_m", "roll_deg", "power_W"} <= set(steps.columns)
+
+
+def test_same_seed_same_run():
+    first, second = run("min-force", 0.6), _run("min-force", 0.6)
+    a = pd.Series({k: v for k, v in first.summary.items() if k not in TIMING_KEYS})
+    b = pd.Series({k: v for k, v in second.summary.items() if k not in TIMING_KEYS})
+    assert a.equals(b), pd.concat([a, b], axis=1)[a.ne(b) & ~(a.isna() & b.isna())]  # NaN == NaN here
+    pd.testing.assert_frame_equal(first.steps.drop(columns="alloc_us"), second.steps.drop(columns="alloc_us"))
+
+
+MU_05_NOT_ROBUST = pytest.mark.xfail(
+    strict=False,
+    reason=(
+        "at mu = 0.5 the two slip about equally, within seed noise (3 cycles, total slip): "
+        "seed 0 qp-torque 36.30 mm vs min-torque 36.72 mm (passes), seed 1 40.05 vs 39.74, "
+        "seed 2 39.99 vs 37.27 (fail); touch-down slip of the paper's instant load transfer "
+        "dominates. At mu = 0.3 the friction constraint halves the slip (33.9 vs 73.2 mm)."
+    ),
+)
+
+
+@pytest.mark.parametrize("mu", [pytest.param(0.5, marks=MU_05_NOT_ROBUST), 0.3])
+def test_friction_constrained_allocator_slips_no_more(mu):
+    free, constrained = run("min-torque", mu), run("qp-torque", mu)
+    for result in (free, constrained):
+        assert not result.summary["fell"], result.summary["failure"]
+    # the unconstrained closed form uses the whole friction cone (foot forces reach mu)
+    assert free.summary["max_friction_ratio"] >= 0.95 * mu
+    slip_free, slip_qp = free.summary["slip_total_m"], constrained.summary["slip_total_m"]
+    assert slip_qp <= slip_free, (
+        f"mu = {mu}: qp-torque slipped {slip_qp * 1e3:.2f} mm, min-torque {slip_free * 1e3:.2f} mm"
+    )
+
+
+def test_write(tmp_path):
+    result = run("min-force", 0.6)
+    files = result.write(tmp_path / "sim")
+    assert sorted(p.name for p in files) == ["steps.csv", "summary.csv"]
+    summary = pd.read_csv(tmp_path / "sim" / "summary.csv")
+    assert len(summary) == 1 and summary["allocator"][0] == "min-force"
+    assert math.isclose(summary["distance_m"][0], result.summary["distance_m"], rel_tol=1e-12)
+    steps = pd.read_csv(tmp_path / "sim" / "steps.csv")
+    assert len(steps) == len(result.steps)
+
+
+def test_unknown_allocator_is_named():
+    with pytest.raises(AllocatorNotFound, match="no-such-allocator"):
+        simulate("paper", "no-such-allocator", cycles=1, progress=False)
+
+
+@pytest.mark.parametrize("mu", [0.0, -0.2, float("nan")])
+def test_bad_mu(mu):
+    with pytest.raises(ConfigError, match="mu"):
+        simulate("paper", "min-force", cycles=1, mu=mu, progress=False)
+
+
+@pytest.mark.parametrize("cycles", [0, -1, 1.5])
+def test_bad_cycles(cycles):
+    with pytest.raises(ConfigError, match="cycles"):
+        simulate("paper", "min-force", cycles=cycles, progress=False)
