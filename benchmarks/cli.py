@@ -2,7 +2,7 @@
 
 Exit codes scripts can rely on: 0 success; 2 bad input (unknown config, key, allocator,
 solver, bad value; also argparse usage errors); 3 an output folder or file that cannot be
-written; 4 the job ran but its check failed (``reproduce --check`` off the paper); 1 an
+written; 4 the job ran but its check failed (``reproduce --check`` off the paper, ``simulate`` fell); 1 an
 unexpected error (with its traceback, which is a bug to report).
 """
 
@@ -90,9 +90,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _extra_commands():
     """Subcommands defined next to the code they run (bench, sweep, simulate)."""
-    from benchmarks import bench, commands, sweep
+    from benchmarks import bench, closed_loop, sweep
 
-    return [bench.add_parser, sweep.add_parser, *commands.REGISTER]
+    return [bench.add_parser, sweep.add_parser, closed_loop.add_parser]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -568,3 +568,28 @@ class _Runner:
             "steps": int(len(steps)),
             "wall_time_s": wall,
         }
+
+
+# --------------------------------------------------------------------------- CLI
+def _cmd_simulate(args) -> int:
+    result = simulate(args.config, args.allocator, cycles=args.cycles, mu=args.mu, seed=args.seed,
+                      progress=not args.quiet)
+    files = result.write(args.out)
+    if not args.quiet:
+        print(result)
+        print(f"wrote {', '.join(str(f) for f in files)}")
+    return 4 if result.summary["fell"] else 0
+
+
+def add_parser(subparsers) -> None:
+    """Register ``simulate`` on the CLI's subparsers."""
+    from benchmarks.cli import _positive_float, _positive_int
+
+    sim = subparsers.add_parser("simulate", help="walk the robot in MuJoCo on any allocator (needs footforce[sim])")
+    sim.add_argument("--config", default="paper", help="preset name or TOML file (default: paper)")
+    sim.add_argument("--allocator", default="min-force", help="allocator name (default: min-force; see `footforce list`)")
+    sim.add_argument("--cycles", type=_positive_int, default=3, help="gait cycles to walk (default: 3)")
+    sim.add_argument("--mu", type=_positive_float, default=0.6, help="floor friction coefficient (default: 0.6)")
+    sim.add_argument("--seed", type=int, default=0, help="seed of the initial trunk perturbation (default: 0)")
+    sim.add_argument("--out", type=Path, default=Path("out/simulate"), help="output folder (default: out/simulate)")
+    sim.set_defaults(func=_cmd_simulate)

@@ -41,3 +41,22 @@ def test_bad_mu_is_a_usage_error(capsys):
         main(["reproduce", "--mu", "-1"])
     assert exc.value.code == 2
     assert "-1" in capsys.readouterr().err
+
+
+def test_simulate_unknown_allocator(capsys, tmp_path):
+    assert main(["--quiet", "simulate", "--allocator", "min-fun", "--out", str(tmp_path)]) == EXIT_INPUT
+    err = _one_line_error(capsys)
+    assert "min-fun" in err and "min-force" in err  # names the known ones
+
+
+@pytest.mark.parametrize("flag, value", [("--mu", "0"), ("--mu", "-0.3"), ("--cycles", "0"), ("--cycles", "-2")])
+def test_simulate_bad_numbers_are_usage_errors(capsys, flag, value):
+    with pytest.raises(SystemExit) as exc:
+        main(["simulate", flag, value])
+    assert exc.value.code == 2
+    assert value in capsys.readouterr().err
+
+
+def test_bench_unknown_allocator(capsys, tmp_path):
+    assert main(["--quiet", "bench", "energy", "--allocators", "min-fun", "--out", str(tmp_path)]) == EXIT_INPUT
+    assert "min-fun" in _one_line_error(capsys)
