@@ -24,6 +24,7 @@ import time
 import numpy as np
 
 from allocation.batch import BatchAllocation, BatchProblem
+from allocation.constraints import block_diagonal_index
 from allocation.problem import (
     AllocationProblem,
     cross,
@@ -91,6 +92,22 @@ def weighted_min_norm(feet: np.ndarray, wrench: np.ndarray, L: np.ndarray | None
         F[bad] = z if L is None else (L[bad] @ z[..., None])[..., 0]
         residual[bad] = _residual(feet[bad], F[bad], wrench[bad])
     return F, residual
+
+
+def _single_min_norm(problem: AllocationProblem, L: np.ndarray | None) -> tuple[np.ndarray, float]:
+    """One instant with dense matrices: F = Q C^T (C Q C^T)^-1 W, Q = blockdiag(L_i L_i^T)
+    (the per-call fast path; inf residual where the Gram matrix is singular)."""
+    C, W, n = problem.equilibrium_matrix(), problem.wrench, problem.n_feet
+    CQ = C
+    if L is not None:
+        Q = np.zeros((3 * n, 3 * n))
+        Q[block_diagonal_index(n)] = L @ L.swapaxes(-1, -2)
+        CQ = C @ Q
+    try:
+        F = CQ.T @ np.linalg.solve(CQ @ C.T, W)
+    except np.linalg.LinAlgError:
+        return np.zeros((n, 3)), math.inf
+    return F.reshape(n, 3), float(np.abs(C @ F - W).max())
 
 
 def _skew(r: np.ndarray) -> np.ndarray:
@@ -176,9 +193,9 @@ class ClosedFormAllocator:
         n = problem.n_feet
         L = weight_factors(self.objective, problem.jacobians, problem.rotations,
                            problem.joint_rates, self.eps)
-        if n == 0:
-            F, residual = np.zeros((0, 3)), 0.0
-        else:
+        F, residual = (np.zeros((0, 3)), 0.0) if n == 0 else _single_min_norm(problem, L)
+        if not residual <= RESIDUAL_RTOL * problem.scale:
+            # rank-deficient C Q C^T: the batched path's pinv gives the least-squares forces
             Fs, residuals = weighted_min_norm(problem.feet[None], problem.wrench[None],
                                               None if L is None else L[None])
             F, residual = Fs[0], float(residuals[0])

@@ -25,6 +25,9 @@ from footforce.errors import ProblemError
 
 #: |det J| below this fraction of the product of J's column norms is a singular leg.
 SINGULAR_JACOBIAN_RTOL = 1e-9
+#: up to this many Jacobian entries (about 100 legs) J^-T is LAPACK's, above it the
+#: vectorised adjugate's (measured crossover: 4 legs 11 vs 33 us, 6000 legs 2.9 vs 0.7 ms)
+_LAPACK_MAX_ENTRIES = 900
 
 
 def as_float_array(name: str, value, shape: tuple) -> np.ndarray:
@@ -37,9 +40,10 @@ def as_float_array(name: str, value, shape: tuple) -> np.ndarray:
         array = np.array(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise ProblemError(f"{name} is not a numeric array: {value!r}") from exc
-    if array.ndim != len(shape) or any(
-        want is not None and got != want for got, want in zip(array.shape, shape)
-    ):
+    got = array.shape
+    if got != shape and (len(got) != len(shape) or any(
+        want is not None and g != want for g, want in zip(got, shape)
+    )):
         expected = "(" + ", ".join("*" if s is None else str(s) for s in shape) + ")"
         raise ProblemError(f"{name} has shape {array.shape}, expected {expected}")
     if not np.isfinite(array).all():
@@ -65,9 +69,13 @@ def inverse_transpose(jacobians: np.ndarray, label: str = "foot") -> np.ndarray:
     so the test is scale-free), e.g. a fully stretched leg. The message names the index
     (``label``: foot, or instant and foot) and the determinant.
     """
-    c0, c1, c2 = jacobians[..., :, 0], jacobians[..., :, 1], jacobians[..., :, 2]
-    adjugate_t = np.stack([cross(c1, c2), cross(c2, c0), cross(c0, c1)], axis=-1)
-    det = np.einsum("...i,...i->...", c0, adjugate_t[..., 0])
+    small = jacobians.size <= _LAPACK_MAX_ENTRIES
+    if small:  # a few legs (one instant): LAPACK's per-matrix calls cost less than the stacks
+        det = np.linalg.det(jacobians)
+    else:
+        c0, c1, c2 = jacobians[..., :, 0], jacobians[..., :, 1], jacobians[..., :, 2]
+        adjugate_t = np.stack([cross(c1, c2), cross(c2, c0), cross(c0, c1)], axis=-1)
+        det = np.einsum("...i,...i->...", c0, adjugate_t[..., 0])
     bound = np.sqrt(np.einsum("...ik,...ik->...k", jacobians, jacobians).prod(axis=-1))
     singular = ~(np.abs(det) > SINGULAR_JACOBIAN_RTOL * bound)
     if singular.any():
@@ -77,7 +85,30 @@ def inverse_transpose(jacobians: np.ndarray, label: str = "foot") -> np.ndarray:
             f"(det J = {det[where]:.3e}, column-norm product {bound[where]:.3e}): "
             "torque-based allocation needs J^-T"
         )
+    if small:
+        return np.linalg.inv(jacobians).swapaxes(-1, -2)
     return adjugate_t / det[..., None, None]
+
+
+_SKEW_ROWS = np.array([3, 3, 4, 4, 5, 5])  # [r]x entries: rows of C (moment rows 3..5),
+_SKEW_COLS = np.array([1, 2, 0, 2, 0, 1])  # columns within a foot's block,
+_SKEW_SRC = np.array([2, 1, 2, 0, 1, 0])  # the component of r they hold,
+_SKEW_SIGN = np.array([-1.0, 1.0, 1.0, -1.0, -1.0, 1.0])  # and its sign
+_FORCE_ROWS: dict[int, np.ndarray] = {}
+
+
+def equilibrium_matrix(feet: np.ndarray) -> np.ndarray:
+    """C (6, 3n) of eq. 11 for one instant's feet (n, 3) [m] (the fast path of
+    :func:`equilibrium_matrices`, built by one scatter of the skew entries)."""
+    n = feet.shape[0]
+    top = _FORCE_ROWS.get(n)
+    if top is None:
+        top = _FORCE_ROWS[n] = np.tile(np.eye(3), n)
+    C = np.zeros((6, 3 * n))
+    C[:3] = top
+    cols = (3 * np.arange(n)[:, None] + _SKEW_COLS).ravel()
+    C[np.tile(_SKEW_ROWS, n), cols] = (feet[:, _SKEW_SRC] * _SKEW_SIGN).ravel()
+    return C
 
 
 def equilibrium_matrices(feet: np.ndarray) -> np.ndarray:
@@ -191,13 +222,13 @@ class AllocationProblem:
             if self.jacobians is None:
                 raise ProblemError("torque_limits need jacobians (tau = free - J^T R^T F)")
             put(self, "torque_limits", broadcast_torque_limits(self.torque_limits, n))
-        put(self, "_C", _read_only(equilibrium_matrices(feet)))
+        put(self, "_C", _read_only(equilibrium_matrix(feet)))
         B = None
         if self.jacobians is not None:  # B_i = J_i^T R_i^T maps F_i to tau_c,i
             B = _read_only(np.matmul(self.jacobians.transpose(0, 2, 1),
                                      self.rotations.transpose(0, 2, 1)))
         put(self, "_B", B)
-        put(self, "_scale", max(1.0, float(np.abs(wrench).max())))
+        put(self, "_scale", max(1.0, *map(abs, wrench.tolist())))
 
     @property
     def n_feet(self) -> int:
