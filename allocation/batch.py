@@ -140,7 +140,6 @@ class BatchAllocation:
     ----------
     batch : the problem.
     forces : (N, L, 3) body-frame foot forces [N], zero for swing legs.
-    contact_torques : (N, L, 3) tau_c = J^T R^T F [N m] (zero for swing legs), or None.
     status : (N,) object array of :class:`Status`.
     solve_time : (N,) wall time per instant [s] (a vectorised solve's time is shared
         equally among its instants).
@@ -150,7 +149,6 @@ class BatchAllocation:
 
     batch: BatchProblem
     forces: np.ndarray
-    contact_torques: np.ndarray | None
     status: np.ndarray
     solve_time: np.ndarray
     reason: list[str]
@@ -162,16 +160,22 @@ class BatchAllocation:
         """Scatter per-instant allocations (over stance feet) into (N, L, 3) arrays."""
         N, L = batch.stance.shape
         forces = np.zeros((N, L, 3))
-        torques = None if batch.jacobians is None else np.zeros((N, L, 3))
         for k, allocation in enumerate(allocations):
             forces[k, batch.stance[k]] = allocation.forces
-            if torques is not None:
-                torques[k, batch.stance[k]] = allocation.contact_torques
-        return cls(batch, forces, torques,
+        return cls(batch, forces,
                    np.array([a.status for a in allocations], dtype=object),
                    np.array([a.solve_time for a in allocations]),
                    [a.reason for a in allocations],
                    allocations[0].solver if allocations else None)
+
+    @property
+    def contact_torques(self) -> np.ndarray | None:
+        """(N, L, 3) tau_c = J^T R^T F [N m] (zero for swing legs), or None without
+        jacobians; computed from the batch on access."""
+        if self.batch.jacobians is None:
+            return None
+        RtF = self.batch.rotations.swapaxes(-1, -2) @ self.forces[..., None]
+        return (self.batch.jacobians.swapaxes(-1, -2) @ RtF)[..., 0]
 
     @property
     def ok_mask(self) -> np.ndarray:

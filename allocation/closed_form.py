@@ -120,15 +120,23 @@ def _skew(r: np.ndarray) -> np.ndarray:
 
 
 def _gram(feet: np.ndarray, Q: np.ndarray | None) -> np.ndarray:
-    """C Q C^T = sum_i [Q_i, Q_i S_i^T; S_i Q_i, S_i Q_i S_i^T], S_i = [r_i]x, (N, 6, 6)."""
+    """C Q C^T = sum_i [Q_i, Q_i S_i^T; S_i Q_i, S_i Q_i S_i^T], S_i = [r_i]x, (N, 6, 6).
+
+    With Q = I (min-force) the sums are closed: sum_i S_i = [sum_i r_i]x and
+    sum_i S_i S_i^T = sum_i (|r_i|^2 I - r_i r_i^T)."""
     N, n, _ = feet.shape
-    S = _skew(feet)
-    SQ = S if Q is None else S @ Q
     G = np.empty((N, 6, 6))
-    G[:, :3, :3] = n * np.eye(3) if Q is None else _sum_feet(Q)
-    G[:, 3:, :3] = _sum_feet(SQ)
+    if Q is None:
+        G[:, :3, :3] = n * np.eye(3)
+        G[:, 3:, :3] = _skew(_sum_feet(feet))
+        G[:, 3:, 3:] = np.einsum("nij,nij->n", feet, feet)[:, None, None] * np.eye(3) - feet.swapaxes(1, 2) @ feet
+    else:
+        S = _skew(feet)
+        SQ = S @ Q
+        G[:, :3, :3] = _sum_feet(Q)
+        G[:, 3:, :3] = _sum_feet(SQ)
+        G[:, 3:, 3:] = _sum_feet(SQ @ S.swapaxes(-1, -2))
     G[:, :3, 3:] = G[:, 3:, :3].swapaxes(1, 2)
-    G[:, 3:, 3:] = _sum_feet(SQ @ S.swapaxes(-1, -2))
     return G
 
 
@@ -200,10 +208,8 @@ class ClosedFormAllocator:
                                               None if L is None else L[None])
             F, residual = Fs[0], float(residuals[0])
         ok = residual <= RESIDUAL_RTOL * problem.scale
-        tau_c = None if problem.jacobians is None else (problem.contact_map()
-                                                         @ F[..., None])[..., 0]
         return Allocation(
-            problem, F, tau_c, Status.OPTIMAL if ok else Status.OUT_OF_REACH, None,
+            problem, F, Status.OPTIMAL if ok else Status.OUT_OF_REACH, None,
             time.perf_counter() - start, "" if ok else _out_of_reach_reason(n, residual))
 
     def allocate_batch(self, batch: BatchProblem) -> BatchAllocation:
@@ -224,10 +230,6 @@ class ClosedFormAllocator:
                                pick(batch.rotations), pick(batch.joint_rates), self.eps)
             forces[cells], residual[idx] = weighted_min_norm(pick(batch.feet),
                                                              batch.wrench[idx], L)
-        torques = None
-        if batch.jacobians is not None:  # tau_c,i = J_i^T R_i^T F_i (zero where F is)
-            RtF = batch.rotations.swapaxes(-1, -2) @ forces[..., None]
-            torques = (batch.jacobians.swapaxes(-1, -2) @ RtF)[..., 0]
         scale = np.maximum(1.0, np.abs(batch.wrench).max(axis=1))
         status = np.full(N, Status.OPTIMAL, dtype=object)
         reason = [""] * N
@@ -236,5 +238,5 @@ class ClosedFormAllocator:
             status[k] = Status.OUT_OF_REACH
             reason[k] = _out_of_reach_reason(int(n_feet[k]), residual[k])
         elapsed = time.perf_counter() - start
-        return BatchAllocation(batch, forces, torques, status, np.full(N, elapsed / N),
+        return BatchAllocation(batch, forces, status, np.full(N, elapsed / N),
                                reason, None)

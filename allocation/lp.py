@@ -101,5 +101,4 @@ class MinAbsPowerAllocator:
             return Allocation.zeros(problem, status, self.solver,
                                     time.perf_counter() - start, reason)
         F = result.x[:m].reshape(n, 3)
-        return Allocation(problem, F, (problem.contact_map() @ F[..., None])[..., 0],
-                          status, self.solver, time.perf_counter() - start)
+        return Allocation(problem, F, status, self.solver, time.perf_counter() - start)

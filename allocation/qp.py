@@ -124,10 +124,7 @@ class QPAllocator:
         return Status.OPTIMAL, "", x
 
     def _allocation(self, problem, x, status, reason, start, fallback_from=None):
-        F = x.reshape(-1, 3)
-        tau_c = None if problem.jacobians is None else (
-            problem.contact_map() @ F[..., None])[..., 0]
-        return Allocation(problem, F, tau_c, status, self.solver,
+        return Allocation(problem, x.reshape(-1, 3), status, self.solver,
                           time.perf_counter() - start, reason, fallback_from)
 
     def _fail(self, problem: AllocationProblem, status: Status, reason: str,

@@ -51,7 +51,6 @@ class Allocation:
     problem : the problem solved.
     forces : (n, 3) ground reaction forces on the stance feet, body frame [N]. Always
         finite; zeros when a solve failed without fallback.
-    contact_torques : (n, 3) tau_c = J^T R^T F [N m], or None without jacobians.
     status : :class:`Status`.
     solver : backend name, or None for closed forms.
     solve_time : wall time of ``allocate`` [s].
@@ -61,7 +60,6 @@ class Allocation:
 
     problem: AllocationProblem
     forces: np.ndarray
-    contact_torques: np.ndarray | None
     status: Status
     solver: str | None
     solve_time: float
@@ -72,10 +70,15 @@ class Allocation:
     def zeros(cls, problem: AllocationProblem, status: Status, solver: str | None,
               solve_time: float, reason: str = "") -> Allocation:
         """Zero forces (and contact torques): a failed solve's, or 0 feet's answer."""
-        n = problem.n_feet
-        return cls(problem, np.zeros((n, 3)),
-                   None if problem.jacobians is None else np.zeros((n, 3)), status, solver,
-                   solve_time, reason)
+        return cls(problem, np.zeros((problem.n_feet, 3)), status, solver, solve_time, reason)
+
+    @property
+    def contact_torques(self) -> np.ndarray | None:
+        """tau_c = J^T R^T F (n, 3) [N m] of these forces, or None without jacobians
+        (computed from the problem on access, so the hot path does not pay for it)."""
+        if self.problem.jacobians is None:
+            return None
+        return (self.problem.contact_map() @ self.forces[..., None])[..., 0]
 
     def wrench_residual(self) -> float:
         """||C F - W||_inf [N or N m]."""

@@ -357,7 +357,8 @@ def make_scenario(name: str, n: int = 100, *, mu: float = 0.6, seed: int = 0, tr
     """The problems of a timing scenario, with friction coefficient ``mu``.
 
     - ``paper``: ``n`` instants evenly spread over the paper preset's gait cycle (three
-      stance feet each, in cycle order so that warm starts act as in a controller);
+      stance feet each, in cycle order so that warm starts act as in a controller); the
+      batched path is timed on the whole cycle (2000 samples at the preset's dt);
     - ``random``: ``n`` seeded 4-foot problems: each leg in a posture drawn from its
       stance phase of the paper cycle (Jacobians, rates and free torques with it), the
       weight scaled by U(0.8, 1.2), a horizontal force up to 0.3 mu of it and the
@@ -376,7 +377,8 @@ def make_scenario(name: str, n: int = 100, *, mu: float = 0.6, seed: int = 0, tr
                   "jacobians": trajectory.jacobians, "rotations": trajectory.rotations,
                   "joint_rates": trajectory.qd, "free_torques": trajectory.free_torques}
         idx = np.unique(np.linspace(0, len(trajectory.t) - 1, n).round().astype(int))
-        batch = _sub_batch(arrays, idx, mu)
+        batch = _sub_batch(arrays, slice(None), mu)  # the batched path runs the whole cycle
+        return Scenario(name, [batch.instant(int(k)) for k in idx], batch)
     else:
         rng = np.random.default_rng(seed)
         legs = np.arange(4)
@@ -523,7 +525,7 @@ def _raw_daqp_call():
         elapsed = time.perf_counter() - start
         ok = exitflag >= 1
         forces = x.reshape(-1, 3) if ok else np.zeros((problem.n_feet, 3))
-        return Allocation(problem, forces, None, Status.OPTIMAL if ok else Status.INFEASIBLE, "daqp", elapsed,
+        return Allocation(problem, forces, Status.OPTIMAL if ok else Status.INFEASIBLE, "daqp", elapsed,
                           "" if ok else f"daqp exitflag {exitflag}")
 
     def prepare(problems):
@@ -566,7 +568,7 @@ def _cvxpy_call():
         ok = status == cp.OPTIMAL and x.value is not None
         forces = x.value.reshape(-1, 3) if ok else np.zeros((problem.n_feet, 3))
         failure = Status.INFEASIBLE if status == cp.INFEASIBLE else Status.SOLVER_ERROR
-        return Allocation(problem, forces, None, Status.OPTIMAL if ok else failure, "clarabel", elapsed,
+        return Allocation(problem, forces, Status.OPTIMAL if ok else failure, "clarabel", elapsed,
                           "" if ok else f"cvxpy status {status}")
 
     def prepare(problems):  # compile each problem size once: the parametrised fast path

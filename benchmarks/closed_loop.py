@@ -117,7 +117,8 @@ class SimulationResult:
     ``steps`` columns: ``t`` [s]; trunk pose ``x_m, y_m, z_m, roll_deg, pitch_deg,
     yaw_deg``; per leg L in LF RF LH RH: ``L_stance`` (planned), ``L_contact`` (measured),
     ``L_fx_N, L_fy_N, L_fz_N`` (measured ground reaction on the foot, world axes),
-    ``L_slip_m`` (horizontal foot travel in this step while planned stance and in contact);
+    ``L_slip_m`` (horizontal foot travel in this step while planned stance and in contact),
+    ``L_q1_rad, L_q2_rad, L_q3_rad`` (measured joint angles, DH θ_1..θ_3, after the step);
     ``power_W`` (sum |tau qd| over the 12 actuators), ``alloc_ok``, ``alloc_us``.
     ``model_report``: lines about inertias the simulation model replaced.
     """
@@ -470,7 +471,7 @@ class _Runner:
         pos = self.data.qpos[:3]
         roll, pitch, yaw = _rpy(_quat_to_matrix(self.data.qpos[3:7]))
         row = np.concatenate([[t + self.dt, pos[0], pos[1], pos[2], roll, pitch, yaw, power],
-                              stance, contact, forces.ravel(), slip])
+                              stance, contact, forces.ravel(), slip, self.data.qpos[7:]])
         self.records.append(row)
         limit = math.radians(self.options.fall_angle_deg)
         if self._diverged():
@@ -503,7 +504,7 @@ class _Runner:
 
     # ------------------------------------------------------------------ output
     def steps_frame(self) -> pd.DataFrame:
-        rec = np.array(self.records, dtype=float).reshape(len(self.records), 32)
+        rec = np.array(self.records, dtype=float).reshape(len(self.records), 44)
         cols: dict[str, Any] = {
             "t": rec[:, 0], "x_m": rec[:, 1], "y_m": rec[:, 2], "z_m": rec[:, 3],
             "roll_deg": np.degrees(rec[:, 4]), "pitch_deg": np.degrees(rec[:, 5]), "yaw_deg": np.degrees(rec[:, 6]),
@@ -514,6 +515,8 @@ class _Runner:
             for a, axis in enumerate("xyz"):
                 cols[f"{name}_f{axis}_N"] = rec[:, 16 + 3 * leg + a]
             cols[f"{name}_slip_m"] = rec[:, 28 + leg]
+            for j in range(3):
+                cols[f"{name}_q{j + 1}_rad"] = rec[:, 32 + 3 * leg + j]
         cols["power_W"] = rec[:, 7]
         cols["alloc_ok"] = np.array(self.alloc_ok, bool)
         cols["alloc_us"] = np.array(self.alloc_us)

@@ -158,5 +158,5 @@ def test_grading_is_computed_from_the_problem():
     assert a.power() == pytest.approx(np.abs((0.5 - F) * 2.0).sum())
     assert not a.is_feasible()
     free = AllocationProblem(FEET, W)
-    b = Allocation(free, F, None, Status.OPTIMAL, None, 0.0)
+    b = Allocation(free, F, Status.OPTIMAL, None, 0.0)
     assert b.friction_violation() == 0.0 and b.torque_violation() == 0.0

@@ -1,0 +1,265 @@
+"""A GIF of a closed-loop walk: a matplotlib stick figure from the logged joint angles.
+
+:func:`animate` takes a :class:`~benchmarks.closed_loop.SimulationResult` (or its ``steps``
+DataFrame) and draws, per frame, a side view (x-z) and a top view (x-y) of the robot:
+
+- the trunk box (hip spacing ``Lx x Ly`` by :data:`dynamics.mujoco_model.TRUNK_THICKNESS`,
+  as in the MuJoCo model), placed by the logged trunk pose ``x_m .. yaw_deg``;
+- each leg as hip -> joint 2 -> knee -> foot, from our forward kinematics
+  (:func:`dynamics.kinematics.frames`) of the logged joint angles ``L_q1_rad .. L_q3_rad``,
+  mounted at its hip with the leg->body rotation of the config;
+- feet in contact with the floor (measured, ``L_contact``) as filled dots, swing feet as
+  open circles.
+
+World frame as in the simulation: foot centres on the ground at z = 0, the trunk origin
+at body height h. Frames are sampled from the steps at ``fps / speed`` per simulated
+second (at most ``max_frames``, evenly spread) and written with
+:class:`matplotlib.animation.PillowWriter` (pillow ships with matplotlib). Only matplotlib
+and numpy are needed; MuJoCo is not (the figure is drawn from the log, not re-simulated).
+
+``renderer="mujoco"`` instead replays the logged pose (trunk and joint angles) in the
+MuJoCo model of the config and films it with MuJoCo's offscreen renderer
+(:class:`mujoco.Renderer`, a camera following the trunk). That needs an OpenGL context
+without a display: set ``MUJOCO_GL=egl`` (or ``osmesa``) *before* mujoco is first imported.
+Where it fails (no GL), :func:`animate` warns and draws the stick figure instead.
+
+Drawing uses a bare :class:`matplotlib.figure.Figure` (no pyplot), so it neither changes
+the backend nor leaves figures open in a notebook.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from dynamics import kinematics
+from dynamics.config import LEG_NAMES, Config
+from dynamics.mujoco_model import TRUNK_THICKNESS
+from footforce.errors import ConfigError
+
+RENDERERS = ("stick", "mujoco")
+LEG_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red")  # LF RF LH RH
+POSE_COLUMNS = ("t", "x_m", "y_m", "z_m", "roll_deg", "pitch_deg", "yaw_deg")
+#: The box's 12 edges as pairs of corner indices (corners: bit 0 x, bit 1 y, bit 2 z).
+_BOX_EDGES = [(a, b) for a in range(8) for b in range(a + 1, 8) if bin(a ^ b).count("1") == 1]
+
+
+def joint_columns(leg: str) -> list[str]:
+    """The steps columns of one leg's joint angles, e.g. ``["LF_q1_rad", ...]``."""
+    return [f"{leg}_q{j}_rad" for j in (1, 2, 3)]
+
+
+def _rpy_matrices(roll, pitch, yaw) -> np.ndarray:
+    """World<-body rotations R = Rz(yaw) Ry(pitch) Rx(roll), (T, 3, 3), angles [rad]."""
+    cr, sr, cp, sp, cy, sy = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
+    return np.stack(
+        [
+            np.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], -1),
+            np.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], -1),
+            np.stack([-sp, cp * sr, cp * cr], -1),
+        ],
+        -2,
+    )
+
+
+def stick_figure(steps: pd.DataFrame, config: Config, trunk_thickness: float = TRUNK_THICKNESS):
+    """World points of the stick figure for every row of ``steps``.
+
+    Returns ``(trunk, legs)``: trunk box corners (T, 8, 3) and leg chains hip, joint 2,
+    knee, foot (T, 4, 4, 3) [m], world frame of the simulation.
+    """
+    missing = [c for c in POSE_COLUMNS + tuple(c for n in LEG_NAMES for c in joint_columns(n)) if c not in steps]
+    if missing:
+        raise ConfigError(
+            f"steps lack the columns {missing[:4]}{' ...' if len(missing) > 4 else ''}: "
+            "animate needs a SimulationResult (or its steps) with joint angles"
+        )
+    robot = config.robot
+    pos = steps[["x_m", "y_m", "z_m"]].to_numpy(float)
+    R = _rpy_matrices(*(np.radians(steps[c].to_numpy(float)) for c in ("roll_deg", "pitch_deg", "yaw_deg")))
+    q = np.stack([steps[joint_columns(n)].to_numpy(float) for n in LEG_NAMES], axis=1)  # (T, 4, 3)
+    chain_leg = kinematics.frames(robot.leg, q)[..., :3, 3]  # (T, 4, 4 points, 3), leg frames
+    chain_body = np.einsum("lij,tlkj->tlki", robot.rotations, chain_leg) + robot.hips[None, :, None, :]
+    legs = np.einsum("tij,tlkj->tlki", R, chain_body) + pos[:, None, None, :]
+    lx, ly = (float(v) for v in robot.hip_spacing)
+    half = np.array([lx, ly, float(trunk_thickness)]) / 2
+    corners = np.array([[(c >> k & 1) * 2 - 1 for k in range(3)] for c in range(8)]) * half  # (8, 3)
+    trunk = np.einsum("tij,cj->tci", R, corners) + pos[:, None, :]
+    return trunk, legs
+
+
+def _frame_rows(t: np.ndarray, fps: float, speed: float, max_frames: int | None) -> np.ndarray:
+    """Row indices of the frames: one per 1/fps of playback, i.e. speed/fps simulated s."""
+    duration = float(t[-1] - t[0]) if len(t) else 0.0
+    n = max(1, int(math.floor(duration * fps / speed)) + 1)
+    if max_frames is not None:
+        n = min(n, max_frames)
+    times = np.linspace(t[0], t[-1], n) if n > 1 else t[:1]
+    return np.unique(np.clip(np.searchsorted(t, times), 0, len(t) - 1))
+
+
+def animate(
+    result_or_steps: Any,
+    config: Config | str | None = None,
+    path: str | Path = "walk.gif",
+    fps: float = 25,
+    *,
+    speed: float = 1.0,
+    max_frames: int | None = None,
+    dpi: int = 80,
+    title: str | None = None,
+    renderer: str = "stick",
+    size: tuple[int, int] = (640, 360),
+) -> Path:
+    """Write a stick-figure GIF of a closed-loop walk to ``path``; returns the path.
+
+    Parameters
+    ----------
+    result_or_steps : a :class:`~benchmarks.closed_loop.SimulationResult` or its ``steps``
+        DataFrame (with the joint-angle columns ``LF_q1_rad`` ...).
+    config : the run's config (a Config or a preset name / TOML path); default the
+        result's own (required with a bare DataFrame).
+    path : the GIF to write (parent folders are created).
+    fps : frames per second of the GIF.
+    speed : playback speed, simulated seconds per second of GIF (2 = twice as fast).
+    max_frames : at most this many frames (evenly spread over the run); None = all.
+    dpi : resolution of the frames.
+    title : a title line (default: allocator and mu of a result).
+    renderer : "stick" (matplotlib) or "mujoco" (offscreen renderer, falls back to the
+        stick figure with a warning where no OpenGL context can be made).
+    size : (width, height) in pixels of the MuJoCo frames (at most 960 x 540).
+
+    Raises :class:`~footforce.errors.ConfigError` for missing columns, an empty run or a
+    bad ``fps``/``speed``/``max_frames``/``renderer``.
+    """
+    steps = getattr(result_or_steps, "steps", result_or_steps)
+    if not isinstance(steps, pd.DataFrame):
+        raise ConfigError(f"animate needs a SimulationResult or its steps DataFrame, got {type(result_or_steps).__name__}")
+    if config is None:
+        config = getattr(result_or_steps, "config", None)
+        if config is None:
+            raise ConfigError("animate needs the config of the run when given a bare steps DataFrame")
+    if not isinstance(config, Config):
+        import dynamics
+
+        config = dynamics.load_config(config)
+    for name, value in (("fps", fps), ("speed", speed)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+            raise ConfigError(f"{name} must be a number > 0, got {value!r}")
+    if max_frames is not None and (isinstance(max_frames, bool) or not isinstance(max_frames, (int, np.integer)) or max_frames < 1):
+        raise ConfigError(f"max_frames must be a positive integer or None, got {max_frames!r}")
+    if len(steps) == 0:
+        raise ConfigError("animate: the run has no steps")
+    if renderer not in RENDERERS:
+        raise ConfigError(f"renderer must be one of {RENDERERS}, got {renderer!r}")
+    summary = getattr(result_or_steps, "summary", None)
+    if title is None and summary:
+        title = f"{summary.get('allocator', '')} at mu = {summary.get('mu', float('nan')):g}"
+
+    t = steps["t"].to_numpy(float)
+    rows = _frame_rows(t, float(fps), float(speed), max_frames)
+    sub = steps.iloc[rows]
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if renderer == "mujoco":
+        mu = float(summary.get("mu", 0.6)) if summary else 0.6
+        try:
+            return _render_mujoco(sub, config, path, fps, mu, size)
+        except Exception as exc:  # no GL context (no display, no EGL/OSMesa): draw instead
+            warnings.warn(f"MuJoCo's offscreen renderer failed ({type(exc).__name__}: {exc}); "
+                          "drawing the stick figure instead", RuntimeWarning, stacklevel=2)
+    return _draw_stick(sub, config, path, fps, dpi, title)
+
+
+def _draw_stick(sub: pd.DataFrame, config: Config, path: Path, fps: float, dpi: int, title: str | None) -> Path:
+    from matplotlib.animation import PillowWriter
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    trunk, legs = stick_figure(sub, config)
+    contact = sub[[f"{n}_contact" for n in LEG_NAMES]].to_numpy(bool)
+
+    # fixed limits over the whole walk, equal aspect in both views
+    every = np.concatenate([trunk.reshape(-1, 3), legs.reshape(-1, 3)])
+    lo, hi = every.min(axis=0), every.max(axis=0)
+    pad = 0.03
+    xlim = (lo[0] - pad, hi[0] + pad)
+    ylim = (lo[1] - pad, hi[1] + pad)
+    zlim = (min(lo[2], 0.0) - 0.01, hi[2] + pad)
+    width = xlim[1] - xlim[0]
+    fig_w = 8.0
+    heights = [zlim[1] - zlim[0], ylim[1] - ylim[0]]
+    fig_h = 0.85 * fig_w * sum(heights) / width + 1.2
+    fig = Figure(figsize=(fig_w, fig_h), dpi=dpi)  # fixed margins: no layout engine, no redraw for it
+    FigureCanvasAgg(fig)
+    ax_side, ax_top = fig.subplots(2, 1, gridspec_kw={"height_ratios": heights, "hspace": 0.6 / fig_h * 2}, sharex=True)
+    fig.subplots_adjust(left=0.1, right=0.98, bottom=0.55 / fig_h, top=1 - 0.4 / fig_h)
+    views = ((ax_side, 2, zlim, "z [m]", "side"), (ax_top, 1, ylim, "y [m]", "top"))
+    artists = []
+    for ax, axis, lim, label, view in views:
+        ax.set_xlim(*xlim)
+        ax.set_ylim(*lim)
+        ax.set_aspect("equal")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        if view == "side":
+            ax.axhline(0.0, color="0.4", lw=1)  # foot centres on the floor
+        box = [ax.plot([], [], color="0.2", lw=1.2)[0] for _ in _BOX_EDGES]
+        chains = [ax.plot([], [], "-", color=c, lw=2, marker="o", ms=2.5, label=n)[0] for n, c in zip(LEG_NAMES, LEG_COLORS)]
+        feet = [ax.plot([], [], "o", ms=7, mec=c, mfc=c)[0] for c in LEG_COLORS]
+        artists.append((axis, box, chains, feet))
+    ax_top.set_xlabel("x [m]")
+    ax_top.legend(loc="upper left", ncol=4, fontsize=7, framealpha=0.7)
+    text = ax_side.set_title("")
+
+    writer = PillowWriter(fps=fps)
+    with writer.saving(fig, str(path), dpi):
+        for k in range(len(sub)):
+            for axis, box, chains, feet in artists:
+                for line, (a, b) in zip(box, _BOX_EDGES):
+                    line.set_data(trunk[k, [a, b], 0], trunk[k, [a, b], axis])
+                for leg, (chain, foot) in enumerate(zip(chains, feet)):
+                    chain.set_data(legs[k, leg, :, 0], legs[k, leg, :, axis])
+                    foot.set_data(legs[k, leg, -1:, 0], legs[k, leg, -1:, axis])
+                    foot.set_markerfacecolor(LEG_COLORS[leg] if contact[k, leg] else "none")
+            stance = " ".join(n for n, c in zip(LEG_NAMES, contact[k]) if c)
+            text.set_text(f"{title + ' - ' if title else ''}t = {sub['t'].iloc[k]:.2f} s, feet on the floor: {stance or '-'}")
+            writer.grab_frame()
+    return path
+
+
+def _render_mujoco(sub: pd.DataFrame, config: Config, path: Path, fps: float, mu: float, size: tuple[int, int]) -> Path:
+    """Replay the logged poses in the MuJoCo model and film them (raises where GL fails)."""
+    from PIL import Image
+
+    from benchmarks.closed_loop import _quat_from_rpy
+    from dynamics.leg import PhysicalConsistencyWarning
+    from dynamics.mujoco_model import import_mujoco, load_model
+
+    mujoco = import_mujoco()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PhysicalConsistencyWarning)
+        model = load_model(config, mu)
+    data = mujoco.MjData(model)
+    width, height = (int(v) for v in size)
+    camera = mujoco.MjvCamera()
+    camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+    camera.distance, camera.azimuth, camera.elevation = 1.1, 125.0, -20.0
+    pose = sub[["x_m", "y_m", "z_m"]].to_numpy(float)
+    rpy = np.radians(sub[["roll_deg", "pitch_deg", "yaw_deg"]].to_numpy(float))
+    q = sub[[c for n in LEG_NAMES for c in joint_columns(n)]].to_numpy(float)
+    images = []
+    with mujoco.Renderer(model, height, width) as gl:
+        for k in range(len(sub)):
+            data.qpos[:3], data.qpos[3:7], data.qpos[7:] = pose[k], _quat_from_rpy(*rpy[k]), q[k]
+            mujoco.mj_forward(model, data)
+            camera.lookat[:] = [pose[k, 0], pose[k, 1], 0.5 * pose[k, 2]]
+            gl.update_scene(data, camera)
+            images.append(Image.fromarray(gl.render()))
+    images[0].save(path, save_all=True, append_images=images[1:], duration=int(round(1000 / fps)), loop=0)
+    return path
