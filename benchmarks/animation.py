@@ -249,7 +249,7 @@ def _render_mujoco(sub: pd.DataFrame, config: Config, path: Path, fps: float, mu
     width, height = (int(v) for v in size)
     camera = mujoco.MjvCamera()
     camera.type = mujoco.mjtCamera.mjCAMERA_FREE
-    camera.distance, camera.azimuth, camera.elevation = 1.1, 125.0, -20.0
+    camera.distance, camera.azimuth, camera.elevation = 0.8, 125.0, -22.0
     pose = sub[["x_m", "y_m", "z_m"]].to_numpy(float)
     rpy = np.radians(sub[["roll_deg", "pitch_deg", "yaw_deg"]].to_numpy(float))
     q = sub[[c for n in LEG_NAMES for c in joint_columns(n)]].to_numpy(float)

@@ -9,6 +9,7 @@ unexpected error (with its traceback, which is a bug to report).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -96,6 +97,7 @@ def _extra_commands():
 
 
 def main(argv: list[str] | None = None) -> int:
+    os.environ.setdefault("MPLBACKEND", "Agg")  # figures are written to files, never shown
     parser = build_parser()
     args = parser.parse_args(argv)
     for flag in ("quiet",):

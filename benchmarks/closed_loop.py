@@ -578,6 +578,10 @@ def _cmd_simulate(args) -> int:
     result = simulate(args.config, args.allocator, cycles=args.cycles, mu=args.mu, seed=args.seed,
                       progress=not args.quiet)
     files = result.write(args.out)
+    if args.animate is not None:
+        from benchmarks.animation import animate
+
+        files.append(animate(result, path=args.animate, renderer=args.renderer))
     if not args.quiet:
         print(result)
         print(f"wrote {', '.join(str(f) for f in files)}")
@@ -595,4 +599,9 @@ def add_parser(subparsers) -> None:
     sim.add_argument("--mu", type=_positive_float, default=0.6, help="floor friction coefficient (default: 0.6)")
     sim.add_argument("--seed", type=int, default=0, help="seed of the initial trunk perturbation (default: 0)")
     sim.add_argument("--out", type=Path, default=Path("out/simulate"), help="output folder (default: out/simulate)")
+    sim.add_argument("--animate", type=Path, default=None, metavar="PATH.gif",
+                     help="also write a GIF of the walk (matplotlib stick figure, side and top views)")
+    sim.add_argument("--renderer", choices=("stick", "mujoco"), default="stick",
+                     help="GIF renderer: stick figure (default) or MuJoCo's offscreen renderer "
+                          "(needs MUJOCO_GL=egl or osmesa; falls back to the stick figure)")
     sim.set_defaults(func=_cmd_simulate)

@@ -11,7 +11,7 @@ eq. (10), ``τ = M θ̈ + H + G − Jᵀ Rᵀ F``, and from them
 - the cost of transport ``P / (m g v)`` [-];
 - peak foot forces and joint torques [N, N m];
 - the share of stance samples outside the friction pyramid / exact cone and with a
-  negative normal force, for a given μ.
+  negative normal force, for a given μ (beyond ``FORCE_TOLERANCE_N`` of round-off).
 """
 
 from __future__ import annotations
@@ -21,6 +21,9 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from footforce.errors import ProblemError
+
+#: slack [N] below which a friction or normal-force excess counts as solver round-off
+FORCE_TOLERANCE_N = 1e-6
 
 
 @dataclass(frozen=True)
@@ -110,8 +113,8 @@ def energy_report(trajectory, forces: np.ndarray, *, mu: float | None = None, mo
     if mu is None or len(f) == 0:
         pyramid = cone = np.nan
     else:
-        pyramid = float(np.mean(np.maximum(np.abs(f[:, 0]), np.abs(f[:, 1])) > mu * fz + 1e-9))
-        cone = float(np.mean(ft > mu * fz + 1e-9))
+        pyramid = float(np.mean(np.maximum(np.abs(f[:, 0]), np.abs(f[:, 1])) > mu * fz + FORCE_TOLERANCE_N))
+        cone = float(np.mean(ft > mu * fz + FORCE_TOLERANCE_N))
     return EnergyReport(
         power_W=float(per_joint.sum()),
         power_per_joint_W=per_joint,
@@ -124,5 +127,5 @@ def energy_report(trajectory, forces: np.ndarray, *, mu: float | None = None, mo
         peak_torque_Nm=np.abs(tau).max(axis=(0, 1)),
         outside_pyramid_share=pyramid,
         outside_cone_share=cone,
-        negative_normal_share=float(np.mean(fz < -1e-9)) if len(f) else 0.0,
+        negative_normal_share=float(np.mean(fz < -FORCE_TOLERANCE_N)) if len(f) else 0.0,
     )

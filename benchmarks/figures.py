@@ -1,20 +1,17 @@
 """Figures: the paper's Figures 5-10 analogues (feet forces and joint torques over one
 cycle, one figure per approach) and sweep plots. Every function writes a PNG and returns
-its path; matplotlib runs headless (Agg)."""
+its path. The backend is the caller's choice (the CLI sets Agg; a notebook keeps its
+inline backend)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from dynamics import LEG_NAMES  # noqa: E402
-
-from benchmarks.reports import write_atomic  # noqa: E402
+from benchmarks.reports import write_atomic
+from dynamics import LEG_NAMES
 
 
 def _shade_stance(ax, t: np.ndarray, stance: np.ndarray) -> None:
