@@ -2,9 +2,10 @@
 
 A trunk controller of some four-legged robot produces, every control tick, a desired
 body wrench; the state estimator says where the feet are and which are on the ground.
-This script plays both with made-up numbers (a 12 kg robot swaying its trunk while it
-trots in place) and hands them to a footforce allocator - only foot positions, stance
-flags and a wrench, plus Jacobians and joint rates for the torque objective.
+This script plays both with made-up numbers (a 12 kg robot stepping in place, one leg at
+a time, its trunk swaying sideways) and hands them to a footforce allocator - only foot
+positions, stance flags and a wrench, plus Jacobians and joint rates for the torque
+objective.
 
 Run:  python examples/custom_controller.py
 """
@@ -19,23 +20,31 @@ import allocation
 
 MASS, G = 12.0, 9.81  # [kg], [m/s^2]
 HIPS = np.array([[0.2, 0.1, 0.0], [0.2, -0.1, 0.0], [-0.2, 0.1, 0.0], [-0.2, -0.1, 0.0]])  # [m]
+FOOT_DEPTH = 0.3  # [m] feet below the hips
 RATE_HZ = 1000
-TICKS = 2000  # two seconds of control
+TICKS = 2000  # two seconds of control: one stepping cycle
 
 
 def my_state_estimator(t: float):
-    """Feet (4, 3) in the body frame [m] and stance flags (4,): a trot in place at 1 Hz,
-    both diagonal pairs on the ground for the first and last 10 % of each half period."""
-    feet = HIPS + [0.0, 0.0, -0.3]
-    half = (t % 1.0) < 0.5
-    overlap = (t % 0.5) < 0.05 or (t % 0.5) > 0.45
-    stance = np.array([half, not half, not half, half]) | overlap
-    return feet, stance
+    """Feet (4, 3) in the body frame [m], stance flags (4,), and which leg is lifted (or
+    None): every 0.5 s one leg (LF, RH, RF, LH) swings for 0.3 s, all four stand between."""
+    feet = HIPS + [0.0, 0.0, -FOOT_DEPTH]
+    slot, into = divmod(t, 0.5)
+    lifted = (0, 3, 1, 2)[int(slot) % 4] if into < 0.3 else None
+    stance = np.ones(4, dtype=bool)
+    if lifted is not None:
+        stance[lifted] = False
+    return feet, stance, lifted
 
 
-def my_trunk_controller(t: float) -> np.ndarray:
-    """Desired wrench [N, N m]: carry the weight, sway sideways, a little roll moment."""
-    return np.array([0.0, 8.0 * np.sin(2 * np.pi * t), MASS * G, 0.6 * np.sin(2 * np.pi * t), 0.0, 0.0])
+def my_trunk_controller(t: float, lifted) -> np.ndarray:
+    """Desired wrench [N, N m] about the body origin: carry the weight, sway sideways, and
+    put the centre of pressure at the centroid of the support triangle while a leg swings
+    (the weight shift any walking controller makes)."""
+    force = np.array([0.0, 8.0 * np.sin(2 * np.pi * t), MASS * G])
+    cop = np.zeros(3) if lifted is None else -HIPS[lifted] / 3
+    cop[2] = -FOOT_DEPTH
+    return np.concatenate([force, np.cross(cop, force)])
 
 
 def leg_jacobian(foot_in_hip: np.ndarray) -> np.ndarray:
@@ -50,8 +59,8 @@ def main() -> None:
     worst_residual, failures, elapsed = 0.0, 0, []
     for tick in range(TICKS):
         t = tick / RATE_HZ
-        feet, stance = my_state_estimator(t)
-        problem = allocation.AllocationProblem(feet[stance], my_trunk_controller(t), mu=0.6, fz_min=2.0, fz_max=150.0)
+        feet, stance, lifted = my_state_estimator(t)
+        problem = allocation.AllocationProblem(feet[stance], my_trunk_controller(t, lifted), mu=0.6, fz_min=2.0, fz_max=150.0)
         start = time.perf_counter()
         result = allocator.allocate(problem)
         elapsed.append(time.perf_counter() - start)
@@ -62,10 +71,10 @@ def main() -> None:
           f"p99 {np.percentile(elapsed, 99) * 1e6:.1f} us, worst wrench residual {worst_residual:.2e}, not-ok ticks {failures}")
 
     # The torque objective needs the legs: Jacobians (leg frame), rotations, joint rates.
-    feet, stance = my_state_estimator(0.0)
+    feet, stance, lifted = my_state_estimator(0.1)
     J = np.array([leg_jacobian(f - h) for f, h in zip(feet, HIPS)])[stance]
     torque_problem = allocation.AllocationProblem(
-        feet[stance], my_trunk_controller(0.0), jacobians=J, joint_rates=np.zeros((int(stance.sum()), 3)), mu=0.6
+        feet[stance], my_trunk_controller(0.1, lifted), jacobians=J, joint_rates=np.zeros((int(stance.sum()), 3)), mu=0.6
     )
     result = allocation.get_allocator("qp-torque").allocate(torque_problem)
     print(f"qp-torque: {result.status.name}, forces [N]:\n{np.round(result.forces, 3)}\ncontact torques [N m]:\n{np.round(result.contact_torques, 3)}")
