@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import warnings
 from pathlib import Path
 
 from footforce.errors import AllocatorNotFound, ConfigError, FootforceError, ProblemError, SolverNotFound
@@ -96,12 +97,21 @@ def _extra_commands():
     return [bench.add_parser, sweep.add_parser, closed_loop.add_parser]
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    print(f"footforce: {category.__name__}: {message}", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")  # figures are written to files, never shown
     parser = build_parser()
     args = parser.parse_args(argv)
-    for flag in ("quiet",):
-        setattr(args, flag, getattr(args, flag, False))
+    with warnings.catch_warnings():
+        warnings.showwarning = _one_line_warning  # e.g. the paper's link-3 inertia, in one line
+        return _run(args)
+
+
+def _run(args) -> int:
+    """Run the chosen subcommand; the project's errors become one line and an exit code."""
     try:
         return args.func(args)
     except (ConfigError, AllocatorNotFound, SolverNotFound, ProblemError) as exc:

@@ -132,11 +132,11 @@ def reproduce(
     cycle of ``config``; with ``out`` write table3.csv, comparison.csv, forces.csv,
     torques.csv and fig05..fig10 PNGs there. Paper values are shown for any config, but
     they mean something only for the ``paper`` preset."""
+    names = [*APPROACHES.values(), *EXTRA_ALLOCATORS]
+    allocators = {n: get_allocator(n, **({"solver": qp_solver} if n.startswith("qp-") else {})) for n in names}
     folder = ensure_folder(out) if out is not None else None
     config = config if isinstance(config, dynamics.Config) else dynamics.load_config(config)
     trajectory = dynamics.walk(config)
-    names = [*APPROACHES.values(), *EXTRA_ALLOCATORS]
-    allocators = {n: get_allocator(n, **({"solver": qp_solver} if n.startswith("qp-") else {})) for n in names}
     forces, torques, rows = {}, {}, []
     for name in tqdm(names, desc="allocators", disable=not progress, leave=False):
         result = allocate_trajectory(trajectory, allocators[name], mu=mu)  # closed forms ignore mu

@@ -6,10 +6,12 @@ from benchmarks.cli import EXIT_INPUT, EXIT_OUTPUT, main
 
 
 def _one_line_error(capsys) -> str:
+    """The error message: exactly one line (warnings, each one line too, may precede it)."""
     err = capsys.readouterr().err.strip()
     assert "Traceback" not in err
-    assert len(err.splitlines()) == 1, err
-    return err
+    errors = [line for line in err.splitlines() if line.startswith("footforce: error:")]
+    assert len(errors) == 1, err
+    return errors[0]
 
 
 def test_unknown_config(capsys, tmp_path):
