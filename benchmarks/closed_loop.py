@@ -46,7 +46,6 @@ import pandas as pd
 import dynamics
 from allocation import AllocationProblem, Status, get_allocator
 from benchmarks.reports import write_atomic
-from dynamics import kinematics
 from dynamics.config import LEG_NAMES, Config
 from dynamics.leg import PhysicalConsistencyWarning
 from dynamics.mujoco_model import FOOT_GEOMS, build_mjcf, import_mujoco, sim_inertials
@@ -403,9 +402,7 @@ class _Runner:
     def _control(self, t, stance, q_ref, qd_ref, free):
         pos, quat, R, vel, omega, q, qd = self._measure()
         # feet and Jacobians from our forward kinematics of the measured q
-        P = kinematics.frames(self.leg, q)
-        z_axes, origins, p_leg = P[:, :3, :3, 2], P[:, :3, :3, 3], P[:, 3, :3, 3]
-        J = np.swapaxes(np.cross(z_axes, p_leg[:, None, :] - origins), -1, -2)
+        p_leg, J = self.leg.forward_kinematics(q), self.leg.jacobian(q)
         feet_body = np.einsum("lij,lj->li", self.R_leg, p_leg) + self.hips
         A = R if self.options.frame == "level" else np.eye(3)
         feet = feet_body @ A.T
