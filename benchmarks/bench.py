@@ -231,12 +231,17 @@ def energy_row(trajectory, allocator, mu: float | None) -> dict:
     OPTIMAL. A :class:`FootforceError` from the allocator (e.g. a singular leg Jacobian)
     is the row's ``error``.
     """
-    nan_metrics = dict.fromkeys(METRIC_COLUMNS, math.nan)
     try:
         result = allocator.allocate_batch(batch_problem(trajectory, mu=mu))
     except FootforceError as exc:
-        return {"found": False, "error": f"{type(exc).__name__}: {exc}", "ok_share": 0.0,
-                "max_wrench_residual": math.nan, **nan_metrics}
+        return _failed_energy_row(f"{type(exc).__name__}: {exc}")
+    return result_row(trajectory, result, mu)
+
+
+def result_row(trajectory, result, mu: float | None) -> dict:
+    """Outcome and energy metrics of a :class:`~allocation.BatchAllocation` over
+    ``trajectory`` (the rules of :func:`energy_row`)."""
+    nan_metrics = dict.fromkeys(METRIC_COLUMNS, math.nan)
     ok = result.ok_mask
     forces = np.asarray(result.forces)
     usable = all(s.ok or s.is_fallback for s in result.status)

@@ -16,9 +16,10 @@ from tqdm.auto import tqdm
 import dynamics
 from allocation import get_allocator
 from dynamics import LEG_NAMES
-from benchmarks.energy import energy_report, joint_torques
+from benchmarks.bench import result_row
+from benchmarks.energy import joint_torques
 from benchmarks.figures import plot_foot_forces, plot_joint_torques
-from benchmarks.problems import allocate_trajectory, wrench_residuals
+from benchmarks.problems import allocate_trajectory
 from benchmarks.reports import Schema, ensure_folder, write_report
 
 PAPER_TABLE3_W = {1: 0.0731, 2: 0.1551, 3: 0.0706}  # the paper's Table 3 [W]
@@ -39,6 +40,7 @@ COMPARISON = Schema(
         "rel_error": "float64",
         "above_bound": "float64",
         "ok_share": "float64",
+        "error": "string",
         "max_wrench_residual": "float64",
         "outside_pyramid_share": "float64",
         "outside_cone_share": "float64",
@@ -71,9 +73,9 @@ class Reproduction:
     def summary(self) -> str:
         """The comparison as a printable table."""
         shown = self.comparison.copy()
-        cols = ["approach", "allocator", "power_W", "paper_W", "rel_error", "above_bound", "outside_pyramid_share"]
+        cols = ["approach", "allocator", "power_W", "paper_W", "rel_error", "above_bound", "outside_pyramid_share", "ok_share"]
         shown = shown[cols].rename(
-            columns={"rel_error": "vs paper", "above_bound": "vs bound", "outside_pyramid_share": "slip risk"}
+            columns={"rel_error": "vs paper", "above_bound": "vs bound", "outside_pyramid_share": "slip risk", "ok_share": "solved"}
         )
         fmt = {
             "power_W": "{:.4f}".format,
@@ -81,15 +83,18 @@ class Reproduction:
             "vs paper": lambda v: "" if np.isnan(v) else f"{v:+.2%}",
             "vs bound": lambda v: f"{v:+.1%}",
             "slip risk": lambda v: "" if np.isnan(v) else f"{v:.0%}",
+            "solved": "{:.0%}".format,
         }
         mu = self.comparison["mu"].iloc[0]
         head = f"Average mechanical power over one cycle, eq. (20) with thetadot ({self.trajectory.config.name}, mu = {mu:g})"
         note = (
             "vs bound: above the per-instant minimum of the same metric (min-abs-power); "
-            "slip risk: share of stance samples outside the friction pyramid"
+            "slip risk: share of stance samples outside the friction pyramid; "
+            "solved: share of samples with an OPTIMAL allocation (power is blank unless all are)"
         )
+        failures = [f"  {r.allocator}: {r.error}" for r in self.comparison.itertuples() if r.error]
         table = shown.to_string(index=False, formatters=fmt, na_rep="")
-        return f"{head}\n{table}\n{note}"
+        return "\n".join([head, table, note, *(["not solved everywhere:", *failures] if failures else [])])
 
 
 def _tidy_forces(trajectory, name: str, forces: np.ndarray) -> pd.DataFrame:
@@ -142,24 +147,17 @@ def reproduce(
         result = allocate_trajectory(trajectory, allocators[name], mu=mu)  # closed forms ignore mu
         forces[name] = np.asarray(result.forces)
         torques[name] = joint_torques(trajectory, forces[name])
-        report = energy_report(trajectory, forces[name], mu=mu)
+        row = result_row(trajectory, result, mu)  # metrics NaN where an instant failed
         approach = next((a for a, n in APPROACHES.items() if n == name), None)
         paper = PAPER_TABLE3_W.get(approach, np.nan)
-        rows.append(
-            {
-                "allocator": name,
-                "approach": str(approach) if approach else ("bound" if name == "min-abs-power" else "QP"),
-                "mu": mu,
-                "power_W": report.power_W,
-                "paper_W": paper,
-                "rel_error": (report.power_W - paper) / paper,
-                "ok_share": float(np.mean(result.ok_mask)),
-                "max_wrench_residual": float(wrench_residuals(trajectory, forces[name]).max()),
-                "outside_pyramid_share": report.outside_pyramid_share,
-                "outside_cone_share": report.outside_cone_share,
-                "negative_normal_share": report.negative_normal_share,
-            }
-        )
+        row |= {
+            "allocator": name,
+            "approach": str(approach) if approach else ("bound" if name == "min-abs-power" else "QP"),
+            "mu": mu,
+            "paper_W": paper,
+            "rel_error": (row["power_W"] - paper) / paper,
+        }
+        rows.append(row)
     comparison = pd.DataFrame(rows)
     bound = comparison.loc[comparison.allocator == "min-abs-power", "power_W"].iloc[0]
     comparison["above_bound"] = comparison["power_W"] / bound - 1.0

@@ -57,3 +57,19 @@ def test_forces_balance_the_weight_at_every_instant(out):
     torques = pd.read_csv(out / "torques.csv")
     assert list(torques.columns) == ["t", "leg", "joint", "allocator", "tau", "thetadot"]
     assert len(torques) == 7 * 2000 * 12
+
+
+def test_a_config_the_allocators_cannot_balance_reports_failures_not_numbers(tmp_path):
+    # a trot: two diagonal feet cannot hold the weight whose line misses their diagonal
+    config = tmp_path / "trot.toml"
+    config.write_text('base = "paper"\n[gait]\nduty_factor = 0.5\nliftoff_phases = [0.0, 0.5, 0.5, 0.0]\n')
+    from benchmarks.reproduce import check_paper, reproduce
+
+    result = reproduce(str(config), out=None, progress=False)
+    table = result.comparison.set_index("allocator")
+    assert (table.ok_share == 0.0).all()
+    assert table.power_W.isna().all()  # no cycle average over failed instants
+    assert table.loc["min-force", "error"].startswith("2000 of 2000 not optimal")
+    assert "out_of_reach" in table.loc["min-force", "error"]
+    assert "not solved everywhere" in result.summary()
+    assert check_paper(result.table3)  # and --check says so
