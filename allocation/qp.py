@@ -102,6 +102,10 @@ class QPAllocator:
             return Allocation.zeros(problem, Status.OPTIMAL, self.solver,
                                     time.perf_counter() - start)
         qp = self._form.build(problem)
+        if qp.wrench_gap > self._backend.tolerance * problem.scale:
+            return self._fail(problem, Status.INFEASIBLE,
+                              f"{self.name}: wrench out of reach of {problem.n_feet} stance feet "
+                              f"(its part outside their span is {qp.wrench_gap:.3e})", start)
         status, reason, x = self._solve_checked(qp, problem)
         if status is Status.OPTIMAL:
             allocation = self._allocation(problem, x, status, "", start)

@@ -8,7 +8,8 @@ R_i^T):
 - "torque": 1/2 ||tau_c||^2                  (P_i = B_i^T B_i)
 - "power":  1/2 sum_j (qd_j^2 + eps) tau_c,j^2  (P_i = B_i^T diag(qd_i^2 + eps) B_i)
 
-Rows: equilibrium C F = W (hard) -- or, soft, the term w/2 ||C F - W||^2 added to the
+Rows: equilibrium C F = W (hard; with one or two feet its independent combinations, and
+the wrench's part outside their span as ``QP.wrench_gap``) -- or, soft, the term w/2 ||C F - W||^2 added to the
 objective with w = wrench_weight x mean(diag P) --; fz_min <= fz_i <= fz_max; friction
 pyramid |fx_i|, |fy_i| <= mu_e fz_i (or the exact cone S_i F in SOC(3)); torque limits
 free - lim <= B F <= free + lim. Everything that does not change between instants of the
@@ -33,6 +34,9 @@ from allocation.problem import AllocationProblem
 from allocation.solvers import QP
 
 _MAX_TEMPLATES = 32
+#: rank of C for n feet (distinct feet; three or more not collinear): the number of
+#: independent equilibrium rows. Dependent rows would stall active-set solvers.
+EQUILIBRIUM_RANK = {1: 3, 2: 5}
 
 
 @dataclass(slots=True)
@@ -70,10 +74,16 @@ class QPForm:
             template = self._new_template(*key)
         qp = template.qp
         C, W = problem.equilibrium_matrix(), problem.wrench
-        if not self.soft:
+        if qp.n_eq == 6:
             qp.A[:6] = C
             qp.l[:6] = W
             qp.u[:6] = W
+        elif qp.n_eq:  # 1 or 2 feet: C has rank 3 or 5; keep an orthonormal basis of its range
+            U = np.linalg.svd(C)[0]
+            span, rest = U[:, :qp.n_eq], U[:, qp.n_eq:]
+            qp.A[:qp.n_eq] = span.T @ C
+            qp.l[:qp.n_eq] = qp.u[:qp.n_eq] = span.T @ W
+            qp.wrench_gap = float(np.abs(rest.T @ W).max())
         if template.tau_rows is not None:
             qp.A[template.tau_rows] = problem.contact_map()
             qp.l[template.tau_slice], qp.u[template.tau_slice] = torque_bounds(problem)
@@ -100,9 +110,10 @@ class QPForm:
     def _new_template(self, n: int, mu, fz_min: float, fz_max: float,
                       has_limits: bool) -> _Template:
         m = 3 * n
-        blocks = [np.zeros((0 if self.soft else 6, m)), normal_rows(n)]
-        lower = [np.zeros(0 if self.soft else 6), np.full(n, fz_min)]
-        upper = [np.zeros(0 if self.soft else 6), np.full(n, fz_max)]
+        n_eq = 0 if self.soft else EQUILIBRIUM_RANK.get(n, 6)
+        blocks = [np.zeros((n_eq, m)), normal_rows(n)]
+        lower = [np.zeros(n_eq), np.full(n, fz_min)]
+        upper = [np.zeros(n_eq), np.full(n, fz_max)]
         soc = None
         if mu is not None and self.cone == "cone":
             soc = cone_matrices(n, mu)
@@ -119,7 +130,7 @@ class QPForm:
             lower.append(np.zeros(m))
             upper.append(np.zeros(m))
         qp = QP(P=np.eye(m), q=np.zeros(m), A=np.vstack(blocks), l=np.concatenate(lower),
-                u=np.concatenate(upper), n_eq=0 if self.soft else 6, soc=soc,
+                u=np.concatenate(upper), n_eq=n_eq, soc=soc,
                 fixed_objective=self.objective == "force" and not self.soft)
         if len(self._templates) >= _MAX_TEMPLATES:
             self._templates.clear()

@@ -194,3 +194,34 @@ def test_warm_started_sequence_equals_cold_solves(make_instant, solver):
         hot = warm.allocate(problem)
         assert hot.status is cold.status
         np.testing.assert_allclose(hot.forces, cold.forces, atol=FORCE_TOL[solver])
+
+
+def two_foot_problem(make_instant, reachable: bool):
+    """Two feet; a reachable wrench has its line of action through the line joining them."""
+    arrays = make_instant(np.random.default_rng(7), 2)
+    r0, r1 = arrays["feet"]
+    force = np.array([0.3, -0.2, 14.6])
+    point = 0.4 * r0 + 0.6 * r1 + (0.0 if reachable else np.array([0.0, 0.02, 0.0]))
+    return AllocationProblem(**dict(arrays, wrench=np.concatenate([force, np.cross(point, force)])), mu=0.6)
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+@pytest.mark.parametrize("objective", ["force", "torque", "power"])
+def test_two_feet_with_a_reachable_wrench_solve_like_cvxpy(make_instant, solver, objective):
+    # C has rank 5 for two feet: active-set backends need the independent rows only
+    problem = two_foot_problem(make_instant, reachable=True)
+    allocation = get_allocator(f"qp-{objective}", solver=solver).allocate(problem)
+    assert allocation.status is Status.OPTIMAL, allocation.reason
+    np.testing.assert_allclose(allocation.forces, reference(problem, objective), atol=FORCE_TOL[solver])
+    assert allocation.wrench_residual() <= FEAS_TOL[solver] * problem.scale
+
+
+@pytest.mark.parametrize("solver", DIRECT)
+def test_two_feet_with_an_unreachable_wrench_say_so(make_instant, solver):
+    problem = two_foot_problem(make_instant, reachable=False)
+    allocation = get_allocator("qp-force", solver=solver).allocate(problem)
+    assert allocation.status is Status.INFEASIBLE
+    assert "out of reach of 2 stance feet" in allocation.reason
+    soft = get_allocator("qp-force", solver=solver, fallback="soft").allocate(problem)
+    assert soft.status is Status.FALLBACK_SOFT and soft.fallback_from is Status.INFEASIBLE
+    assert 0.0 < soft.wrench_residual() < 1.0  # the least-squares compromise, reported

@@ -32,6 +32,9 @@ class QP:
     soc: np.ndarray | None = None  # (n_cones, 3, m)
     #: True if P and q are the same in every build of this QP (backends may skip them)
     fixed_objective: bool = False
+    #: part of the wrench outside the span of the feet [N or N m] (fewer than three feet:
+    #: the equality rows are the independent ones; > 0 means they have no solution)
+    wrench_gap: float = 0.0
 
     def violation(self, x: np.ndarray) -> float:
         """Largest violation of the rows (and cones) by ``x``; NaN if x is not finite."""
