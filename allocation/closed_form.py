@@ -77,7 +77,8 @@ def weighted_min_norm(feet: np.ndarray, wrench: np.ndarray, L: np.ndarray | None
     N, n, _ = feet.shape
     F, residual = np.zeros((N, n, 3)), np.full(N, np.inf)
     if n >= 3:  # two feet never span the six wrench directions
-        Q = None if L is None else L @ L.swapaxes(-1, -2)
+        # L L^T; numpy's stacked matmul is twice as fast on a contiguous right operand
+        Q = None if L is None else L @ np.ascontiguousarray(L.swapaxes(-1, -2))
         try:
             y = np.linalg.solve(_gram(feet, Q), wrench[..., None])[..., 0]
             F, residual = _forces(feet, Q, y, wrench)
@@ -135,7 +136,7 @@ def _gram(feet: np.ndarray, Q: np.ndarray | None) -> np.ndarray:
         SQ = S @ Q
         G[:, :3, :3] = _sum_feet(Q)
         G[:, 3:, :3] = _sum_feet(SQ)
-        G[:, 3:, 3:] = _sum_feet(SQ @ S.swapaxes(-1, -2))
+        G[:, 3:, 3:] = -_sum_feet(SQ @ S)  # S^T = -S
     G[:, :3, 3:] = G[:, 3:, :3].swapaxes(1, 2)
     return G
 
