@@ -87,8 +87,9 @@ def weighted_min_norm(feet: np.ndarray, wrench: np.ndarray, L: np.ndarray | None
     bad = ~(residual <= RESIDUAL_RTOL * np.maximum(1.0, np.abs(wrench).max(axis=1)))
     if bad.any():
         CL = equilibrium_matrices(feet[bad])
-        if L is not None:
-            CL = _times_blocks(feet[bad], L[bad])
+        if L is not None:  # C blockdiag(L_i): block i of C times L_i
+            blocks = CL.reshape(-1, 6, n, 3).transpose(0, 2, 1, 3) @ L[bad]
+            CL = blocks.transpose(0, 2, 1, 3).reshape(-1, 6, 3 * n)
         z = (np.linalg.pinv(CL, rcond=1e-12) @ wrench[bad][..., None]).reshape(-1, n, 3)
         F[bad] = z if L is None else (L[bad] @ z[..., None])[..., 0]
         residual[bad] = _residual(feet[bad], F[bad], wrench[bad])
@@ -160,13 +161,6 @@ def _residual(feet, F, wrench):
     """||C F - W||_inf per instant: (sum F_i, sum r_i x F_i) against W."""
     supplied = np.concatenate([_sum_feet(F), _sum_feet(cross(feet, F))], axis=1)
     return np.abs(supplied - wrench).max(axis=1)
-
-
-def _times_blocks(feet: np.ndarray, L: np.ndarray) -> np.ndarray:
-    """C blockdiag(L_i) (N, 6, 3n): block i is [L_i; r_i x (columns of L_i)]."""
-    N, n, _ = feet.shape
-    moments = cross(feet[:, :, None, :], L.swapaxes(-1, -2)).swapaxes(-1, -2)
-    return np.concatenate([L, moments], axis=2).transpose(0, 2, 1, 3).reshape(N, 6, 3 * n)
 
 
 def _out_of_reach_reason(n: int, residual: float) -> str:

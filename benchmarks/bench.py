@@ -234,7 +234,7 @@ def energy_row(trajectory, allocator, mu: float | None) -> dict:
     try:
         result = allocator.allocate_batch(batch_problem(trajectory, mu=mu))
     except FootforceError as exc:
-        return _failed_energy_row(f"{type(exc).__name__}: {exc}")
+        return failed_energy_row(f"{type(exc).__name__}: {exc}")
     return result_row(trajectory, result, mu)
 
 
@@ -255,14 +255,15 @@ def result_row(trajectory, result, mu: float | None) -> dict:
     }
 
 
-def _failed_energy_row(error: str) -> dict:
+def failed_energy_row(error: str) -> dict:
+    """Outcome and metric columns of a row whose allocation could not run."""
     return {"found": False, "error": error, "ok_share": 0.0, "max_wrench_residual": math.nan,
             **dict.fromkeys(METRIC_COLUMNS, math.nan)}
 
 
-def _read(path: Path, schema: Schema, rerun: bool) -> tuple[pd.DataFrame, set]:
+def read_existing(path: Path, schema: Schema, rerun: bool) -> tuple[pd.DataFrame, set]:
+    """The rows already in a report, and the keys to skip (none with ``rerun``)."""
     existing = read_report(path, schema)
-    existing["error"] = existing["error"].fillna("")
     return existing, (set() if rerun else key_set(existing, schema))
 
 
@@ -294,7 +295,7 @@ def run_energy(
         warnings.simplefilter("ignore", dynamics.PhysicalConsistencyWarning)
         loaded = [(c.name, c) if isinstance(c, dynamics.Config) else (str(c), dynamics.load_config(c)) for c in configs]
     path = ensure_folder(out) / "energy.csv" if out is not None else None
-    existing, done = _read(path, ENERGY, rerun) if path is not None else (ENERGY.empty(), set())
+    existing, done = read_existing(path, ENERGY, rerun) if path is not None else (ENERGY.empty(), set())
     todo = [
         (label, config, entry, mu)
         for label, config in loaded
@@ -316,7 +317,7 @@ def run_energy(
             bar.set_postfix_str(f"{label} {entry.spec.name}/{entry.solver_label} mu={mu:g}")
             row = {"config": label, "allocator": entry.spec.name, "solver": entry.solver_label,
                    "settings": entry.spec.settings, "mu": mu}
-            row |= _failed_energy_row(walk_error) if trajectory is None else energy_row(trajectory, entry.build(), mu)
+            row |= failed_energy_row(walk_error) if trajectory is None else energy_row(trajectory, entry.build(), mu)
             rows.append(row)
             bar.update()
         if path is not None:  # one atomic write per config: a crash loses at most one config
@@ -628,7 +629,7 @@ def run_timing(
             raise ProblemError(f"scenario must be one of {SCENARIOS}, got {name!r}")
     entries = expand_allocators(allocators or available_allocators(), solvers or available_solvers())
     path = ensure_folder(out) / "timing.csv" if out is not None else None
-    existing, done = _read(path, TIMING, rerun) if path is not None else (TIMING.empty(), set())
+    existing, done = read_existing(path, TIMING, rerun) if path is not None else (TIMING.empty(), set())
 
     jobs = []  # (scenario, allocator label, solver label, settings, path, runner)
     for scenario in scenarios:

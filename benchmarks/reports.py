@@ -82,8 +82,10 @@ def read_report(path: str | Path, schema: Schema) -> pd.DataFrame:
     path = Path(path)
     if not path.exists():
         return schema.empty()
-    try:
-        table = pd.read_csv(path, dtype={c: d for c, d in schema.columns.items() if d in ("string", "str")})
+    strings = [c for c, d in schema.columns.items() if d in ("string", "str")]
+    try:  # an empty text cell (e.g. no error) reads back as "", not as missing
+        table = pd.read_csv(path, dtype=dict.fromkeys(strings, "string"), keep_default_na=False,
+                            na_values={c: ["", "NaN", "nan"] for c in schema.columns if c not in strings})
     except (OSError, ValueError) as exc:
         raise ReportError(f"cannot read report {str(path)!r}: {exc}") from exc
     return schema.conform(table)

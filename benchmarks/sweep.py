@@ -42,8 +42,8 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 import dynamics
-from benchmarks.bench import METRIC_COLUMNS, OUTCOME_COLUMNS, energy_row, expand_allocators
-from benchmarks.reports import Schema, ensure_folder, key_set, merge_rows, read_report, write_atomic, write_report
+from benchmarks.bench import METRIC_COLUMNS, OUTCOME_COLUMNS, energy_row, expand_allocators, failed_energy_row, read_existing
+from benchmarks.reports import Schema, ensure_folder, merge_rows, write_atomic, write_report
 from footforce.errors import ConfigError, FootforceError
 
 GRID_KEYS = ("description", "config", "allocators", "solver", "mu", "grid")
@@ -76,10 +76,11 @@ class Grid:
         ]
 
     def schema(self) -> Schema:
-        """The report schema: keys config, the grid keys, mu, allocator, solver."""
+        """The report schema: keys config, the grid keys, mu, allocator, solver, settings."""
         axes = {key: _axis_dtype(values) for key, values in self.axes.items()}
-        keys = ("config", *axes, "mu", "allocator", "solver")
+        keys = ("config", *axes, "mu", "allocator", "solver", "settings")
         columns = {"config": "string", **axes, "mu": "float64", "allocator": "string", "solver": "string",
+                   "settings": "string",
                    **OUTCOME_COLUMNS, **METRIC_COLUMNS, "case_time_s": "float64"}
         return Schema(columns, keys)
 
@@ -108,8 +109,9 @@ def _encode(value, dtype: str):
 
 def parse_grid(data: dict, name: str = "grid") -> Grid:
     """A :class:`Grid` from a parsed TOML table; ConfigError naming any bad key or value
-    shape (unknown top-level or grid key, a grid entry that is not a non-empty list, an
-    allocator or solver that does not exist). Grid *values* are checked per case."""
+    shape (unknown top-level or grid key, a grid entry that is not a non-empty list),
+    AllocatorNotFound / SolverNotFound for an allocator or solver that does not exist.
+    Grid *values* are checked per case."""
     unknown = [k for k in data if k not in GRID_KEYS]
     if unknown:
         raise ConfigError(f"unknown key {unknown[0]!r} in grid {name!r}; a grid file may have {list(GRID_KEYS)}")
@@ -187,7 +189,7 @@ def run_case(base: dynamics.Config, overrides: dict, mu: float, entries: list) -
         trajectory, error = None, f"{type(exc).__name__}: {exc}"
     rows = []
     for entry in entries:
-        row = {"allocator": entry.spec.name, "solver": entry.solver_label}
+        row = _entry_keys(entry)
         if trajectory is None:
             row |= failed_row(error)
         else:
@@ -198,10 +200,14 @@ def run_case(base: dynamics.Config, overrides: dict, mu: float, entries: list) -
     return rows
 
 
+def _entry_keys(entry) -> dict:
+    """The key columns an allocator entry contributes to a row."""
+    return {"allocator": entry.spec.name, "solver": entry.solver_label, "settings": entry.spec.settings}
+
+
 def failed_row(error: str) -> dict:
     """Outcome and metric columns of a case that did not run."""
-    return {"found": False, "error": error, "ok_share": 0.0, "max_wrench_residual": math.nan,
-            **dict.fromkeys(METRIC_COLUMNS, math.nan), "case_time_s": math.nan}
+    return {**failed_energy_row(error), "case_time_s": math.nan}
 
 
 # --------------------------------------------------------------------------- the sweep
@@ -220,7 +226,7 @@ class SweepResult:
 
     def summary(self, numerator: str = "min-power", denominator: str = "min-force") -> str:
         lines = [f"{self.computed} rows computed, {self.skipped} already in {self.path} "
-                 f"({self.elapsed_s:.1f} s); {int((self.table.error.fillna('') != '').sum())} rows with an error"]
+                 f"({self.elapsed_s:.1f} s); {int((self.table.error != '').sum())} rows with an error"]
         ratio = power_ratio(self.table, numerator, denominator)
         if ratio is not None and ratio.notna().any():
             r = ratio.dropna()
@@ -284,14 +290,12 @@ def run_sweep(
         raise ConfigError(f"workers must be >= 1, got {workers}")
     schema = grid.schema()
     path = ensure_folder(out) / "sweep.csv"
-    existing = read_report(path, schema)
-    existing["error"] = existing["error"].fillna("")
-    done = set() if rerun else key_set(existing, schema)
+    existing, done = read_existing(path, schema, rerun)
 
     tasks, skipped = [], 0  # (case key columns, entries to run)
     for overrides, mu in grid.cases():
         keys = grid.key_values(overrides, mu)
-        candidates = [{**keys, "allocator": e.spec.name, "solver": e.solver_label} for e in grid.entries]
+        candidates = [{**keys, **_entry_keys(e)} for e in grid.entries]
         todo = [e for e, k in zip(grid.entries, _key_tuples(candidates, schema)) if k not in done]
         skipped += len(grid.entries) - len(todo)
         if todo:
@@ -318,8 +322,7 @@ def run_sweep(
                 try:
                     rows = future.result()
                 except Exception as exc:  # noqa: BLE001 -- a worker-side bug is a row, not a lost sweep
-                    rows = [{"allocator": e.spec.name, "solver": e.solver_label,
-                             **failed_row(f"{type(exc).__name__}: {exc}")} for e in todo]
+                    rows = [{**_entry_keys(e), **failed_row(f"{type(exc).__name__}: {exc}")} for e in todo]
                 pending += [{**keys, **row} for row in rows]
                 computed += len(rows)
                 bar.update()
@@ -335,7 +338,6 @@ def run_sweep(
             _close(client)
     elif not path.exists():
         write_report(existing, path, schema)
-    existing["error"] = existing["error"].fillna("")
     result = SweepResult(existing, path, computed, skipped, time.perf_counter() - start, [path])
     if plot and {"min-power", "min-force"} <= set(existing.allocator) and grid.axes:
         result.files.append(plot_power_ratio(existing, grid, path.parent / "ratio_A3_A1.png", base=base.values))
@@ -362,11 +364,8 @@ def plot_power_ratio(table: pd.DataFrame, grid: Grid, path: str | Path, *, base:
     combination of the other keys, the line through the base config's values (the
     ``paper`` preset) in bold; ratio 1 dashed: above it, approach 3 is not the most
     efficient. Writes a PNG atomically and returns its path."""
-    import matplotlib
+    import matplotlib.pyplot as plt  # the backend is the caller's (the CLI sets Agg)
     import matplotlib.ticker
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
     ratio = power_ratio(table, numerator, denominator).rename("ratio").reset_index()
     axes_keys = [k for k in grid.axes if _axis_dtype(grid.axes[k]) == "float64"]
