@@ -48,7 +48,7 @@ from allocation import AllocationProblem, Status, get_allocator
 from benchmarks.reports import write_atomic
 from dynamics.config import LEG_NAMES, Config
 from dynamics.leg import PhysicalConsistencyWarning
-from dynamics.mujoco_model import FOOT_GEOMS, build_mjcf, import_mujoco, sim_inertials
+from dynamics.mujoco_model import FOOT_GEOMS, FOOT_SITES, import_mujoco, load_model, sim_inertials
 from footforce.errors import ConfigError, ProblemError
 
 FRAMES = ("level", "body")
@@ -267,11 +267,10 @@ def simulate(
             config = dynamics.load_config(config)
         plan_config = config if abs(config.gait.dt - dt_control) < 1e-15 else config.with_overrides({"gait.dt": dt_control}, config.name)
         trajectory = dynamics.walk(plan_config)
-        xml = build_mjcf(config, mu, foot_radius=options.foot_radius, timestep=options.timestep,
-                         impratio=options.impratio, contact_timeconst=options.contact_timeconst,
-                         noslip_iterations=options.noslip_iterations)
+        model = load_model(config, mu, foot_radius=options.foot_radius, timestep=options.timestep,
+                           impratio=options.impratio, contact_timeconst=options.contact_timeconst,
+                           noslip_iterations=options.noslip_iterations)
     mujoco = import_mujoco()
-    model = mujoco.MjModel.from_xml_string(xml)
     data = mujoco.MjData(model)
     runner = _Runner(config, trajectory, model, data, mujoco, alloc, gains, options, mu, dt_control)
     try:
@@ -300,7 +299,7 @@ def simulate(
             bar.close()
     wall = time.perf_counter() - wall
     steps = runner.steps_frame()
-    summary = runner.summary(alloc_name, cycles, seed, wall)
+    summary = runner.summary(steps, alloc_name, cycles, seed, wall)
     return SimulationResult(steps, summary, config, sim_inertials(config.robot.leg).report)
 
 
@@ -324,7 +323,7 @@ class _Runner:
         kd_st = kd_sw if gains.kd_joint_stance is None else np.array(gains.kd_joint_stance, float)
         self.kp_j, self.kd_j = np.stack([kp_sw, kp_st]), np.stack([kd_sw, kd_st])  # [swing, stance]
         self.foot_geoms = np.array([model.geom(n).id for n in FOOT_GEOMS])
-        self.foot_sites = np.array([model.site(n).id for n in FOOT_GEOMS])
+        self.foot_sites = np.array([model.site(n).id for n in FOOT_SITES])
         self.floor = model.geom("floor").id
         self.fell_at: float | None = None
         self.failure = ""
@@ -336,7 +335,6 @@ class _Runner:
         self.alloc_ok: list[bool] = []
         self.alloc_fallback = 0
         self.alloc_us: list[float] = []
-        self._wrench_force = np.zeros(6)
 
     # ------------------------------------------------------------------ state
     def _measure(self):
@@ -402,7 +400,7 @@ class _Runner:
     def _control(self, t, stance, q_ref, qd_ref, free):
         pos, quat, R, vel, omega, q, qd = self._measure()
         # feet and Jacobians from our forward kinematics of the measured q
-        p_leg, J = self.leg.forward_kinematics(q), self.leg.jacobian(q)
+        p_leg, J = self.leg.foot_and_jacobian(q)
         feet_body = np.einsum("lij,lj->li", self.R_leg, p_leg) + self.hips
         A = R if self.options.frame == "level" else np.eye(3)
         feet = feet_body @ A.T
@@ -427,22 +425,18 @@ class _Runner:
         allocation = self.allocator.allocate(problem)
         status = allocation.status
         tau = np.array(free, dtype=float, copy=True)
-        if allocation.contact_torques is not None:
-            tau[idx] -= allocation.contact_torques
-        else:
-            F_leg = np.einsum("nji,nj->ni", rotations[idx], allocation.forces)
-            tau[idx] -= np.einsum("nji,nj->ni", J[idx], F_leg)
+        tau[idx] = allocation.joint_torques()  # free - J^T R^T F (the problem has the Jacobians)
         st = stance.astype(int)
         tau += self.kp_j[st] * (q_ref - q) + self.kd_j[st] * (qd_ref - qd)
         self.data.ctrl[:] = tau.ravel()
-        return status, allocation.solve_time, pos, R, q, qd
+        return status, allocation.solve_time
 
     def step(self, k: int) -> None:
         t = k * self.dt
         i = k % self.N
         traj = self.traj
         stance = traj.stance[i]
-        status, solve_time, pos, R, q, qd = self._control(t, stance, traj.q[i], traj.qd[i], traj.free_torques[i])
+        status, solve_time = self._control(t, stance, traj.q[i], traj.qd[i], traj.free_torques[i])
         self.alloc_ok.append(status is Status.OPTIMAL)
         self.alloc_fallback += bool(status.is_fallback)
         self.alloc_us.append(solve_time * 1e6)
@@ -519,8 +513,7 @@ class _Runner:
         cols["alloc_us"] = np.array(self.alloc_us)
         return pd.DataFrame(cols)
 
-    def summary(self, name: str, cycles: int, seed: int, wall: float) -> dict[str, Any]:
-        steps = self.steps_frame()
+    def summary(self, steps: pd.DataFrame, name: str, cycles: int, seed: int, wall: float) -> dict[str, Any]:
         planned = self.v * cycles * self.config.gait.cycle_time
         nan = float("nan")
 

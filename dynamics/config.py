@@ -18,12 +18,16 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from dynamics.leg import KNEE_BRANCHES, LegModel
+from dynamics.kinematics import KNEE_BRANCHES
+from dynamics.leg import STANDARD_GRAVITY, LegModel
 from footforce.errors import ConfigError, ModelError
 
 PRESETS_DIR = Path(__file__).with_name("presets")
 LEG_NAMES = ("LF", "RF", "LH", "RH")
 MOUNTINGS = ("lateral",)
+#: the keys a LegModel is built from
+LEG_KEYS = frozenset({"robot.link_lengths", "robot.link_twists_deg", "robot.link_offsets", "robot.link_masses",
+                      "robot.link_coms", "robot.link_inertias", "robot.inertia_about"})
 
 # section -> key -> (kind, shape or choices); kinds: "number", "array", "choice"
 SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
@@ -190,7 +194,7 @@ class WrenchSpec:
 
     weight: str = "total"
     moment_about: str = "origin"
-    gravity: float = 9.81  # [m/s^2]
+    gravity: float = STANDARD_GRAVITY  # [m/s^2]
 
 
 @dataclass(frozen=True, eq=False)
@@ -212,7 +216,8 @@ class Config:
             if section not in SCHEMA or key not in SCHEMA[section]:
                 raise ConfigError(f"unknown config key {dotted!r}; known keys: {sorted(known_keys())}")
             tree[section][key] = value.tolist() if isinstance(value, np.ndarray) else value
-        return build_config(tree, name or f"{self.name}+overrides")
+        same_leg = not any(key in LEG_KEYS for key in overrides)  # keep the built (and reported) leg
+        return build_config(tree, name or f"{self.name}+overrides", leg=self.robot.leg if same_leg else None)
 
     def __str__(self) -> str:
         g = self.gait
@@ -235,8 +240,9 @@ def _tree(flat: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     return tree
 
 
-def build_config(tree: Mapping[str, Any], name: str) -> Config:
-    """Validate a complete ``{section: {key: value}}`` tree and build the :class:`Config`."""
+def build_config(tree: Mapping[str, Any], name: str, leg: LegModel | None = None) -> Config:
+    """Validate a complete ``{section: {key: value}}`` tree and build the :class:`Config`
+    (``leg``: an already built leg for unchanged ``robot.link_*`` values)."""
     for section in tree:
         if section not in SCHEMA:
             raise ConfigError(f"unknown section [{section}] in config {name!r}; known: {list(SCHEMA)}")
@@ -254,18 +260,19 @@ def build_config(tree: Mapping[str, Any], name: str) -> Config:
             v[f"{section}.{key}"] = _check_value(f"{section}.{key}", given[key], kind, spec)
     _positive("robot.trunk_mass", v["robot.trunk_mass"], allow_zero=True)
     _positive("wrench.gravity", v["wrench.gravity"], allow_zero=True)
-    try:
-        leg = LegModel.from_table(
-            v["robot.link_lengths"],
-            np.radians(v["robot.link_twists_deg"]),
-            v["robot.link_offsets"],
-            v["robot.link_masses"],
-            v["robot.link_coms"],
-            v["robot.link_inertias"],
-            inertia_about=v["robot.inertia_about"],
-        )
-    except ModelError as exc:
-        raise ConfigError(f"config {name!r}: robot.{exc}") from exc
+    if leg is None:
+        try:
+            leg = LegModel.from_table(
+                v["robot.link_lengths"],
+                np.radians(v["robot.link_twists_deg"]),
+                v["robot.link_offsets"],
+                v["robot.link_masses"],
+                v["robot.link_coms"],
+                v["robot.link_inertias"],
+                inertia_about=v["robot.inertia_about"],
+            )
+        except ModelError as exc:
+            raise ConfigError(f"config {name!r}: robot.{exc}") from exc
     robot = Robot(leg, v["robot.trunk_mass"], v["robot.hip_spacing"], v["robot.mounting"], v["robot.knee"])
     gait = Gait(**{k.split(".", 1)[1]: val for k, val in v.items() if k.startswith("gait.")})
     wrench = WrenchSpec(v["wrench.weight"], v["wrench.moment_about"], v["wrench.gravity"])

@@ -30,9 +30,6 @@ def check_vector(value, name: str = "q") -> np.ndarray:
     return array
 
 
-check_q = check_vector  # same rule for q, qd, qdd and leg-frame forces
-
-
 def link_transforms(leg, q: np.ndarray) -> np.ndarray:
     """``^{i-1}T_i = Rz(θ_i) Tz(d_i) Tx(a_i) Rx(α_i)`` for i = 1..3, shape (..., 3, 4, 4)."""
     c, s = np.cos(q), np.sin(q)
@@ -69,10 +66,16 @@ def _axes_and_origins(leg, q):
     return z, o, p
 
 
-def jacobian(leg, q: np.ndarray) -> np.ndarray:
-    """Foot Jacobian (eq. 9): column i = z_{i-1} x (p - o_{i-1}), (..., 3, 3)."""
+def foot_and_jacobian(leg, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Foot position (..., 3) [m] and Jacobian (eq. 9) (..., 3, 3) from one pass over the
+    frames: column i of J is z_{i-1} x (p - o_{i-1})."""
     z, o, p = _axes_and_origins(leg, q)
-    return np.swapaxes(np.cross(z, p[..., None, :] - o), -1, -2)
+    return p, np.swapaxes(np.cross(z, p[..., None, :] - o), -1, -2)
+
+
+def jacobian(leg, q: np.ndarray) -> np.ndarray:
+    """Foot Jacobian (eq. 9), (..., 3, 3)."""
+    return foot_and_jacobian(leg, q)[1]
 
 
 def jacobian_dot(leg, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
@@ -115,12 +118,11 @@ def inverse_kinematics(leg, p, knee: str = "up") -> np.ndarray:
     w = np.sqrt(np.maximum(R2 - delta**2, 0.0))
     r, z = w - a1, p[..., 2] - d1
     dist = np.hypot(r, z)
-    lo, hi = abs(a2 - a3), a2 + a3
+    lo, hi = leg.reach
     bad = (dist > hi + _REACH_TOL) | (dist < lo - _REACH_TOL) | (R2 < delta**2)
     if np.any(bad):
-        idx = tuple(int(i) for i in np.argwhere(np.atleast_1d(bad))[0])
-        target = np.atleast_2d(p.reshape(-1, 3))[int(np.ravel_multi_index(idx, np.atleast_1d(bad).shape))]
-        dd = float(np.atleast_1d(dist)[idx])
+        k = int(np.flatnonzero(bad)[0])
+        target, dd = p.reshape(-1, 3)[k], float(np.ravel(dist)[k])
         raise UnreachableError(
             f"foot target {target.tolist()} m is unreachable: its distance from joint 2 is {dd:.6g} m, "
             f"the leg reaches [{lo:.6g}, {hi:.6g}] m ({int(np.sum(bad))} of {bad.size} targets out of reach)"

@@ -47,47 +47,57 @@ def _trace(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     return np.einsum("...ab,...ab->...", A, B)
 
 
-def mass_matrix(leg, q: np.ndarray) -> np.ndarray:
-    """M(θ), (..., 3, 3) [kg m^2]."""
-    P = frames(leg, q)
-    D, S = _generators(P), _tail_inertias(leg, P)
-    M = np.empty(q.shape + (N_JOINTS,))
+def _mass(D: np.ndarray, S: np.ndarray) -> np.ndarray:
+    M = np.empty(D.shape[:-3] + (N_JOINTS, N_JOINTS))
     for i in range(N_JOINTS):
         for k in range(i, N_JOINTS):
             M[..., i, k] = M[..., k, i] = _trace(D[..., k, :, :] @ S[..., k, :, :], D[..., i, :, :])
     return M
 
 
-def bias_torques(leg, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-    """H(θ, θ̇): Coriolis and centrifugal torques, (..., 3) [N m]."""
-    P = frames(leg, q)
-    D, S = _generators(P), _tail_inertias(leg, P)
-    H = np.zeros(q.shape)
+def _bias(D: np.ndarray, S: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    H = np.zeros(qd.shape)
     for k in range(N_JOINTS):
         for m in range(k, N_JOINTS):  # symmetric in (k, m): count off-diagonal pairs twice
             weight = qd[..., k] * qd[..., m] * (1.0 if k == m else 2.0)
             DD = D[..., k, :, :] @ D[..., m, :, :]
+            DDS_m = DD @ S[..., m, :, :]  # the tail from j = m serves every i <= m
             for i in range(N_JOINTS):
-                j = max(i, m)
-                H[..., i] += weight * _trace(DD @ S[..., j, :, :], D[..., i, :, :])
+                DDS = DDS_m if i <= m else DD @ S[..., i, :, :]
+                H[..., i] += weight * _trace(DDS, D[..., i, :, :])
     return H
+
+
+def _gravity(leg, P: np.ndarray, D: np.ndarray, gravity: np.ndarray) -> np.ndarray:
+    com_h = np.concatenate([leg.link_coms, np.ones((N_JOINTS, 1))], axis=1)  # r̄_j
+    weighted = np.einsum("...jab,jb,j->...ja", P[..., 1:, :, :], com_h, leg.link_masses)
+    tail = np.flip(np.cumsum(np.flip(weighted, axis=-2), axis=-2), axis=-2)  # Σ_{j>=i} m_j P_j r̄_j
+    shape = D.shape[:-3] + (N_JOINTS,)
+    g = np.concatenate([np.broadcast_to(gravity, shape), np.zeros(shape[:-1] + (1,))], axis=-1)
+    return -np.einsum("...a,...iab,...ib->...i", g, D, tail)
+
+
+def mass_matrix(leg, q: np.ndarray) -> np.ndarray:
+    """M(θ), (..., 3, 3) [kg m^2]."""
+    P = frames(leg, q)
+    return _mass(_generators(P), _tail_inertias(leg, P))
+
+
+def bias_torques(leg, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """H(θ, θ̇): Coriolis and centrifugal torques, (..., 3) [N m]."""
+    P = frames(leg, q)
+    return _bias(_generators(P), _tail_inertias(leg, P), qd)
 
 
 def gravity_torques(leg, q: np.ndarray, gravity: np.ndarray) -> np.ndarray:
     """G(θ) for a gravity vector ``gravity`` [m/s^2] in the leg frame, (..., 3) [N m]."""
     P = frames(leg, q)
-    D = _generators(P)
-    com_h = np.concatenate([leg.link_coms, np.ones((N_JOINTS, 1))], axis=1)  # r̄_j
-    weighted = np.einsum("...jab,jb,j->...ja", P[..., 1:, :, :], com_h, leg.link_masses)
-    tail = np.flip(np.cumsum(np.flip(weighted, axis=-2), axis=-2), axis=-2)  # Σ_{j>=i} m_j P_j r̄_j
-    g = np.concatenate([np.broadcast_to(gravity, q.shape), np.zeros(q.shape[:-1] + (1,))], axis=-1)
-    return -np.einsum("...a,...iab,...ib->...i", g, D, tail)
+    return _gravity(leg, P, _generators(P), gravity)
 
 
 def inverse_dynamics(leg, q, qd, qdd, gravity) -> np.ndarray:
-    """M θ̈ + H + G, (..., 3) [N m] (eq. 10 without the foot force)."""
-    return (
-        np.einsum("...ij,...j->...i", mass_matrix(leg, q), qdd)
-        + bias_torques(leg, q, qd)
-        + gravity_torques(leg, q, gravity)
-    )
+    """M θ̈ + H + G, (..., 3) [N m] (eq. 10 without the foot force); the frames,
+    generators and tail inertias are built once for all three terms."""
+    P = frames(leg, q)
+    D, S = _generators(P), _tail_inertias(leg, P)
+    return np.einsum("...ij,...j->...i", _mass(D, S), qdd) + _bias(D, S, qd) + _gravity(leg, P, D, gravity)

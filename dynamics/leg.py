@@ -19,7 +19,7 @@ from itertools import combinations
 import numpy as np
 
 from dynamics import kinematics, lagrange_euler
-from dynamics.kinematics import KNEE_BRANCHES, N_JOINTS  # noqa: F401  (re-exported)
+from dynamics.kinematics import N_JOINTS
 from footforce.errors import ModelError
 
 STANDARD_GRAVITY = 9.81  # [m/s^2], the paper's value
@@ -214,12 +214,12 @@ class LegModel:
     def link_transforms(self, q) -> np.ndarray:
         """``^{i-1}T_i`` for i = 1..3, shape (..., 3, 4, 4)."""
 
-        return kinematics.link_transforms(self, kinematics.check_q(q))
+        return kinematics.link_transforms(self, kinematics.check_vector(q))
 
     def forward_kinematics(self, q) -> np.ndarray:
         """Foot position in the leg frame {0} (eqs. 1-3 for the paper's DH rows), (..., 3) [m]."""
 
-        return kinematics.forward_kinematics(self, kinematics.check_q(q))
+        return kinematics.forward_kinematics(self, kinematics.check_vector(q))
 
     def inverse_kinematics(self, p, knee: str = "up") -> np.ndarray:
         """Joint angles (..., 3) [rad] that put the foot at ``p`` (..., 3) [m], leg frame.
@@ -231,31 +231,35 @@ class LegModel:
 
         return kinematics.inverse_kinematics(self, p, knee)
 
+    def foot_and_jacobian(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`forward_kinematics` and :meth:`jacobian` of the same ``q`` in one pass."""
+        return kinematics.foot_and_jacobian(self, kinematics.check_vector(q))
+
     def jacobian(self, q) -> np.ndarray:
         """Foot linear-velocity Jacobian in the leg frame (eq. 9), (..., 3, 3) [m/rad]."""
 
-        return kinematics.jacobian(self, kinematics.check_q(q))
+        return kinematics.jacobian(self, kinematics.check_vector(q))
 
     def jacobian_dot(self, q, qd) -> np.ndarray:
         """Time derivative of :meth:`jacobian` along ``qd`` [rad/s], (..., 3, 3) [m/(rad s)]."""
 
-        return kinematics.jacobian_dot(self, kinematics.check_q(q), kinematics.check_q(qd, "qd"))
+        return kinematics.jacobian_dot(self, kinematics.check_vector(q), kinematics.check_vector(qd, "qd"))
 
     # ------------------------------------------------------------------ dynamics
     def mass_matrix(self, q) -> np.ndarray:
         """Lagrange-Euler mass matrix M(θ), (..., 3, 3) [kg m^2]."""
 
-        return lagrange_euler.mass_matrix(self, kinematics.check_q(q))
+        return lagrange_euler.mass_matrix(self, kinematics.check_vector(q))
 
     def bias_torques(self, q, qd) -> np.ndarray:
         """Coriolis and centrifugal torques H(θ, θ̇), (..., 3) [N m]."""
 
-        return lagrange_euler.bias_torques(self, kinematics.check_q(q), kinematics.check_q(qd, "qd"))
+        return lagrange_euler.bias_torques(self, kinematics.check_vector(q), kinematics.check_vector(qd, "qd"))
 
     def gravity_torques(self, q, gravity=(0.0, 0.0, -STANDARD_GRAVITY)) -> np.ndarray:
         """Gravity torques G(θ) for a gravity vector [m/s^2] in the leg frame, (..., 3) [N m]."""
 
-        return lagrange_euler.gravity_torques(self, kinematics.check_q(q), kinematics.check_vector(gravity, "gravity"))
+        return lagrange_euler.gravity_torques(self, kinematics.check_vector(q), kinematics.check_vector(gravity, "gravity"))
 
     def inverse_dynamics(
         self, q, qd, qdd, foot_force=None, gravity=(0.0, 0.0, -STANDARD_GRAVITY)
@@ -266,15 +270,15 @@ class LegModel:
         (``Rᵢᵀ Fᵢ`` of a body-frame force), broadcast against ``q``; None means swing.
         """
 
-        q = kinematics.check_q(q)
+        q = kinematics.check_vector(q)
         tau = lagrange_euler.inverse_dynamics(
             self,
             q,
-            kinematics.check_q(qd, "qd"),
-            kinematics.check_q(qdd, "qdd"),
+            kinematics.check_vector(qd, "qd"),
+            kinematics.check_vector(qdd, "qdd"),
             kinematics.check_vector(gravity, "gravity"),
         )
         if foot_force is not None:
-            force = kinematics.check_q(foot_force, "foot_force")
+            force = kinematics.check_vector(foot_force, "foot_force")
             tau = tau - np.einsum("...ji,...j->...i", kinematics.jacobian(self, q), force)
         return tau

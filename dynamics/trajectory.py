@@ -157,7 +157,7 @@ def walk(config: Config) -> Trajectory:
     mask = sched.stance[..., None]
     q, qd, qdd = np.where(mask, q_st, q_sw), np.where(mask, qd_st, qd_sw), np.where(mask, qdd_st, qdd_sw)
     gravity_leg = np.einsum("lji,j->li", robot.rotations, [0.0, 0.0, -config.wrench.gravity])
-    feet_leg = leg.forward_kinematics(q)
+    feet_leg, jacobians = leg.foot_and_jacobian(q)
     arrays = dict(
         t=t,
         q=q,
@@ -166,7 +166,7 @@ def walk(config: Config) -> Trajectory:
         feet=np.einsum("lij,nlj->nli", robot.rotations, feet_leg) + robot.hips,
         stance=sched.stance,
         wrench=_wrench(config, q),
-        jacobians=leg.jacobian(q),
+        jacobians=jacobians,
         rotations=robot.rotations.copy(),
         free_torques=leg.inverse_dynamics(q, qd, qdd, gravity=gravity_leg[None]),
     )
