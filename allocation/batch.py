@@ -18,9 +18,10 @@ from allocation.problem import (
     as_float_array,
     broadcast_torque_limits,
     check_scalars,
-    equilibrium_matrices,
+    read_only,
+    wrench_residuals,
 )
-from allocation.result import Allocation, Status
+from allocation.result import Allocation
 from footforce.errors import ProblemError
 
 
@@ -34,7 +35,8 @@ class BatchProblem:
     stance : (N, L) bool, True where a foot is on the ground.
     wrench : (N, 6) body wrench per instant [N, N m].
     jacobians : (N, L, 3, 3) leg-frame foot Jacobians, or None.
-    rotations : (L, 3, 3) or (N, L, 3, 3) leg -> body rotations; identity if omitted.
+    rotations : (L, 3, 3) or (N, L, 3, 3) leg -> body rotations; identity if omitted
+        (and jacobians are given).
     joint_rates : (N, L, 3) [rad/s], or None.
     free_torques : (N, L, 3) eq.-10 torques without contact forces [N m]; zeros if
         omitted.
@@ -122,14 +124,12 @@ class BatchProblem:
         s = self.stance[k]
 
         def pick(array):
-            return None if array is None else array[k, s]
+            return None if array is None else read_only(array[k, s])
 
-        return AllocationProblem(
-            self.feet[k, s], self.wrench[k], jacobians=pick(self.jacobians),
-            rotations=pick(self.rotations), joint_rates=pick(self.joint_rates),
-            free_torques=pick(self.free_torques), mu=self.mu, fz_min=self.fz_min,
-            fz_max=self.fz_max,
-            torque_limits=None if self.torque_limits is None else self.torque_limits[s])
+        return AllocationProblem._validated(
+            pick(self.feet), self.wrench[k], pick(self.jacobians), pick(self.rotations),
+            pick(self.joint_rates), pick(self.free_torques), self.mu, self.fz_min, self.fz_max,
+            None if self.torque_limits is None else read_only(self.torque_limits[s]))
 
 
 @dataclass(frozen=True, eq=False)
@@ -180,18 +180,15 @@ class BatchAllocation:
     @property
     def ok_mask(self) -> np.ndarray:
         """(N,) bool, True where the status is OPTIMAL."""
-        return np.array([s is Status.OPTIMAL for s in self.status], dtype=bool)
+        return np.array([s.ok for s in self.status], dtype=bool)
 
     def wrench_residual(self) -> np.ndarray:
         """(N,) ||C F - W||_inf per instant [N or N m] (swing feet carry zero force)."""
-        C = equilibrium_matrices(self.batch.feet)
-        N = len(self.batch)
-        return np.abs(np.einsum("nij,nj->ni", C, self.forces.reshape(N, -1))
-                      - self.batch.wrench).max(axis=1)
+        return wrench_residuals(self.batch.feet, self.forces, self.batch.wrench)
 
     def joint_torques(self) -> np.ndarray:
         """(N, L, 3) full joint torques free - tau_c of every leg [N m] (eq. 10)."""
-        if self.contact_torques is None:
+        if self.batch.jacobians is None:
             raise ProblemError("joint torques need jacobians; the batch has none")
         return self.batch.free_torques - self.contact_torques
 

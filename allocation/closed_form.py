@@ -10,7 +10,7 @@ Each approach minimises F^T Q^-1 F subject to C F = W, with Q = L L^T block-diag
 
 The solution is F = L z with z = (C L)^+ W, the minimiser of ||z|| among the least-squares
 solutions of C L z = W; with C L of full row rank it is F = Q C^T (C Q C^T)^-1 W, solved
-for all instants of a stance pattern at once with ``np.linalg.solve`` on stacked (6, 6)
+for all instants with the same number of stance feet at once with ``np.linalg.solve`` on stacked (6, 6)
 systems. Where the wrench is not exactly reachable (two feet; collinear feet) the
 least-squares forces are returned with status OUT_OF_REACH and their residual. These
 allocators ignore friction, normal-force bounds and torque limits (the QPs honour them).
@@ -27,9 +27,13 @@ from allocation.batch import BatchAllocation, BatchProblem
 from allocation.constraints import block_diagonal_index
 from allocation.problem import (
     AllocationProblem,
+    check_regular,
     cross,
     equilibrium_matrices,
     inverse_transpose,
+    skew,
+    sum_over_feet,
+    wrench_residuals,
 )
 from allocation.result import Allocation, Status
 from footforce.errors import ProblemError
@@ -55,8 +59,7 @@ def weight_factors(objective: str, jacobians, rotations, joint_rates, eps: float
         return None
     if jacobians is None:
         raise ProblemError(f"min-{objective} needs jacobians; the problem has none")
-    label = "(instant, foot)" if jacobians.ndim > 3 else "foot"
-    D = rotations @ inverse_transpose(jacobians, label)  # D_i = R_i J_i^-T
+    D = rotations @ inverse_transpose(jacobians)  # D_i = R_i J_i^-T
     if objective == "torque":
         return D
     if joint_rates is None:
@@ -92,7 +95,7 @@ def weighted_min_norm(feet: np.ndarray, wrench: np.ndarray, L: np.ndarray | None
             CL = blocks.transpose(0, 2, 1, 3).reshape(-1, 6, 3 * n)
         z = (np.linalg.pinv(CL, rcond=1e-12) @ wrench[bad][..., None]).reshape(-1, n, 3)
         F[bad] = z if L is None else (L[bad] @ z[..., None])[..., 0]
-        residual[bad] = _residual(feet[bad], F[bad], wrench[bad])
+        residual[bad] = wrench_residuals(feet[bad], F[bad], wrench[bad])
     return F, residual
 
 
@@ -112,15 +115,6 @@ def _single_min_norm(problem: AllocationProblem, L: np.ndarray | None) -> tuple[
     return F.reshape(n, 3), float(np.abs(C @ F - W).max())
 
 
-def _skew(r: np.ndarray) -> np.ndarray:
-    """[r]x (..., 3, 3) of vectors r (..., 3)."""
-    S = np.zeros(r.shape + (3,))
-    x, y, z = r[..., 0], r[..., 1], r[..., 2]
-    S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -z, y, -x
-    S[..., 1, 0], S[..., 2, 0], S[..., 2, 1] = z, -y, x
-    return S
-
-
 def _gram(feet: np.ndarray, Q: np.ndarray | None) -> np.ndarray:
     """C Q C^T = sum_i [Q_i, Q_i S_i^T; S_i Q_i, S_i Q_i S_i^T], S_i = [r_i]x, (N, 6, 6).
 
@@ -130,37 +124,23 @@ def _gram(feet: np.ndarray, Q: np.ndarray | None) -> np.ndarray:
     G = np.empty((N, 6, 6))
     if Q is None:
         G[:, :3, :3] = n * np.eye(3)
-        G[:, 3:, :3] = _skew(_sum_feet(feet))
+        G[:, 3:, :3] = skew(sum_over_feet(feet))
         G[:, 3:, 3:] = np.einsum("nij,nij->n", feet, feet)[:, None, None] * np.eye(3) - feet.swapaxes(1, 2) @ feet
     else:
-        S = _skew(feet)
+        S = skew(feet)
         SQ = S @ Q
-        G[:, :3, :3] = _sum_feet(Q)
-        G[:, 3:, :3] = _sum_feet(SQ)
-        G[:, 3:, 3:] = -_sum_feet(SQ @ S)  # S^T = -S
+        G[:, :3, :3] = sum_over_feet(Q)
+        G[:, 3:, :3] = sum_over_feet(SQ)
+        G[:, 3:, 3:] = -sum_over_feet(SQ @ S)  # S^T = -S
     G[:, :3, 3:] = G[:, 3:, :3].swapaxes(1, 2)
     return G
-
-
-def _sum_feet(blocks: np.ndarray) -> np.ndarray:
-    """Sum over the feet axis 1 of (N, n, ...) (a loop over n <= 4 beats a strided reduce)."""
-    total = blocks[:, 0].copy()
-    for i in range(1, blocks.shape[1]):
-        total += blocks[:, i]
-    return total
 
 
 def _forces(feet, Q, y, wrench):
     """F_i = Q_i (y_f + y_m x r_i) (N, n, 3) and the residual ||C F - W||_inf (N,)."""
     v = y[:, None, :3] + cross(y[:, None, 3:], feet)
     F = v if Q is None else (Q @ v[..., None])[..., 0]
-    return F, _residual(feet, F, wrench)
-
-
-def _residual(feet, F, wrench):
-    """||C F - W||_inf per instant: (sum F_i, sum r_i x F_i) against W."""
-    supplied = np.concatenate([_sum_feet(F), _sum_feet(cross(feet, F))], axis=1)
-    return np.abs(supplied - wrench).max(axis=1)
+    return F, wrench_residuals(feet, F, wrench)
 
 
 def _out_of_reach_reason(n: int, residual: float) -> str:
@@ -172,7 +152,7 @@ class ClosedFormAllocator:
     """One of the paper's approaches (``objective`` "force", "torque" or "power").
 
     Stateless: closed forms need no warm start, so ``reset()`` does nothing. The batched
-    path is vectorised per stance pattern.
+    path is vectorised per stance count.
     """
 
     def __init__(self, objective: str, *, eps: float = 1e-8) -> None:
@@ -208,7 +188,8 @@ class ClosedFormAllocator:
             time.perf_counter() - start, "" if ok else _out_of_reach_reason(n, residual))
 
     def allocate_batch(self, batch: BatchProblem) -> BatchAllocation:
-        """All instants of ``batch``, vectorised over the instants of each stance pattern."""
+        """All instants of ``batch``, vectorised over the instants with the same number of
+        stance feet."""
         start = time.perf_counter()
         N, L_legs = batch.stance.shape
         forces = np.zeros((N, L_legs, 3))
@@ -221,8 +202,12 @@ class ClosedFormAllocator:
             def pick(array):
                 return None if array is None else array[cells]
 
-            L = weight_factors(self.objective, pick(batch.jacobians),
-                               pick(batch.rotations), pick(batch.joint_rates), self.eps)
+            try:
+                L = weight_factors(self.objective, pick(batch.jacobians), pick(batch.rotations),
+                                   pick(batch.joint_rates), self.eps)
+            except ProblemError:  # name the singular leg by (instant, leg index), not its place in the group
+                check_regular(batch.jacobians, "(instant, foot)", mask=batch.stance)
+                raise
             forces[cells], residual[idx] = weighted_min_norm(pick(batch.feet),
                                                              batch.wrench[idx], L)
         scale = np.maximum(1.0, np.abs(batch.wrench).max(axis=1))

@@ -7,6 +7,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from allocation.problem import read_only
 from footforce.errors import ProblemError
 
 CONES = ("pyramid", "inner-pyramid", "cone")
@@ -19,9 +20,10 @@ def check_cone(cone: str, allowed: tuple[str, ...] = CONES) -> str:
     return cone
 
 
-def _frozen(array: np.ndarray) -> np.ndarray:
-    array.flags.writeable = False
-    return array
+def edge_mu(mu: float, cone: str) -> float:
+    """The pyramid's edge coefficient: mu ("pyramid", circumscribing the cone's circle)
+    or mu / sqrt(2) ("inner-pyramid", inscribed in it)."""
+    return mu / np.sqrt(2.0) if cone == "inner-pyramid" else mu
 
 
 @lru_cache(maxsize=64)
@@ -32,13 +34,13 @@ def pyramid_rows(n: int, mu: float, cone: str) -> np.ndarray:
     cone's circle, so it admits up to sqrt(2) mu fz of tangential force) and
     mu / sqrt(2) for the inner pyramid ("inner-pyramid": inside the cone, never slips).
     """
-    mu_e = mu / np.sqrt(2.0) if cone == "inner-pyramid" else mu
+    mu_e = edge_mu(mu, cone)
     G = np.zeros((n, 4, n, 3))
     for i in range(n):
         for row, (axis, sign) in enumerate(((0, 1), (0, -1), (1, 1), (1, -1))):
             G[i, row, i, axis] = sign
             G[i, row, i, 2] = -mu_e
-    return _frozen(G.reshape(4 * n, 3 * n))
+    return read_only(G.reshape(4 * n, 3 * n))
 
 
 @lru_cache(maxsize=64)
@@ -49,7 +51,7 @@ def cone_matrices(n: int, mu: float) -> np.ndarray:
         S[i, 0, i, 2] = mu
         S[i, 1, i, 0] = 1.0
         S[i, 2, i, 1] = 1.0
-    return _frozen(S.reshape(n, 3, 3 * n))
+    return read_only(S.reshape(n, 3, 3 * n))
 
 
 @lru_cache(maxsize=64)
@@ -57,7 +59,7 @@ def normal_rows(n: int) -> np.ndarray:
     """(n, 3n) selector of the normal forces fz_i."""
     Z = np.zeros((n, n, 3))
     Z[np.arange(n), np.arange(n), 2] = 1.0
-    return _frozen(Z.reshape(n, 3 * n))
+    return read_only(Z.reshape(n, 3 * n))
 
 
 @lru_cache(maxsize=64)
@@ -67,7 +69,7 @@ def block_diagonal_index(n: int) -> tuple[np.ndarray, np.ndarray]:
     i, a, b = np.ogrid[:n, :3, :3]
     rows = np.broadcast_to(3 * i + a, (n, 3, 3))
     cols = np.broadcast_to(3 * i + b, (n, 3, 3))
-    return _frozen(rows.copy()), _frozen(cols.copy())
+    return read_only(rows.copy()), read_only(cols.copy())
 
 
 def torque_bounds(problem) -> tuple[np.ndarray, np.ndarray]:

@@ -21,7 +21,7 @@ import numpy as np
 from scipy.optimize import linprog
 
 from allocation.batch import BatchAllocation, BatchProblem, allocate_sequentially
-from allocation.constraints import block_diagonal_index, check_cone, pyramid_rows
+from allocation.constraints import block_diagonal_index, check_cone, pyramid_rows, torque_bounds
 from allocation.problem import AllocationProblem
 from allocation.result import Allocation, Status
 
@@ -73,11 +73,11 @@ class MinAbsPowerAllocator:
                                    np.zeros((4 * n, m))]))
             rhs.append(np.zeros(4 * n))
         if problem.torque_limits is not None:  # free - lim <= B F <= free + lim
-            lim = problem.torque_limits.ravel()
-            finite = np.isfinite(lim)
+            lower, upper = torque_bounds(problem)
+            finite = np.isfinite(upper)
             rows += [np.hstack([B, np.zeros((m, m))])[finite],
                      np.hstack([-B, np.zeros((m, m))])[finite]]
-            rhs += [(free + lim)[finite], (lim - free)[finite]]
+            rhs += [upper[finite], -lower[finite]]
         A_ub, b_ub = np.vstack(rows), np.concatenate(rhs)
         A_eq = np.hstack([problem.equilibrium_matrix(), np.zeros((6, m))])
         fz_bounds = (problem.fz_min, None if np.isinf(problem.fz_max) else problem.fz_max)

@@ -60,24 +60,18 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
-def inverse_transpose(jacobians: np.ndarray, label: str = "foot") -> np.ndarray:
-    """J^-T of every leg Jacobian in ``(..., 3, 3)``, by the adjugate (columns c_k of J:
-    J^-T = [c1 x c2, c2 x c0, c0 x c1] / det J), vectorised over the leading axes.
-
-    Raises :class:`ProblemError` if a Jacobian is singular: ``|det J|`` below
-    ``SINGULAR_JACOBIAN_RTOL`` times the product of its column norms (Hadamard's bound,
-    so the test is scale-free), e.g. a fully stretched leg. The message names the index
-    (``label``: foot, or instant and foot) and the determinant.
-    """
-    small = jacobians.size <= _LAPACK_MAX_ENTRIES
-    if small:  # a few legs (one instant): LAPACK's per-matrix calls cost less than the stacks
-        det = np.linalg.det(jacobians)
-    else:
-        c0, c1, c2 = jacobians[..., :, 0], jacobians[..., :, 1], jacobians[..., :, 2]
-        adjugate_t = np.stack([cross(c1, c2), cross(c2, c0), cross(c0, c1)], axis=-1)
-        det = np.einsum("...i,...i->...", c0, adjugate_t[..., 0])
+def check_regular(jacobians: np.ndarray, label: str = "foot", det: np.ndarray | None = None,
+                  mask: np.ndarray | None = None) -> None:
+    """Raise :class:`ProblemError` if a leg Jacobian in ``(..., 3, 3)`` (where ``mask``,
+    if given) is singular: ``|det J|`` below ``SINGULAR_JACOBIAN_RTOL`` times the product
+    of its column norms (Hadamard's bound, so the test is scale-free), e.g. a fully
+    stretched leg. The message names the index (``label``: foot, or instant and leg) and
+    the determinant (``det`` if the caller has it)."""
+    det = np.linalg.det(jacobians) if det is None else det
     bound = np.sqrt(np.einsum("...ik,...ik->...k", jacobians, jacobians).prod(axis=-1))
     singular = ~(np.abs(det) > SINGULAR_JACOBIAN_RTOL * bound)
+    if mask is not None:
+        singular &= mask
     if singular.any():
         where = tuple(int(i) for i in np.argwhere(singular)[0])
         raise ProblemError(
@@ -85,42 +79,55 @@ def inverse_transpose(jacobians: np.ndarray, label: str = "foot") -> np.ndarray:
             f"(det J = {det[where]:.3e}, column-norm product {bound[where]:.3e}): "
             "torque-based allocation needs J^-T"
         )
-    if small:
+
+
+def inverse_transpose(jacobians: np.ndarray, label: str = "foot") -> np.ndarray:
+    """J^-T of every leg Jacobian in ``(..., 3, 3)``: LAPACK for a few legs, else the
+    vectorised adjugate (columns c_k of J: J^-T = [c1 x c2, c2 x c0, c0 x c1] / det J).
+
+    Raises :class:`ProblemError` for a singular Jacobian (:func:`check_regular`).
+    """
+    if jacobians.size <= _LAPACK_MAX_ENTRIES:  # one instant: LAPACK's calls cost less than the stacks
+        check_regular(jacobians, label)
         return np.linalg.inv(jacobians).swapaxes(-1, -2)
+    c0, c1, c2 = jacobians[..., :, 0], jacobians[..., :, 1], jacobians[..., :, 2]
+    adjugate_t = np.stack([cross(c1, c2), cross(c2, c0), cross(c0, c1)], axis=-1)
+    det = np.einsum("...i,...i->...", c0, adjugate_t[..., 0])
+    check_regular(jacobians, label, det)
     return adjugate_t / det[..., None, None]
 
 
-_SKEW_ROWS = np.array([3, 3, 4, 4, 5, 5])  # [r]x entries: rows of C (moment rows 3..5),
-_SKEW_COLS = np.array([1, 2, 0, 2, 0, 1])  # columns within a foot's block,
-_SKEW_SRC = np.array([2, 1, 2, 0, 1, 0])  # the component of r they hold,
-_SKEW_SIGN = np.array([-1.0, 1.0, 1.0, -1.0, -1.0, 1.0])  # and its sign
-_FORCE_ROWS: dict[int, np.ndarray] = {}
+def skew(r: np.ndarray) -> np.ndarray:
+    """[r]x (..., 3, 3) of vectors r (..., 3): [r]x v = r x v."""
+    S = np.zeros(r.shape + (3,))
+    x, y, z = r[..., 0], r[..., 1], r[..., 2]
+    S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -z, y, -x
+    S[..., 1, 0], S[..., 2, 0], S[..., 2, 1] = z, -y, x
+    return S
 
 
-def equilibrium_matrix(feet: np.ndarray) -> np.ndarray:
-    """C (6, 3n) of eq. 11 for one instant's feet (n, 3) [m] (the fast path of
-    :func:`equilibrium_matrices`, built by one scatter of the skew entries)."""
-    n = feet.shape[0]
-    top = _FORCE_ROWS.get(n)
-    if top is None:
-        top = _FORCE_ROWS[n] = np.tile(np.eye(3), n)
-    C = np.zeros((6, 3 * n))
-    C[:3] = top
-    cols = (3 * np.arange(n)[:, None] + _SKEW_COLS).ravel()
-    C[np.tile(_SKEW_ROWS, n), cols] = (feet[:, _SKEW_SRC] * _SKEW_SIGN).ravel()
-    return C
+def sum_over_feet(blocks: np.ndarray) -> np.ndarray:
+    """Sum over the feet axis 1 of (N, n, ...) (a loop over n <= 4 beats a strided reduce)."""
+    total = blocks[:, 0].copy()
+    for i in range(1, blocks.shape[1]):
+        total += blocks[:, i]
+    return total
+
+
+def wrench_residuals(feet: np.ndarray, forces: np.ndarray, wrench: np.ndarray) -> np.ndarray:
+    """||C F - W||_inf per instant for feet and forces (N, n, 3), wrench (N, 6):
+    (sum F_i, sum r_i x F_i) against W, without building C."""
+    supplied = np.concatenate([sum_over_feet(forces), sum_over_feet(cross(feet, forces))], axis=-1)
+    return np.abs(supplied - wrench).max(axis=-1)
 
 
 def equilibrium_matrices(feet: np.ndarray) -> np.ndarray:
     """C = [I ... I; [r_1]x ... [r_n]x] for feet ``(..., n, 3)`` [m] -> ``(..., 6, 3n)``."""
     *lead, n, _ = feet.shape
     C = np.zeros((*lead, 6, n, 3))
-    x, y, z = feet[..., 0], feet[..., 1], feet[..., 2]
     for k in range(3):
         C[..., k, :, k] = 1.0
-    C[..., 3, :, 1], C[..., 3, :, 2] = -z, y
-    C[..., 4, :, 0], C[..., 4, :, 2] = z, -x
-    C[..., 5, :, 0], C[..., 5, :, 1] = -y, x
+    C[..., 3:, :, :] = skew(feet).swapaxes(-3, -2)
     return C.reshape(*lead, 6, 3 * n)
 
 
@@ -166,7 +173,8 @@ class AllocationProblem:
     wrench : (6,) body wrench W = (Fx, Fy, Fz, Mx, My, Mz) the feet must supply
         [N, N m], moments about the body origin.
     jacobians : (n, 3, 3) leg-frame foot Jacobians J_i [m/rad], or None (force-only).
-    rotations : (n, 3, 3) leg -> body rotations R_i; identity when omitted.
+    rotations : (n, 3, 3) leg -> body rotations R_i; identity when omitted (and
+        jacobians are given).
     joint_rates : (n, 3) stance joint rates theta-dot [rad/s], or None.
     free_torques : (n, 3) eq.-10 joint torques without contact forces [N m]; zeros when
         omitted.
@@ -215,20 +223,39 @@ class AllocationProblem:
             if getattr(self, name) is not None:
                 put(self, name, as_float_array(name, getattr(self, name), shape))
         if self.jacobians is not None and self.rotations is None:
-            put(self, "rotations", _read_only(np.broadcast_to(np.eye(3), (n, 3, 3))))
+            put(self, "rotations", read_only(np.broadcast_to(np.eye(3), (n, 3, 3))))
         if self.free_torques is None:
-            put(self, "free_torques", _read_only(np.zeros((n, 3))))
+            put(self, "free_torques", read_only(np.zeros((n, 3))))
         if self.torque_limits is not None:
             if self.jacobians is None:
                 raise ProblemError("torque_limits need jacobians (tau = free - J^T R^T F)")
             put(self, "torque_limits", broadcast_torque_limits(self.torque_limits, n))
-        put(self, "_C", _read_only(equilibrium_matrix(feet)))
+        self._derive()
+
+    @classmethod
+    def _validated(cls, feet, wrench, jacobians, rotations, joint_rates, free_torques, mu,
+                   fz_min, fz_max, torque_limits) -> "AllocationProblem":
+        """An instance from arrays a :class:`~allocation.BatchProblem` has already
+        validated (read-only float64 slices of the right shapes): no second check."""
+        problem = object.__new__(cls)
+        for name, value in zip(("feet", "wrench", "jacobians", "rotations", "joint_rates",
+                                "free_torques", "mu", "fz_min", "fz_max", "torque_limits"),
+                               (feet, wrench, jacobians, rotations, joint_rates, free_torques,
+                                mu, fz_min, fz_max, torque_limits)):
+            object.__setattr__(problem, name, value)
+        problem._derive()
+        return problem
+
+    def _derive(self) -> None:
+        """C, B = J^T R^T (the contact map) and the tolerance scale, built once."""
+        put = object.__setattr__
+        put(self, "_C", read_only(equilibrium_matrices(self.feet)))
         B = None
         if self.jacobians is not None:  # B_i = J_i^T R_i^T maps F_i to tau_c,i
-            B = _read_only(np.matmul(self.jacobians.transpose(0, 2, 1),
-                                     self.rotations.transpose(0, 2, 1)))
+            B = read_only(np.matmul(self.jacobians.transpose(0, 2, 1),
+                                    self.rotations.transpose(0, 2, 1)))
         put(self, "_B", B)
-        put(self, "_scale", max(1.0, *map(abs, wrench.tolist())))
+        put(self, "_scale", max(1.0, *map(abs, self.wrench.tolist())))
 
     @property
     def n_feet(self) -> int:
@@ -253,7 +280,7 @@ class AllocationProblem:
         if self._B is None:
             raise ProblemError("this allocation needs jacobians; the problem has none")
         if regular:
-            inverse_transpose(self.jacobians)
+            check_regular(self.jacobians)
         return self._B
 
     def require_joint_rates(self) -> np.ndarray:
@@ -263,7 +290,8 @@ class AllocationProblem:
         return self.joint_rates
 
 
-def _read_only(array: np.ndarray) -> np.ndarray:
+def read_only(array: np.ndarray) -> np.ndarray:
+    """A contiguous, write-protected array (a view where ``array`` already is contiguous)."""
     array = np.ascontiguousarray(array)
     array.flags.writeable = False
     return array

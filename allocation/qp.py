@@ -17,7 +17,7 @@ import numpy as np
 
 from allocation.batch import BatchAllocation, BatchProblem, allocate_sequentially
 from allocation.closed_form import ClosedFormAllocator, check_eps
-from allocation.constraints import CONES, check_cone
+from allocation.constraints import check_cone
 from allocation.problem import AllocationProblem
 from allocation.qp_form import QPForm
 from allocation.result import Allocation, Status
@@ -61,7 +61,7 @@ class QPAllocator:
     def __init__(self, objective: str, *, solver: str | None = None,
                  cone: str = "pyramid", equilibrium: str = "hard", eps: float = 1e-8,
                  wrench_weight: float = 1e6, fallback: str | None = None) -> None:
-        check_cone(cone, CONES)
+        check_cone(cone)
         check_choice("equilibrium", equilibrium, EQUILIBRIA)
         check_choice("fallback", fallback, FALLBACKS)
         if not (isinstance(wrench_weight, (int, float)) and math.isfinite(wrench_weight)

@@ -6,6 +6,9 @@ unknown option is a TypeError naming it.
 
 from __future__ import annotations
 
+import inspect
+from functools import partial
+
 from allocation.closed_form import ClosedFormAllocator
 from allocation.lp import MinAbsPowerAllocator
 from allocation.protocol import Allocator
@@ -21,34 +24,14 @@ def _min_torque() -> Allocator:
     return ClosedFormAllocator("torque")
 
 
-def _min_power(*, eps: float = 1e-8) -> Allocator:
-    return ClosedFormAllocator("power", eps=eps)
-
-
-def _qp(objective: str):
-    def factory(*, solver: str | None = None, cone: str = "pyramid",
-                equilibrium: str = "hard", eps: float = 1e-8, wrench_weight: float = 1e6,
-                fallback: str | None = None) -> Allocator:
-        return QPAllocator(objective, solver=solver, cone=cone, equilibrium=equilibrium,
-                           eps=eps, wrench_weight=wrench_weight, fallback=fallback)
-
-    factory.__name__ = f"qp_{objective}"
-    factory.__qualname__ = f"qp-{objective}"
-    return factory
-
-
-def _min_abs_power(*, cone: str = "pyramid") -> Allocator:
-    return MinAbsPowerAllocator(cone=cone)
-
-
-_FACTORIES = {
+_FACTORIES = {  # the option defaults live in the allocator classes, nowhere else
     "min-force": _min_force,
     "min-torque": _min_torque,
-    "min-power": _min_power,
-    "qp-force": _qp("force"),
-    "qp-torque": _qp("torque"),
-    "qp-power": _qp("power"),
-    "min-abs-power": _min_abs_power,
+    "min-power": partial(ClosedFormAllocator, "power"),
+    "qp-force": partial(QPAllocator, "force"),
+    "qp-torque": partial(QPAllocator, "torque"),
+    "qp-power": partial(QPAllocator, "power"),
+    "min-abs-power": MinAbsPowerAllocator,
 }
 
 
@@ -78,4 +61,5 @@ def get_allocator(name: str, **options) -> Allocator:
 
 
 def _option_names(factory) -> str:
-    return ", ".join(factory.__kwdefaults__ or {})
+    parameters = inspect.signature(factory).parameters.values()
+    return ", ".join(p.name for p in parameters if p.kind is inspect.Parameter.KEYWORD_ONLY)

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from allocation.constraints import check_cone, edge_mu
 from allocation.problem import AllocationProblem
 from footforce.errors import ProblemError
 
@@ -39,7 +40,6 @@ class Status(enum.Enum):
         return self.name.startswith("FALLBACK")
 
 
-FRICTION_CONES = ("pyramid", "inner-pyramid", "cone")
 
 
 @dataclass(frozen=True, eq=False, slots=True)
@@ -69,7 +69,7 @@ class Allocation:
     @classmethod
     def zeros(cls, problem: AllocationProblem, status: Status, solver: str | None,
               solve_time: float, reason: str = "") -> Allocation:
-        """Zero forces (and contact torques): a failed solve's, or 0 feet's answer."""
+        """Zero forces: a failed solve's, or 0 feet's answer."""
         return cls(problem, np.zeros((problem.n_feet, 3)), status, solver, solve_time, reason)
 
     @property
@@ -92,17 +92,15 @@ class Allocation:
         mu fz, |fy| - mu fz); ``"inner-pyramid"``: the pyramid with mu / sqrt(2).
         ``mu`` defaults to the problem's.
         """
+        check_cone(cone)
         mu = self.problem.mu if mu is None else mu
         if mu is None or self.problem.n_feet == 0:
             return 0.0
         fx, fy, fz = self.forces.T
         if cone == "cone":
             excess = np.hypot(fx, fy) - mu * fz
-        elif cone in ("pyramid", "inner-pyramid"):
-            mu_edge = mu / np.sqrt(2.0) if cone == "inner-pyramid" else mu
-            excess = np.maximum(np.abs(fx), np.abs(fy)) - mu_edge * fz
         else:
-            raise ProblemError(f"cone must be one of {FRICTION_CONES}, got {cone!r}")
+            excess = np.maximum(np.abs(fx), np.abs(fy)) - edge_mu(mu, cone) * fz
         return float(max(0.0, excess.max()))
 
     def unilateral_violation(self) -> float:
@@ -122,7 +120,7 @@ class Allocation:
 
     def joint_torques(self) -> np.ndarray:
         """Full stance joint torques tau = free - tau_c (n, 3) [N m] (eq. 10)."""
-        if self.contact_torques is None:
+        if self.problem.jacobians is None:
             raise ProblemError("joint torques need jacobians; the problem has none")
         return self.problem.free_torques - self.contact_torques
 

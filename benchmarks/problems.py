@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from allocation import BatchAllocation, BatchProblem, get_allocator
+from allocation.problem import wrench_residuals as equilibrium_residuals
 
 
 def batch_problem(trajectory, *, mu=None, fz_min: float = 0.0, fz_max: float = np.inf, torque_limits=None) -> BatchProblem:
@@ -36,6 +37,5 @@ def wrench_residuals(trajectory, forces: np.ndarray) -> np.ndarray:
     """Per sample ``||C F - W||_inf`` [N or N m] of body-frame forces (N, 4, 3) [N] (swing
     feet must carry zero force; their force counts against the residual if not)."""
     forces = np.asarray(forces, dtype=float)
-    supplied = np.concatenate([forces.sum(axis=1), np.cross(trajectory.feet, forces).sum(axis=1)], axis=1)
     swing_force = np.abs(np.where(trajectory.stance[..., None], 0.0, forces)).max(axis=(1, 2))
-    return np.maximum(np.abs(supplied - trajectory.wrench).max(axis=1), swing_force)
+    return np.maximum(equilibrium_residuals(trajectory.feet, forces, trajectory.wrench), swing_force)

@@ -43,7 +43,7 @@ class DaqpBackend:
             sense[:qp.n_eq] = 5  # DAQP's code for an equality row
             model = daqp.Model()
             exitflag, _ = model.setup(qp.P, qp.q, qp.A, qp.u, qp.l, sense)
-            if exitflag < 0:  # e.g. dependent equality rows (two feet)
+            if exitflag < 0:  # e.g. dependent equality rows (three or more collinear feet)
                 return _failure(exitflag, "setup")
             self._models[key] = model
         elif qp.fixed_objective:  # no sense: the workspace keeps its active set (warm start)
