@@ -25,7 +25,7 @@ def _rz(angle):
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def random_instant(rng, n, *, rates=True, zero_rate_joints=0):
+def random_instant(rng, n, *, zero_rate_joints=0):
     """Arrays of a plausible stance instant with n feet (robot of the paper's size).
 
     Feet near the four hip corners at z = -0.13 m, eq.-9 Jacobians at random bent-knee
@@ -50,11 +50,11 @@ def random_instant(rng, n, *, rates=True, zero_rate_joints=0):
                        -weight * centroid[0] + rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1)])
     free = rng.uniform(-0.05, 0.05, (n, 3))
     return dict(feet=feet, wrench=wrench, jacobians=jacobians, rotations=rotations,
-                joint_rates=qd if rates else None, free_torques=free)
+                joint_rates=qd, free_torques=free)
 
 
 @pytest.fixture(scope="session")
 def make_instant():
-    """Factory ``make_instant(rng, n, rates=True, zero_rate_joints=0) -> dict`` of the
+    """Factory ``make_instant(rng, n, zero_rate_joints=0) -> dict`` of the
     AllocationProblem arrays of a plausible instant (see :func:`random_instant`)."""
     return random_instant

@@ -4,27 +4,7 @@ import numpy as np
 import pytest
 
 from allocation import AllocationProblem, BatchProblem, Status, get_allocator
-
-
-def skew(r):
-    return np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
-
-
-def C_of(feet):
-    return np.hstack([np.vstack([np.eye(3), skew(r)]) for r in feet])
-
-
-def blockdiag(blocks):
-    n = len(blocks)
-    out = np.zeros((3 * n, 3 * n))
-    for i, b in enumerate(blocks):
-        out[3 * i:3 * i + 3, 3 * i:3 * i + 3] = b
-    return out
-
-
-def D_of(arrays):  # D = blockdiag(R_i J_i^-T)
-    return blockdiag([R @ np.linalg.inv(J).T for R, J in
-                      zip(arrays["rotations"], arrays["jacobians"])])
+from reference.statics import C_of, D_of
 
 
 @pytest.mark.parametrize("n", [3, 4])
@@ -81,11 +61,15 @@ def test_min_power_finite_at_zero_rates_and_continuous(make_instant, zeros):
     CD = C @ D
     tau = Winv @ CD.T @ np.linalg.solve(CD @ Winv @ CD.T, W)
     np.testing.assert_allclose(allocation.forces.ravel(), D @ tau, rtol=1e-5, atol=1e-6)
-    # and it is the limit of nonzero rates tending to zero
-    nearby = dict(arrays, joint_rates=np.where(arrays["joint_rates"] == 0, 1e-7,
-                                               arrays["joint_rates"]))
-    near = get_allocator("min-power").allocate(AllocationProblem(**nearby))
-    np.testing.assert_allclose(near.forces, allocation.forces, atol=1e-4)
+    # and it is the limit of nonzero rates tending to zero: the gap shrinks like rate^2
+    gaps = []
+    for rate in (1e-1, 1e-2, 1e-3, 1e-4):
+        nearby = dict(arrays, joint_rates=np.where(arrays["joint_rates"] == 0, rate,
+                                                   arrays["joint_rates"]))
+        near = get_allocator("min-power").allocate(AllocationProblem(**nearby))
+        gaps.append(np.abs(near.forces - allocation.forces).max())
+    assert all(later < earlier / 50 for earlier, later in zip(gaps, gaps[1:])), gaps
+    assert gaps[-1] < 1e-6
 
 
 @pytest.mark.parametrize("name", ["min-force", "min-torque", "min-power"])
@@ -145,8 +129,8 @@ def test_batched_closed_form_equals_per_instant(make_instant, name):
     batch = _trajectory(make_instant)
     allocator = get_allocator(name)
     result = allocator.allocate_batch(batch)
-    for k in range(len(batch)):
-        single = allocator.allocate(batch.instant(k))
+    singles = [allocator.allocate(batch.instant(k)) for k in range(len(batch))]
+    for k, single in enumerate(singles):
         np.testing.assert_allclose(result.forces[k][batch.stance[k]], single.forces,
                                    atol=1e-9, err_msg=f"instant {k}")
         np.testing.assert_array_equal(result.forces[k][~batch.stance[k]], 0.0)
@@ -156,6 +140,4 @@ def test_batched_closed_form_equals_per_instant(make_instant, name):
     assert result.status[3] is Status.OUT_OF_REACH and result.reason[3]
     assert result.ok_mask.sum() == len(batch) - 1
     np.testing.assert_allclose(result.wrench_residual()[result.ok_mask], 0.0, atol=1e-6)
-    np.testing.assert_allclose(
-        result.power(), [get_allocator(name).allocate(batch.instant(k)).power()
-                         for k in range(len(batch))], rtol=1e-9)
+    np.testing.assert_allclose(result.power(), [single.power() for single in singles], rtol=1e-9)

@@ -144,7 +144,8 @@ def test_grading_is_computed_from_the_problem():
                                 free_torques=np.full((3, 3), 0.5), mu=0.5, fz_min=1.0,
                                 fz_max=6.0, torque_limits=1.0)
     F = np.array([[3.0, 4.0, 2.0], [0.0, 0.0, 7.0], [0.0, 0.0, 0.5]])
-    a = Allocation(problem, F, F.copy(), Status.OPTIMAL, None, 0.0)  # tau_c = F (J = R = I)
+    a = Allocation(problem, F, Status.OPTIMAL, None, 0.0)
+    np.testing.assert_allclose(a.contact_torques, F)  # tau_c = J^T R^T F = F (J = R = I)
     assert a.wrench_residual() == pytest.approx(np.abs(
         np.array([3, 4, 9.5 - 14.6, 0.0, 0.0, 0.0])
         + np.r_[0, 0, 0, np.cross(FEET[0], F[0]) + np.cross(FEET[1], F[1])

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from allocation import AllocationProblem, Status, get_allocator
+from reference.statics import C_of
 
 OTHERS = ["min-force", "min-torque", "min-power", "qp-force", "qp-torque", "qp-power"]
 
@@ -15,7 +16,7 @@ def reference_power(problem):
     F = cp.Variable((n, 3))
     tau = [problem.free_torques[i] - problem.jacobians[i].T @ problem.rotations[i].T @ F[i]
            for i in range(n)]
-    C = problem.equilibrium_matrix()
+    C = C_of(problem.feet)  # eq. 11 written out, not the library's C
     cons = [C @ cp.reshape(F, 3 * n, order="C") == problem.wrench, F[:, 2] >= problem.fz_min]
     if problem.mu is not None:
         cons += [cp.abs(F[:, 0]) <= problem.mu * F[:, 2],

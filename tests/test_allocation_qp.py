@@ -8,6 +8,7 @@ import pytest
 
 from allocation import AllocationProblem, Status, available_solvers, get_allocator
 from footforce.errors import NoSolution
+from reference.statics import C_of
 
 #: |F - F_cvxpy|_inf tolerance [N] per backend (problems of ~15 N)
 FORCE_TOL = {"daqp": 1e-6, "quadprog": 1e-6, "proxqp": 1e-5, "clarabel": 1e-5,
@@ -19,15 +20,11 @@ SOLVERS = available_solvers()
 DIRECT = [s for s in ["daqp", "osqp", "proxqp", "quadprog", "clarabel"] if s in SOLVERS]
 
 
-def skew(r):
-    return np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
-
-
 def reference(problem, objective, cone="pyramid", eps=1e-8):
     """The same QP/SOCP in cvxpy, solved by Clarabel: forces (n, 3)."""
     n = problem.n_feet
     F = cp.Variable((n, 3))
-    C = np.hstack([np.vstack([np.eye(3), skew(r)]) for r in problem.feet])
+    C = C_of(problem.feet)
     cons = [C @ cp.reshape(F, 3 * n, order="C") == problem.wrench, F[:, 2] >= problem.fz_min]
     if math.isfinite(problem.fz_max):
         cons.append(F[:, 2] <= problem.fz_max)

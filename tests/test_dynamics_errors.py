@@ -82,7 +82,7 @@ def test_other_bad_leg_parameters(field, value, pattern):
         paper_leg(**{field: value})
 
 
-def test_unknown_inertia_reference(leg):
+def test_unknown_inertia_reference():
     with pytest.raises(ModelError, match=r"inertia_about must be .*got 'centroid'"):
         paper_leg(inertia_about="centroid")
 

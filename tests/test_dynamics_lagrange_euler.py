@@ -22,7 +22,7 @@ N_STATES = 120
 TOL = 1e-9  # [N m], [kg m^2]: the bar
 
 
-def paper_leg(**kwargs) -> LegModel:
+def paper_leg() -> LegModel:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", PhysicalConsistencyWarning)
         return dynamics.load_config("paper").robot.leg
@@ -215,7 +215,7 @@ def test_nearest_physical_link3_gives_spd_mass_matrix():
     # and Pinocchio's constructor, which refuses the paper's tensor, takes this one
     import pinocchio as pin
 
-    with pytest.raises(Exception):
+    with pytest.raises(RuntimeError, match="should be positive"):
         pin.Inertia(leg.link_masses[2], leg.link_coms[2], leg.com_inertias[2])
     pin.Inertia(leg.link_masses[2], leg.link_coms[2], fixed_com)
 

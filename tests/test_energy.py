@@ -32,18 +32,22 @@ def test_joule_losses_by_hand():
         MotorModel(gear_ratio=-1.0)
 
 
-def test_joint_torques_equal_leg_inverse_dynamics_with_leg_frame_force(trajectory):
+def test_joint_torques_equal_pinocchio_rnea_with_the_foot_force(trajectory):
+    """Eq. (10) with the contact force, against Pinocchio's RNEA with the ground reaction
+    applied as an external force at the foot (no Jacobian involved on that side)."""
+    from reference.pinocchio_leg import build
+
     rng = np.random.default_rng(3)
     forces = rng.normal(size=trajectory.q.shape) * trajectory.stance[..., None]
     tau = joint_torques(trajectory, forces)
     leg = trajectory.config.robot.leg
     for i in range(4):
         R = trajectory.rotations[i]
-        expected = leg.inverse_dynamics(
-            trajectory.q[:, i], trajectory.qd[:, i], trajectory.qdd[:, i], foot_force=forces[:, i] @ R, gravity=R.T @ [0, 0, -9.81]
-        )
-        np.testing.assert_allclose(tau[:, i], expected, atol=1e-12)
-
+        reference = build(leg, gravity=R.T @ [0, 0, -9.81])
+        for k in range(0, len(trajectory.t), 20):
+            expected = reference.rnea_with_foot_force(
+                trajectory.q[k, i], trajectory.qd[k, i], trajectory.qdd[k, i], R.T @ forces[k, i])
+            np.testing.assert_allclose(tau[k, i], expected, atol=1e-12)
 
 def test_report_bounds_and_shares(trajectory):
     rng = np.random.default_rng(4)
