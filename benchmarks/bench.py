@@ -351,14 +351,6 @@ def _paper_trajectory():
         return dynamics.walk(dynamics.load_config("paper"))
 
 
-def _sub_batch(arrays: dict, idx, mu: float) -> BatchProblem:
-    return BatchProblem(
-        arrays["feet"][idx], arrays["stance"][idx], arrays["wrench"][idx],
-        jacobians=arrays["jacobians"][idx], rotations=arrays["rotations"], joint_rates=arrays["joint_rates"][idx],
-        free_torques=arrays["free_torques"][idx], mu=mu,
-    )
-
-
 def make_scenario(name: str, n: int = 100, *, mu: float = 0.6, seed: int = 0, trajectory=None) -> Scenario:
     """The problems of a timing scenario, with friction coefficient ``mu``.
 
@@ -379,28 +371,23 @@ def make_scenario(name: str, n: int = 100, *, mu: float = 0.6, seed: int = 0, tr
         raise ProblemError(f"a scenario needs at least one problem, got n = {n}")
     trajectory = trajectory if trajectory is not None else _paper_trajectory()
     if name == "paper":
-        arrays = {"feet": trajectory.feet, "stance": trajectory.stance, "wrench": trajectory.wrench,
-                  "jacobians": trajectory.jacobians, "rotations": trajectory.rotations,
-                  "joint_rates": trajectory.qd, "free_torques": trajectory.free_torques}
         idx = np.unique(np.linspace(0, len(trajectory.t) - 1, n).round().astype(int))
-        batch = _sub_batch(arrays, slice(None), mu)  # the batched path runs the whole cycle
+        batch = batch_problem(trajectory, mu=mu)  # the batched path runs the whole cycle
         return Scenario(name, [batch.instant(int(k)) for k in idx], batch)
-    else:
-        rng = np.random.default_rng(seed)
-        legs = np.arange(4)
-        picks = np.stack([rng.choice(np.flatnonzero(trajectory.stance[:, leg]), size=n) for leg in legs], axis=1)
-        feet = trajectory.feet[picks, legs]  # (n, 4, 3)
-        weight = trajectory.wrench[0, 2] * rng.uniform(0.8, 1.2, size=n)
-        share = 2.0 if name == "infeasible" else rng.uniform(0.0, 0.3, size=n)
-        angle = rng.uniform(0, 2 * np.pi, size=n)
-        force = np.stack([share * mu * weight * np.cos(angle), share * mu * weight * np.sin(angle), weight], axis=1)
-        centroid = feet.mean(axis=1)
-        point = centroid + np.concatenate([rng.uniform(-0.01, 0.01, size=(n, 2)), np.zeros((n, 1))], axis=1)
-        wrench = np.concatenate([force, np.cross(point, force)], axis=1)
-        arrays = {"feet": feet, "stance": np.ones((n, 4), dtype=bool), "wrench": wrench,
-                  "jacobians": trajectory.jacobians[picks, legs], "rotations": trajectory.rotations,
-                  "joint_rates": trajectory.qd[picks, legs], "free_torques": trajectory.free_torques[picks, legs]}
-        batch = _sub_batch(arrays, slice(None), mu)
+    rng = np.random.default_rng(seed)
+    legs = np.arange(4)
+    picks = np.stack([rng.choice(np.flatnonzero(trajectory.stance[:, leg]), size=n) for leg in legs], axis=1)
+    feet = trajectory.feet[picks, legs]  # (n, 4, 3)
+    weight = trajectory.wrench[0, 2] * rng.uniform(0.8, 1.2, size=n)
+    share = 2.0 if name == "infeasible" else rng.uniform(0.0, 0.3, size=n)
+    angle = rng.uniform(0, 2 * np.pi, size=n)
+    force = np.stack([share * mu * weight * np.cos(angle), share * mu * weight * np.sin(angle), weight], axis=1)
+    centroid = feet.mean(axis=1)
+    point = centroid + np.concatenate([rng.uniform(-0.01, 0.01, size=(n, 2)), np.zeros((n, 1))], axis=1)
+    wrench = np.concatenate([force, np.cross(point, force)], axis=1)
+    batch = BatchProblem(feet, np.ones((n, 4), dtype=bool), wrench, jacobians=trajectory.jacobians[picks, legs],
+                         rotations=trajectory.rotations, joint_rates=trajectory.qd[picks, legs],
+                         free_torques=trajectory.free_torques[picks, legs], mu=mu)
     return Scenario(name, [batch.instant(k) for k in range(len(batch))], batch)
 
 

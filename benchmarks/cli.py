@@ -2,8 +2,9 @@
 
 Exit codes scripts can rely on: 0 success; 2 bad input (unknown config, key, allocator,
 solver, bad value; also argparse usage errors); 3 an output folder or file that cannot be
-written; 4 the job ran but its check failed (``reproduce --check`` off the paper, ``simulate`` fell); 1 an
-unexpected error (with its traceback, which is a bug to report).
+written; 4 the job ran but its check failed (``reproduce --check`` off the paper,
+``simulate`` fell); 1 anything unexpected (another project error in one line; any other
+exception with its traceback, which is a bug to report).
 """
 
 from __future__ import annotations

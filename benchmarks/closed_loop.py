@@ -575,7 +575,9 @@ def _cmd_simulate(args) -> int:
     if not args.quiet:
         print(result)
         print(f"wrote {', '.join(str(f) for f in files)}")
-    return 4 if result.summary["fell"] else 0
+    from benchmarks.cli import EXIT_CHECK, EXIT_OK
+
+    return EXIT_CHECK if result.summary["fell"] else EXIT_OK
 
 
 def add_parser(subparsers) -> None:
