@@ -204,6 +204,7 @@ class AllocationProblem:
     _C: np.ndarray = field(init=False, repr=False)
     _B: np.ndarray | None = field(init=False, repr=False)
     _scale: float = field(init=False, repr=False)
+    _structure: tuple = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         put = object.__setattr__
@@ -247,7 +248,8 @@ class AllocationProblem:
         return problem
 
     def _derive(self) -> None:
-        """C, B = J^T R^T (the contact map) and the tolerance scale, built once."""
+        """C, B = J^T R^T (the contact map), the tolerance scale and the structure key,
+        built once."""
         put = object.__setattr__
         put(self, "_C", read_only(equilibrium_matrices(self.feet)))
         B = None
@@ -256,6 +258,8 @@ class AllocationProblem:
                                     self.rotations.transpose(0, 2, 1)))
         put(self, "_B", B)
         put(self, "_scale", max(1.0, *map(abs, self.wrench.tolist())))
+        put(self, "_structure", (self.feet.shape[0], self.mu, self.fz_min, self.fz_max,
+                                 self.torque_limits is not None))
 
     @property
     def n_feet(self) -> int:
@@ -266,6 +270,13 @@ class AllocationProblem:
     def scale(self) -> float:
         """max(1, ||W||_inf) [N or N m]: tolerances are relative to this."""
         return self._scale
+
+    @property
+    def structure(self) -> tuple:
+        """(n_feet, mu, fz_min, fz_max, has torque limits): problems with the same
+        structure have QPs of the same shape and constant rows (allocators cache them
+        by it)."""
+        return self._structure
 
     def equilibrium_matrix(self) -> np.ndarray:
         """C (6, 3n) of eq. 11, read-only (built once at construction)."""

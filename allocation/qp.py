@@ -11,7 +11,7 @@ or -- with ``fallback`` -- the fallback's forces under a FALLBACK_* status.
 from __future__ import annotations
 
 import math
-import time
+from time import perf_counter
 
 import numpy as np
 
@@ -97,46 +97,53 @@ class QPAllocator:
 
     def allocate(self, problem: AllocationProblem) -> Allocation:
         """Forces for ``problem``; see the class docstring for statuses and fallbacks."""
-        start = time.perf_counter()
+        start = perf_counter()
         if problem.n_feet == 0:
             return Allocation.zeros(problem, Status.OPTIMAL, self.solver,
-                                    time.perf_counter() - start)
+                                    perf_counter() - start)
         qp = self._form.build(problem)
-        if qp.wrench_gap > self._backend.tolerance * problem.scale:
-            return self._fail(problem, Status.INFEASIBLE,
-                              f"{self.name}: wrench out of reach of {problem.n_feet} stance feet "
-                              f"(its part outside their span is {qp.wrench_gap:.3e})", start)
-        status, reason, x = self._solve_checked(qp, problem)
+        x, status, reason = self._solve_checked(qp, problem)
+        if status is not Status.OPTIMAL and qp.n_eq == 6:
+            # dependent rows of C (collinear feet) stall active-set solvers: retry over
+            # the independent ones
+            reduced = self._form.build(problem, independent_rows=True)
+            if reduced.n_eq < 6:
+                x, status, reason = self._solve_checked(reduced, problem)
         if status is Status.OPTIMAL:
-            allocation = self._allocation(problem, x, status, "", start)
+            allocation = Allocation(problem, x.reshape(-1, 3), status, self.solver,
+                                    perf_counter() - start)
             self._previous = allocation
             return allocation
         return self._fail(problem, status, f"{self.name}/{self.solver}: {reason}", start)
 
     def _solve_checked(self, qp: QP, problem: AllocationProblem
-                       ) -> tuple[Status, str, np.ndarray | None]:
+                       ) -> tuple[np.ndarray | None, Status, str]:
         """Solve and verify the answer against the QP's rows and cones."""
-        result = self._backend.solve(qp)
-        if result.status is not Status.OPTIMAL:
-            return result.status, result.reason, None
-        x = result.x
         tol = self._backend.tolerance * problem.scale
+        if qp.wrench_gap > tol:
+            return None, Status.INFEASIBLE, (
+                f"wrench out of reach of {problem.n_feet} stance feet (its part outside "
+                f"their span is {qp.wrench_gap:.3e})")
+        x, status, reason = self._backend.solve(qp)
+        if status is not Status.OPTIMAL:
+            return None, status, reason
         worst = qp.violation(x)
         if not worst <= tol:  # also catches NaN / inf in x
-            return (Status.SOLVER_ERROR, f"backend reported optimal, but its answer "
-                    f"violates a constraint by {worst:.3e} (tolerance {tol:.1e})", None)
-        return Status.OPTIMAL, "", x
+            return None, Status.SOLVER_ERROR, (
+                f"backend reported optimal, but its answer violates a constraint by "
+                f"{worst:.3e} (tolerance {tol:.1e})")
+        return x, status, ""
 
     def _allocation(self, problem, x, status, reason, start, fallback_from=None):
         return Allocation(problem, x.reshape(-1, 3), status, self.solver,
-                          time.perf_counter() - start, reason, fallback_from)
+                          perf_counter() - start, reason, fallback_from)
 
     def _fail(self, problem: AllocationProblem, status: Status, reason: str,
               start: float) -> Allocation:
         """The failed allocation (zero forces), or the fallback's."""
         n = problem.n_feet
         if self.fallback == "soft":
-            soft_status, soft_reason, x = self._solve_checked(
+            x, soft_status, soft_reason = self._solve_checked(
                 self._soft_form.build(problem), problem)
             if soft_status is Status.OPTIMAL:
                 residual = np.abs(problem.equilibrium_matrix() @ x - problem.wrench).max()
@@ -157,7 +164,7 @@ class QPAllocator:
                 f"{reason}; {self._closed_form.name} forces used "
                 "(constraints ignored)" + (f"; {closed.reason}" if closed.reason else ""),
                 start, status)
-        failed = Allocation.zeros(problem, status, self.solver, time.perf_counter() - start,
+        failed = Allocation.zeros(problem, status, self.solver, perf_counter() - start,
                                   reason)
         if self.fallback == "raise":
             raise NoSolution(reason, allocation=failed)

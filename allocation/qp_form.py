@@ -8,8 +8,9 @@ R_i^T):
 - "torque": 1/2 ||tau_c||^2                  (P_i = B_i^T B_i)
 - "power":  1/2 sum_j (qd_j^2 + eps) tau_c,j^2  (P_i = B_i^T diag(qd_i^2 + eps) B_i)
 
-Rows: equilibrium C F = W (hard; with one or two feet its independent combinations, and
-the wrench's part outside their span as ``QP.wrench_gap``) -- or, soft, the term w/2 ||C F - W||^2 added to the
+Rows: equilibrium C F = W (hard; with fewer than three feet, or collinear feet, its
+independent combinations, and the wrench's part outside their span as
+``QP.wrench_gap``) -- or, soft, the term w/2 ||C F - W||^2 added to the
 objective with w = wrench_weight x mean(diag P) --; fz_min <= fz_i <= fz_max; friction
 pyramid |fx_i|, |fy_i| <= mu_e fz_i (or the exact cone S_i F in SOC(3)); torque limits
 free - lim <= B F <= free + lim. Everything that does not change between instants of the
@@ -34,9 +35,9 @@ from allocation.problem import AllocationProblem
 from allocation.solvers import QP
 
 _MAX_TEMPLATES = 32
-#: rank of C for n feet (distinct feet; three or more not collinear): the number of
-#: independent equilibrium rows. Dependent rows would stall active-set solvers.
-EQUILIBRIUM_RANK = {1: 3, 2: 5}
+#: singular values of C below this times the largest are dependent equilibrium
+#: directions (one or two feet, collinear or coincident feet)
+RANK_RTOL = 1e-9
 
 
 @dataclass(slots=True)
@@ -64,31 +65,40 @@ class QPForm:
         self.eps, self.wrench_weight = eps, wrench_weight
         self._templates: dict[tuple, _Template] = {}
 
-    def build(self, problem: AllocationProblem) -> QP:
+    def build(self, problem: AllocationProblem, independent_rows: bool = False) -> QP:
         """The QP of ``problem`` (raises ProblemError for a singular Jacobian or missing
-        data the objective needs)."""
-        key = (problem.n_feet, problem.mu, problem.fz_min, problem.fz_max,
-               problem.torque_limits is not None)
+        data the objective needs).
+
+        The hard equilibrium is C F = W itself for three or more feet -- the hot path,
+        no rank test -- and, for fewer feet or with ``independent_rows`` (the retry after
+        a failed solve: collinear feet make rows of C dependent, which stalls
+        active-set solvers), its independent combinations U_r^T C F = U_r^T W over the
+        numerical range U_r of C, with the wrench's part outside it as
+        ``QP.wrench_gap``. For the soft equilibrium both are the same QP.
+        """
+        C, W = problem.equilibrium_matrix(), problem.wrench
+        n_eq = 0 if self.soft else 6
+        if n_eq and (independent_rows or problem.n_feet < 3):
+            U, singular_values, _ = np.linalg.svd(C)
+            n_eq = int((singular_values > RANK_RTOL * singular_values[0]).sum())
+            span, rest = U[:, :n_eq], U[:, n_eq:]
+            C, W, gap = span.T @ C, span.T @ W, float(np.abs(rest.T @ W).max(initial=0.0))
+        key = problem.structure + (n_eq,)
         template = self._templates.get(key)
         if template is None:
-            template = self._new_template(*key)
+            template = self._new_template(key)
         qp = template.qp
-        C, W = problem.equilibrium_matrix(), problem.wrench
-        if qp.n_eq == 6:
-            qp.A[:6] = C
-            qp.l[:6] = W
-            qp.u[:6] = W
-        elif qp.n_eq:  # 1 or 2 feet: C has rank 3 or 5; keep an orthonormal basis of its range
-            U = np.linalg.svd(C)[0]
-            span, rest = U[:, :qp.n_eq], U[:, qp.n_eq:]
-            qp.A[:qp.n_eq] = span.T @ C
-            qp.l[:qp.n_eq] = qp.u[:qp.n_eq] = span.T @ W
-            qp.wrench_gap = float(np.abs(rest.T @ W).max())
+        if n_eq:
+            qp.A[:n_eq] = C
+            qp.l[:n_eq] = W
+            qp.u[:n_eq] = W
+            if n_eq < 6:
+                qp.wrench_gap = gap
         if template.tau_rows is not None:
             qp.A[template.tau_rows] = problem.contact_map()
             qp.l[template.tau_slice], qp.u[template.tau_slice] = torque_bounds(problem)
         if self.objective != "force" or self.soft:
-            self._objective(problem, qp, C, W)
+            self._objective(problem, qp, problem.equilibrium_matrix(), problem.wrench)
         return qp
 
     def _objective(self, problem: AllocationProblem, qp: QP, C, W) -> None:
@@ -107,10 +117,9 @@ class QPForm:
             qp.P += w * (C.T @ C)
             qp.q[:] = -w * (C.T @ W)
 
-    def _new_template(self, n: int, mu, fz_min: float, fz_max: float,
-                      has_limits: bool) -> _Template:
+    def _new_template(self, key: tuple) -> _Template:
+        n, mu, fz_min, fz_max, has_limits, n_eq = key
         m = 3 * n
-        n_eq = 0 if self.soft else EQUILIBRIUM_RANK.get(n, 6)
         blocks = [np.zeros((n_eq, m)), normal_rows(n)]
         lower = [np.zeros(n_eq), np.full(n, fz_min)]
         upper = [np.zeros(n_eq), np.full(n, fz_max)]
@@ -135,5 +144,5 @@ class QPForm:
         if len(self._templates) >= _MAX_TEMPLATES:
             self._templates.clear()
         template = _Template(qp, tau_rows, tau_slice)
-        self._templates[(n, mu, fz_min, fz_max, has_limits)] = template
+        self._templates[key] = template
         return template

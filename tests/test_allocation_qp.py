@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from allocation import AllocationProblem, Status, available_solvers, get_allocator
+from allocation.solvers import QP, BackendResult
 from footforce.errors import NoSolution
 from reference.statics import C_of
 
@@ -193,32 +194,68 @@ def test_warm_started_sequence_equals_cold_solves(make_instant, solver):
         np.testing.assert_allclose(hot.forces, cold.forces, atol=FORCE_TOL[solver])
 
 
-def two_foot_problem(make_instant, reachable: bool):
-    """Two feet; a reachable wrench has its line of action through the line joining them."""
-    arrays = make_instant(np.random.default_rng(7), 2)
-    r0, r1 = arrays["feet"]
+def line_of_feet_problem(make_instant, reachable: bool, n: int = 2):
+    """n feet on one line (two feet, or three collinear ones); a reachable wrench has its
+    line of action through that line."""
+    arrays = make_instant(np.random.default_rng(7), n)
+    r0, r1 = arrays["feet"][:2]
+    arrays["feet"][2:] = r0 + np.linspace(0.3, 0.7, n - 2)[:, None] * (r1 - r0)
     force = np.array([0.3, -0.2, 14.6])
     point = 0.4 * r0 + 0.6 * r1 + (0.0 if reachable else np.array([0.0, 0.02, 0.0]))
     return AllocationProblem(**dict(arrays, wrench=np.concatenate([force, np.cross(point, force)])), mu=0.6)
 
 
+@pytest.mark.parametrize("n", [2, 3])
 @pytest.mark.parametrize("solver", SOLVERS)
 @pytest.mark.parametrize("objective", ["force", "torque", "power"])
-def test_two_feet_with_a_reachable_wrench_solve_like_cvxpy(make_instant, solver, objective):
-    # C has rank 5 for two feet: active-set backends need the independent rows only
-    problem = two_foot_problem(make_instant, reachable=True)
+def test_feet_on_a_line_with_a_reachable_wrench_solve_like_cvxpy(make_instant, solver, objective, n):
+    # C has rank 5 for feet on a line: active-set backends need the independent rows only
+    problem = line_of_feet_problem(make_instant, reachable=True, n=n)
     allocation = get_allocator(f"qp-{objective}", solver=solver).allocate(problem)
     assert allocation.status is Status.OPTIMAL, allocation.reason
     np.testing.assert_allclose(allocation.forces, reference(problem, objective), atol=FORCE_TOL[solver])
     assert allocation.wrench_residual() <= FEAS_TOL[solver] * problem.scale
 
 
+@pytest.mark.parametrize("n", [2, 3])
 @pytest.mark.parametrize("solver", DIRECT)
-def test_two_feet_with_an_unreachable_wrench_say_so(make_instant, solver):
-    problem = two_foot_problem(make_instant, reachable=False)
+def test_feet_on_a_line_with_an_unreachable_wrench_say_so(make_instant, solver, n):
+    problem = line_of_feet_problem(make_instant, reachable=False, n=n)
     allocation = get_allocator("qp-force", solver=solver).allocate(problem)
-    assert allocation.status is Status.INFEASIBLE
-    assert "out of reach of 2 stance feet" in allocation.reason
+    assert allocation.status is Status.INFEASIBLE, allocation.reason
+    assert f"out of reach of {n} stance feet" in allocation.reason
     soft = get_allocator("qp-force", solver=solver, fallback="soft").allocate(problem)
     assert soft.status is Status.FALLBACK_SOFT and soft.fallback_from is Status.INFEASIBLE
     assert 0.0 < soft.wrench_residual() < 1.0  # the least-squares compromise, reported
+
+
+def test_violation_is_the_worst_row_or_cone_excess_and_nan_for_a_nonfinite_answer():
+    rng = np.random.default_rng(3)
+    A, x = rng.normal(size=(20, 9)), rng.normal(size=9)
+    r = A @ x
+    l, u = r - rng.uniform(-0.5, 1.0, 20), r + rng.uniform(-0.5, 1.0, 20)
+    l[:4], u[4:8] = -np.inf, np.inf
+    soc = rng.normal(size=(3, 3, 9))
+    qp = QP(P=np.eye(9), q=np.zeros(9), A=A, l=l, u=u, n_eq=0)
+    rows = max(np.max(l - r), np.max(r - u))  # written out: the larger of the two excesses
+    assert qp.violation(x) == pytest.approx(rows, abs=1e-12)
+    s = soc @ x
+    qp.soc = soc
+    cones = max(math.hypot(si[1], si[2]) - si[0] for si in s)
+    assert qp.violation(x) == pytest.approx(max(rows, cones), abs=1e-12)
+    x[5] = np.nan
+    assert math.isnan(qp.violation(x))
+
+
+def test_a_backend_answer_that_breaks_a_row_is_a_solver_error(make_instant, monkeypatch):
+    # the status never rests on a vendor's flag: a wrong "optimal" answer is caught
+    problem = AllocationProblem(**make_instant(np.random.default_rng(4), 4), mu=0.6)
+    allocator = get_allocator("qp-force", solver="daqp")
+    good = allocator.allocate(problem)
+    assert good.status is Status.OPTIMAL
+    backend = allocator._backend
+    monkeypatch.setattr(backend, "solve", lambda qp: BackendResult(
+        good.forces.ravel() * 1.01, Status.OPTIMAL))
+    bad = allocator.allocate(problem)
+    assert bad.status is Status.SOLVER_ERROR and "violates a constraint" in bad.reason
+    assert not bad.forces.any()  # zeros, never the wrong vector

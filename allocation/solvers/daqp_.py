@@ -12,6 +12,7 @@ import numpy as np
 from allocation.result import Status
 from allocation.solvers.base import QP, BackendResult
 
+_OPTIMAL = Status.OPTIMAL
 _EXITFLAGS = {
     -1: (Status.INFEASIBLE, "primal infeasible"),
     -2: (Status.SOLVER_ERROR, "cycling detected"),
@@ -36,14 +37,14 @@ class DaqpBackend:
         self._models.clear()
 
     def solve(self, qp: QP) -> BackendResult:
-        key = (*qp.A.shape, qp.n_eq)
+        key = (qp.A.shape, qp.n_eq)
         model = self._models.get(key)
         if model is None:
             sense = np.zeros(qp.A.shape[0], dtype=np.int32)
             sense[:qp.n_eq] = 5  # DAQP's code for an equality row
             model = daqp.Model()
             exitflag, _ = model.setup(qp.P, qp.q, qp.A, qp.u, qp.l, sense)
-            if exitflag < 0:  # e.g. dependent equality rows (three or more collinear feet)
+            if exitflag < 0:  # e.g. dependent equality rows
                 return _failure(exitflag, "setup")
             self._models[key] = model
         elif qp.fixed_objective:  # no sense: the workspace keeps its active set (warm start)
@@ -52,7 +53,7 @@ class DaqpBackend:
             model.update(H=qp.P, f=qp.q, A=qp.A, bupper=qp.u, blower=qp.l)
         x, _, exitflag, _ = model.solve()
         if exitflag >= 1:
-            return BackendResult(x, Status.OPTIMAL)
+            return BackendResult(x, _OPTIMAL)
         del self._models[key]  # a failed workspace is no start for the next instant
         return _failure(exitflag, "solve")
 
