@@ -16,9 +16,8 @@ import numpy as np
 from allocation.problem import (
     AllocationProblem,
     as_float_array,
-    broadcast_torque_limits,
-    check_scalars,
     read_only,
+    validate_leg_data,
     wrench_residuals,
 )
 from allocation.result import Allocation
@@ -76,27 +75,10 @@ class BatchProblem:
             raise ProblemError(
                 f"instant {k}: {int(stance[k].sum())} stance feet cannot supply the "
                 f"nonzero wrench {wrench[k].tolist()}")
-        check_scalars(self.mu, self.fz_min, self.fz_max)
         put(self, "feet", feet)
         put(self, "stance", stance)
         put(self, "wrench", wrench)
-        for name, shape in {"jacobians": (N, L, 3, 3), "joint_rates": (N, L, 3),
-                            "free_torques": (N, L, 3)}.items():
-            if getattr(self, name) is not None:
-                put(self, name, as_float_array(name, getattr(self, name), shape))
-        if self.rotations is not None:
-            rotations = np.asarray(self.rotations, dtype=np.float64)
-            shape = (L, 3, 3) if rotations.ndim == 3 else (N, L, 3, 3)
-            rotations = as_float_array("rotations", rotations, shape)
-            put(self, "rotations", np.broadcast_to(rotations, (N, L, 3, 3)))
-        elif self.jacobians is not None:
-            put(self, "rotations", np.broadcast_to(np.eye(3), (N, L, 3, 3)))
-        if self.free_torques is None:
-            put(self, "free_torques", np.broadcast_to(np.zeros(3), (N, L, 3)))
-        if self.torque_limits is not None:
-            if self.jacobians is None:
-                raise ProblemError("torque_limits need jacobians (tau = free - J^T R^T F)")
-            put(self, "torque_limits", broadcast_torque_limits(self.torque_limits, L))
+        validate_leg_data(self, (N, L))
         counts = stance.sum(axis=1)
         order = np.argsort(~stance, axis=1, kind="stable")  # stance legs first, in leg order
         groups = []

@@ -151,6 +151,34 @@ def broadcast_torque_limits(torque_limits, n: int) -> np.ndarray:
     return out
 
 
+def validate_leg_data(problem, lead: tuple[int, ...]) -> None:
+    """Validate the per-leg data of ``problem`` (an :class:`AllocationProblem`, lead
+    ``(n,)``, or a :class:`~allocation.BatchProblem`, lead ``(N, L)``) and set it back
+    read-only, defaults filled: the scalars; jacobians, joint_rates, free_torques of
+    shape ``lead + (3, 3)`` / ``lead + (3,)``; rotations per leg ``(lead[-1], 3, 3)`` or
+    per ``lead``, identity when omitted (with jacobians); zero free torques; torque
+    limits per leg (they need jacobians). Raises :class:`ProblemError` naming the value.
+    """
+    put = object.__setattr__
+    check_scalars(problem.mu, problem.fz_min, problem.fz_max)
+    for name, tail in (("jacobians", (3, 3)), ("joint_rates", (3,)), ("free_torques", (3,))):
+        if getattr(problem, name) is not None:
+            put(problem, name, as_float_array(name, getattr(problem, name), lead + tail))
+    if problem.rotations is not None:
+        rotations = np.asarray(problem.rotations, dtype=np.float64)
+        per_leg = rotations.ndim == 3 and len(lead) > 1
+        rotations = as_float_array("rotations", rotations, (lead[-1:] if per_leg else lead) + (3, 3))
+        put(problem, "rotations", np.broadcast_to(rotations, lead + (3, 3)))
+    elif problem.jacobians is not None:
+        put(problem, "rotations", np.broadcast_to(np.eye(3), lead + (3, 3)))
+    if problem.free_torques is None:
+        put(problem, "free_torques", np.broadcast_to(np.zeros(3), lead + (3,)))
+    if problem.torque_limits is not None:
+        if problem.jacobians is None:
+            raise ProblemError("torque_limits need jacobians (tau = free - J^T R^T F)")
+        put(problem, "torque_limits", broadcast_torque_limits(problem.torque_limits, lead[-1]))
+
+
 def check_scalars(mu, fz_min: float, fz_max: float) -> None:
     """Validate the friction coefficient and the normal-force bounds [N]."""
     if mu is not None and not (isinstance(mu, (int, float)) and math.isfinite(mu) and mu > 0):
@@ -215,22 +243,9 @@ class AllocationProblem:
             raise ProblemError(
                 f"{n} stance feet cannot supply the nonzero wrench {wrench.tolist()}"
             )
-        check_scalars(self.mu, self.fz_min, self.fz_max)
         put(self, "feet", feet)
         put(self, "wrench", wrench)
-        optional = {"jacobians": (n, 3, 3), "rotations": (n, 3, 3), "joint_rates": (n, 3),
-                    "free_torques": (n, 3)}
-        for name, shape in optional.items():
-            if getattr(self, name) is not None:
-                put(self, name, as_float_array(name, getattr(self, name), shape))
-        if self.jacobians is not None and self.rotations is None:
-            put(self, "rotations", read_only(np.broadcast_to(np.eye(3), (n, 3, 3))))
-        if self.free_torques is None:
-            put(self, "free_torques", read_only(np.zeros((n, 3))))
-        if self.torque_limits is not None:
-            if self.jacobians is None:
-                raise ProblemError("torque_limits need jacobians (tau = free - J^T R^T F)")
-            put(self, "torque_limits", broadcast_torque_limits(self.torque_limits, n))
+        validate_leg_data(self, (n,))
         self._derive()
 
     @classmethod
