@@ -72,6 +72,11 @@ def test_timing_report_with_baselines_and_forced_failure(tmp_path):
         assert r.found and r.found_share == 1.0 and r.n_problems == 8 and r.stance_feet == 4
         assert 0 < r.runtime_median_us <= r.runtime_p95_us
         assert r.max_wrench_residual < 1e-6 and r.max_friction_violation_N < 1e-6
+    # each ratio is the row's median over its scenario's baseline median, in the same run
+    for (scenario, _, _), r in rows.items():
+        for column, baseline in (("median_vs_raw_daqp", "raw-daqp"), ("median_vs_cvxpy", "cvxpy-clarabel")):
+            base = rows[(scenario, baseline, "single")].runtime_median_us
+            assert getattr(r, column) == pytest.approx(r.runtime_median_us / base, rel=1e-12)
     assert rows[("random", "raw-daqp", "single")].median_vs_raw_daqp == 1.0
     assert rows[("random", "qp-force", "single")].median_vs_cvxpy < 1.0  # cvxpy is slower
     # the forced failure: friction cannot hold a horizontal force of 2 mu fz
