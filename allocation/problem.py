@@ -16,6 +16,7 @@ full joint torques tau_i = free_i - tau_c,i (eq. 10).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -122,13 +123,29 @@ def wrench_residuals(feet: np.ndarray, forces: np.ndarray, wrench: np.ndarray) -
 
 
 def equilibrium_matrices(feet: np.ndarray) -> np.ndarray:
-    """C = [I ... I; [r_1]x ... [r_n]x] for feet ``(..., n, 3)`` [m] -> ``(..., 6, 3n)``."""
+    """C = [I ... I; [r_1]x ... [r_n]x] for feet ``(..., n, 3)`` [m] -> ``(..., 6, 3n)``.
+
+    C is affine in the feet: one product with a cached map (a quarter of the cost of
+    writing the blocks, on the 1 kHz path where each problem builds its C)."""
     *lead, n, _ = feet.shape
-    C = np.zeros((*lead, 6, n, 3))
+    linear, constant = _equilibrium_map(n)
+    return (feet.reshape(*lead, 3 * n) @ linear + constant).reshape(*lead, 6, 3 * n)
+
+
+@functools.cache
+def _equilibrium_map(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(K, c) with C.ravel() = r.ravel() @ K + c for n feet: c holds the identity blocks,
+    K the skew blocks, ([r_i]x)_ab = sum_c e_acb r_ic (e the Levi-Civita symbol)."""
+    levi_civita = np.zeros((3, 3, 3))
+    for a, b, c in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        levi_civita[a, b, c], levi_civita[a, c, b] = 1.0, -1.0
+    K = np.zeros((n, 3, 6, n, 3))  # (foot i, coordinate c) -> (row, foot i, column b)
+    for i in range(n):
+        K[i, :, 3:, i, :] = levi_civita.transpose(1, 0, 2)  # [c, a, b] = e_acb
+    constant = np.zeros((6, n, 3))
     for k in range(3):
-        C[..., k, :, k] = 1.0
-    C[..., 3:, :, :] = skew(feet).swapaxes(-3, -2)
-    return C.reshape(*lead, 6, 3 * n)
+        constant[k, :, k] = 1.0
+    return read_only(K.reshape(3 * n, 18 * n)), read_only(constant.ravel())
 
 
 def broadcast_torque_limits(torque_limits, n: int) -> np.ndarray:
@@ -166,13 +183,16 @@ def validate_leg_data(problem, lead: tuple[int, ...]) -> None:
             put(problem, name, as_float_array(name, getattr(problem, name), lead + tail))
     if problem.rotations is not None:
         rotations = np.asarray(problem.rotations, dtype=np.float64)
-        per_leg = rotations.ndim == 3 and len(lead) > 1
-        rotations = as_float_array("rotations", rotations, (lead[-1:] if per_leg else lead) + (3, 3))
-        put(problem, "rotations", np.broadcast_to(rotations, lead + (3, 3)))
+        if rotations.ndim == 3 and len(lead) > 1:  # one per leg, the same at every instant
+            rotations = np.broadcast_to(
+                as_float_array("rotations", rotations, lead[-1:] + (3, 3)), lead + (3, 3))
+        else:
+            rotations = as_float_array("rotations", rotations, lead + (3, 3))
+        put(problem, "rotations", rotations)
     elif problem.jacobians is not None:
         put(problem, "rotations", np.broadcast_to(np.eye(3), lead + (3, 3)))
     if problem.free_torques is None:
-        put(problem, "free_torques", np.broadcast_to(np.zeros(3), lead + (3,)))
+        put(problem, "free_torques", read_only(np.zeros(lead + (3,))))
     if problem.torque_limits is not None:
         if problem.jacobians is None:
             raise ProblemError("torque_limits need jacobians (tau = free - J^T R^T F)")
