@@ -1,9 +1,12 @@
 """The paper's approaches 1-3 against their formulas, written out here independently."""
 
+import numba
 import numpy as np
 import pytest
 
 from allocation import AllocationProblem, BatchProblem, Status, get_allocator
+from allocation.compiled import jit
+from footforce.errors import ProblemError
 from reference.statics import C_of, D_of
 
 
@@ -141,3 +144,89 @@ def test_batched_closed_form_equals_per_instant(make_instant, name):
     assert result.ok_mask.sum() == len(batch) - 1
     np.testing.assert_allclose(result.wrench_residual()[result.ok_mask], 0.0, atol=1e-6)
     np.testing.assert_allclose(result.power(), [single.power() for single in singles], rtol=1e-9)
+
+
+def _weight_factor(name, arrays, eps=1e-8):
+    """L of Q = L L^T written out: I, D = blockdiag(R_i J_i^-T), or D diag(qd^2 + eps)^-1/2."""
+    if name == "min-force":
+        return np.eye(3 * len(arrays["feet"]))
+    D = D_of(arrays)
+    if name == "min-torque":
+        return D
+    return D @ np.diag(1.0 / np.sqrt(arrays["joint_rates"].ravel() ** 2 + eps))
+
+
+def _mixed_batch(make_instant, N=40, L=5, seed=21):
+    """L legs, 3 to L stance feet per instant; instant 6 has its three stance feet on a
+    line (C of rank 5), instant 9 all L."""
+    rng = np.random.default_rng(seed)
+    arrays = [make_instant(rng, L) for _ in range(N)]
+    stance = np.zeros((N, L), bool)
+    for k in range(N):
+        stance[k, rng.choice(L, rng.integers(3, L + 1), replace=False)] = True
+    stance[6], stance[9] = [True, False, True, True, False], True
+    arrays[6]["feet"][[0, 2, 3]] = [[0.2, 0.1, -0.13], [0.0, 0.1, -0.13], [-0.15, 0.1, -0.13]]
+    stack = {k: np.stack([a[k] for a in arrays]) for k in arrays[0]}
+    batch = BatchProblem(stack["feet"], stance, stack["wrench"], jacobians=stack["jacobians"],
+                         rotations=stack["rotations"], joint_rates=stack["joint_rates"])
+    return batch, [{k: v if k == "wrench" else v[stance[i]] for k, v in a.items()}
+                   for i, a in enumerate(arrays)]
+
+
+@pytest.mark.parametrize("name", ["min-force", "min-torque", "min-power"])
+def test_batch_of_mixed_stance_counts_is_the_dense_formula(make_instant, name):
+    batch, instants = _mixed_batch(make_instant)
+    result = get_allocator(name).allocate_batch(batch)
+    assert len({int(n) for n in batch.stance.sum(axis=1)}) == 3  # 3, 4 and 5 feet
+    for k, arrays in enumerate(instants):
+        C, W, Lw = C_of(arrays["feet"]), arrays["wrench"], _weight_factor(name, arrays)
+        if k == 6:  # collinear feet: the least-squares forces L (C L)^+ W, out of reach
+            expected = Lw @ np.linalg.pinv(C @ Lw) @ W
+            assert np.linalg.matrix_rank(C) == 5
+            assert result.status[k] is Status.OUT_OF_REACH
+            residual = np.abs(C @ expected - W).max()
+            assert residual > 1e-3 and f"{residual:.3e}" in result.reason[k]
+        else:
+            Q = Lw @ Lw.T
+            expected = Q @ C.T @ np.linalg.solve(C @ Q @ C.T, W)
+            assert result.status[k] is Status.OPTIMAL, k
+        np.testing.assert_allclose(result.forces[k][batch.stance[k]].ravel(), expected,
+                                   atol=1e-9, err_msg=f"instant {k}")
+        np.testing.assert_array_equal(result.forces[k][~batch.stance[k]], 0.0)
+    single = get_allocator(name).allocate(batch.instant(6))
+    assert single.status is Status.OUT_OF_REACH
+    np.testing.assert_allclose(single.forces, result.forces[6][batch.stance[6]], atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["min-torque", "min-power"])
+def test_batch_singular_leg_is_named_by_instant_and_leg_not_stance_slot(make_instant, name):
+    batch, _ = _mixed_batch(make_instant)
+    jacobians, stance = batch.jacobians.copy(), batch.stance.copy()
+    jacobians[4, 3, :, 2] = 0.0  # a swing leg's singular Jacobian does not matter
+    stance[4, 3] = False
+    jacobians[7, 3] = jacobians[7, 3, :, [0, 1, 1]].T  # two equal columns: det J = 0
+    stance[7] = [False, True, False, True, True]  # leg 3 is the second stance foot
+    jacobians[30, 1, :, 2] = 0.0  # a later singular leg: the first one is named
+    stance[30, 1] = True
+    bad = BatchProblem(batch.feet, stance, batch.wrench, jacobians=jacobians,
+                       rotations=batch.rotations, joint_rates=batch.joint_rates)
+    with pytest.raises(ProblemError, match=r"Jacobian of \(instant, foot\) \(7, 3\) is singular"):
+        get_allocator(name).allocate_batch(bad)
+    jacobians[[7, 30], [3, 1]] = batch.jacobians[[7, 30], [3, 1]]
+    fine = BatchProblem(batch.feet, stance, batch.wrench, jacobians=jacobians,
+                        rotations=batch.rotations, joint_rates=batch.joint_rates)
+    assert get_allocator(name).allocate_batch(fine).ok_mask.sum() == len(batch) - 1
+    assert get_allocator("min-force").allocate_batch(bad).ok_mask.sum() == len(batch) - 1
+
+
+def test_kernel_compiles_without_disk_cache_where_no_cache_dir_is_writable(monkeypatch):
+    monkeypatch.setattr(numba.core.caching.CacheImpl, "_locator_classes", [])
+
+    def twice(x):
+        return 2.0 * x
+
+    with pytest.raises(RuntimeError, match="no locator available"):
+        numba.njit(cache=True)(twice)
+    compiled = jit(twice)
+    assert compiled(1.5) == 3.0
+    assert type(compiled._cache).__name__ == "NullCache"

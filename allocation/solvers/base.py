@@ -15,9 +15,9 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple, Protocol
 
-import numba
 import numpy as np
 
+from allocation.compiled import jit
 from allocation.result import Status
 
 
@@ -47,7 +47,7 @@ class QP:
         return worst
 
 
-@numba.njit(cache=True)
+@jit
 def _worst_row_violation(A, l, u, x):
     """max_i max(l_i - (A x)_i, (A x)_i - u_i), or the first NaN met (non-finite x).
 
