@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from scipy.spatial.transform import Rotation
 
 from dynamics import kinematics
 from dynamics.config import LEG_NAMES, Config
@@ -54,17 +55,10 @@ def joint_columns(leg: str) -> list[str]:
     return [f"{leg}_q{j}_rad" for j in (1, 2, 3)]
 
 
-def _rpy_matrices(roll, pitch, yaw) -> np.ndarray:
-    """World<-body rotations R = Rz(yaw) Ry(pitch) Rx(roll), (T, 3, 3), angles [rad]."""
-    cr, sr, cp, sp, cy, sy = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
-    return np.stack(
-        [
-            np.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], -1),
-            np.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], -1),
-            np.stack([-sp, cp * sr, cp * cr], -1),
-        ],
-        -2,
-    )
+def _trunk_rotations(steps: pd.DataFrame) -> Rotation:
+    """World<-trunk rotations Rz(yaw) Ry(pitch) Rx(roll) of the logged ``roll_deg``,
+    ``pitch_deg``, ``yaw_deg`` [deg], one per row of ``steps``."""
+    return Rotation.from_euler("ZYX", steps[["yaw_deg", "pitch_deg", "roll_deg"]].to_numpy(float), degrees=True)
 
 
 def stick_figure(steps: pd.DataFrame, config: Config, trunk_thickness: float = TRUNK_THICKNESS):
@@ -81,7 +75,7 @@ def stick_figure(steps: pd.DataFrame, config: Config, trunk_thickness: float = T
         )
     robot = config.robot
     pos = steps[["x_m", "y_m", "z_m"]].to_numpy(float)
-    R = _rpy_matrices(*(np.radians(steps[c].to_numpy(float)) for c in ("roll_deg", "pitch_deg", "yaw_deg")))
+    R = _trunk_rotations(steps).as_matrix()
     q = np.stack([steps[joint_columns(n)].to_numpy(float) for n in LEG_NAMES], axis=1)  # (T, 4, 3)
     chain_leg = kinematics.frames(robot.leg, q)[..., :3, 3]  # (T, 4, 4 points, 3), leg frames
     chain_body = np.einsum("lij,tlkj->tlki", robot.rotations, chain_leg) + robot.hips[None, :, None, :]
@@ -237,26 +231,22 @@ def _render_mujoco(sub: pd.DataFrame, config: Config, path: Path, fps: float, mu
     """Replay the logged poses in the MuJoCo model and film them (raises where GL fails)."""
     from PIL import Image
 
-    from benchmarks.closed_loop import _quat_from_rpy
-    from dynamics.leg import PhysicalConsistencyWarning
     from dynamics.mujoco_model import import_mujoco, load_model
 
     mujoco = import_mujoco()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", PhysicalConsistencyWarning)
-        model = load_model(config, mu)
+    model = load_model(config, mu, warn_unphysical=False)
     data = mujoco.MjData(model)
     width, height = (int(v) for v in size)
     camera = mujoco.MjvCamera()
     camera.type = mujoco.mjtCamera.mjCAMERA_FREE
     camera.distance, camera.azimuth, camera.elevation = 0.8, 125.0, -22.0
     pose = sub[["x_m", "y_m", "z_m"]].to_numpy(float)
-    rpy = np.radians(sub[["roll_deg", "pitch_deg", "yaw_deg"]].to_numpy(float))
+    quats = _trunk_rotations(sub).as_quat(scalar_first=True)  # MuJoCo's order w, x, y, z
     q = sub[[c for n in LEG_NAMES for c in joint_columns(n)]].to_numpy(float)
     images = []
     with mujoco.Renderer(model, height, width) as gl:
         for k in range(len(sub)):
-            data.qpos[:3], data.qpos[3:7], data.qpos[7:] = pose[k], _quat_from_rpy(*rpy[k]), q[k]
+            data.qpos[:3], data.qpos[3:7], data.qpos[7:] = pose[k], quats[k], q[k]
             mujoco.mj_forward(model, data)
             camera.lookat[:] = [pose[k, 0], pose[k, 1], 0.5 * pose[k, 2]]
             gl.update_scene(data, camera)

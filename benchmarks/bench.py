@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import math
 import time
-import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -291,9 +290,8 @@ def run_energy(
         if not (math.isfinite(mu) and mu > 0):
             raise ProblemError(f"mu must be a positive number, got {mu}")
     entries = expand_allocators(allocators, solvers)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", dynamics.PhysicalConsistencyWarning)
-        loaded = [(c.name, c) if isinstance(c, dynamics.Config) else (str(c), dynamics.load_config(c)) for c in configs]
+    loaded = [(c.name, c) if isinstance(c, dynamics.Config) else (str(c), dynamics.load_config(c, warn_unphysical=False))
+              for c in configs]
     path = ensure_folder(out) / "energy.csv" if out is not None else None
     existing, done = read_existing(path, ENERGY, rerun) if path is not None else (ENERGY.empty(), set())
     todo = [
@@ -346,9 +344,7 @@ class Scenario:
 
 
 def _paper_trajectory():
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", dynamics.PhysicalConsistencyWarning)
-        return dynamics.walk(dynamics.load_config("paper"))
+    return dynamics.walk(dynamics.load_config("paper", warn_unphysical=False))
 
 
 def make_scenario(name: str, n: int = 100, *, mu: float = 0.6, seed: int = 0, trajectory=None) -> Scenario:

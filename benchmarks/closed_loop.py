@@ -35,20 +35,30 @@ from __future__ import annotations
 
 import math
 import time
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 import pandas as pd
+from scipy.spatial.transform import Rotation
 
 import dynamics
-from allocation import AllocationProblem, Status, get_allocator
+from allocation import AllocationProblem, Status
+from benchmarks.bench import AllocatorSpec
 from benchmarks.reports import write_atomic
 from dynamics.config import LEG_NAMES, Config
-from dynamics.leg import PhysicalConsistencyWarning
-from dynamics.mujoco_model import FOOT_GEOMS, FOOT_SITES, import_mujoco, load_model, sim_inertials
+from dynamics.mujoco_model import (
+    CONTACT_TIMECONST,
+    FOOT_GEOMS,
+    FOOT_RADIUS,
+    FOOT_SITES,
+    IMPRATIO,
+    TIMESTEP,
+    import_mujoco,
+    load_model,
+    sim_inertials,
+)
 from footforce.errors import ConfigError, ProblemError
 
 FRAMES = ("level", "body")
@@ -92,19 +102,21 @@ class SimOptions:
     below which the robot has fallen; ``fall_angle_deg`` roll/pitch limit [deg];
     ``frame`` "level" or "body" (allocation frame, see the module docstring);
     ``foot_radius`` [m]; ``impratio`` MuJoCo friction impedance ratio;
-    ``contact_timeconst`` [s] foot-floor contact stiffness (MuJoCo solref); ``fz_min`` [N]
-    lower bound on normal forces given to the allocator.
+    ``contact_timeconst`` [s] foot-floor contact stiffness (MuJoCo solref);
+    ``noslip_iterations`` MuJoCo's no-slip iterations (0 = off); ``fz_min`` [N] lower
+    bound on normal forces given to the allocator. The model settings default to those of
+    :func:`dynamics.mujoco_model.build_mjcf`.
     """
 
-    timestep: float = 5e-4
+    timestep: float = TIMESTEP
     settle_time: float = 0.25
     init_noise: tuple[float, float, float, float, float] = (1e-3, 1e-3, 0.003, 0.003, 0.003)
     fall_height: float = 0.5
     fall_angle_deg: float = 30.0
     frame: str = "level"
-    foot_radius: float = 0.005
-    impratio: float = 10.0
-    contact_timeconst: float = 4e-3
+    foot_radius: float = FOOT_RADIUS
+    impratio: float = IMPRATIO
+    contact_timeconst: float = CONTACT_TIMECONST
     noslip_iterations: int = 0
     fz_min: float = 0.0
 
@@ -150,44 +162,9 @@ class SimulationResult:
 
 
 # ---------------------------------------------------------------------------- helpers
-def _quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = q / math.sqrt(q @ q)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
-def _rpy(R: np.ndarray) -> tuple[float, float, float]:
-    """ZYX Euler angles (roll, pitch, yaw) [rad] of a world<-body rotation."""
-    return (
-        math.atan2(R[2, 1], R[2, 2]),
-        -math.asin(max(-1.0, min(1.0, R[2, 0]))),
-        math.atan2(R[1, 0], R[0, 0]),
-    )
-
-
-def _rotvec(q: np.ndarray) -> np.ndarray:
-    """Rotation vector of a unit quaternion (w, x, y, z) [rad]."""
-    w, v = q[0], q[1:]
-    if w < 0:
-        w, v = -w, -v
-    s = math.sqrt(v @ v)
-    if s < 1e-12:
-        return 2.0 * v
-    return 2.0 * math.atan2(s, w) / s * v
-
-
-def _quat_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return np.array(
-        [cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy]
-    )
+def _trunk_rotation(qpos: np.ndarray) -> Rotation:
+    """World<-trunk rotation of the free joint's quaternion ``qpos[3:7]`` (MuJoCo: w, x, y, z)."""
+    return Rotation.from_quat(qpos[3:7], scalar_first=True)
 
 
 def _check_inputs(mu, cycles, dt_control, options: SimOptions) -> None:
@@ -215,11 +192,12 @@ def _make_allocator(allocator, options: Mapping[str, Any] | None):
         if options:
             raise ConfigError("allocator_options apply only to an allocator given by name")
         return allocator, getattr(allocator, "name", type(allocator).__name__)
-    opts = dict(options or {})
-    if allocator.startswith("qp-"):
+    spec = AllocatorSpec.parse(allocator)  # NAME or NAME:KEY=VALUE,... as for `footforce bench`
+    opts = dict(spec.options) | dict(options or {})
+    if spec.name.startswith("qp-"):
         # a friction-limited wrench may be infeasible: relax the equilibrium, keep the cone
         opts.setdefault("fallback", "soft")
-    return get_allocator(allocator, **opts), allocator  # AllocatorNotFound names the known ones
+    return AllocatorSpec(spec.name, tuple(sorted(opts.items()))).build(), allocator
 
 
 # ---------------------------------------------------------------------------- simulate
@@ -241,35 +219,37 @@ def simulate(
     Parameters
     ----------
     config : a :class:`~dynamics.config.Config` or a preset name / TOML path.
-    allocator : a registered allocator name (:func:`allocation.available_allocators`) or
-        an object with ``allocate(problem) -> Allocation`` (used as is, warm state kept).
+    allocator : a registered allocator name (:func:`allocation.available_allocators`),
+        optionally with options as ``NAME:KEY=VALUE,...`` (the syntax of ``footforce
+        bench``, e.g. ``"qp-force:cone=inner-pyramid"``; the summary's ``allocator`` is
+        this text), or an object with ``allocate(problem) -> Allocation`` (used as is,
+        warm state kept).
     cycles : gait cycles to walk (> 0).
     mu : Coulomb friction of feet and floor in the simulation (> 0); also the problem's
         ``mu`` (only friction-constrained allocators use it).
     seed : seeds the initial trunk perturbation (:class:`SimOptions`); same seed, same run.
     dt_control : control period [s]; must divide the cycle time.
-    allocator_options : options for :func:`allocation.get_allocator` (QP allocators get
-        ``fallback="soft"`` unless given).
+    allocator_options : options for :func:`allocation.get_allocator`, on top of those in
+        the name (QP allocators get ``fallback="soft"`` unless given).
     progress : show a tqdm progress bar.
     gains, options : :class:`Gains`, :class:`SimOptions` (defaults when None).
 
     Raises :class:`~footforce.errors.ConfigError` for mu <= 0, cycles <= 0 or a bad
     setting, :class:`~footforce.errors.AllocatorNotFound` for an unknown allocator name,
-    ImportError naming ``pip install footforce[sim]`` without mujoco.
+    :class:`~footforce.errors.ProblemError` for a malformed spec or an option the allocator
+    does not take, ImportError naming ``pip install footforce[sim]`` without mujoco.
     """
     gains = gains or Gains()
     options = options or SimOptions()
     _check_inputs(mu, cycles, dt_control, options)
     alloc, alloc_name = _make_allocator(allocator, allocator_options)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", PhysicalConsistencyWarning)  # reported in model_report
-        if not isinstance(config, Config):
-            config = dynamics.load_config(config)
-        plan_config = config if abs(config.gait.dt - dt_control) < 1e-15 else config.with_overrides({"gait.dt": dt_control}, config.name)
-        trajectory = dynamics.walk(plan_config)
-        model = load_model(config, mu, foot_radius=options.foot_radius, timestep=options.timestep,
-                           impratio=options.impratio, contact_timeconst=options.contact_timeconst,
-                           noslip_iterations=options.noslip_iterations)
+    if not isinstance(config, Config):
+        config = dynamics.load_config(config, warn_unphysical=False)  # reported in model_report
+    plan_config = config if abs(config.gait.dt - dt_control) < 1e-15 else config.with_overrides({"gait.dt": dt_control}, config.name)
+    trajectory = dynamics.walk(plan_config)
+    model = load_model(config, mu, foot_radius=options.foot_radius, timestep=options.timestep,
+                       impratio=options.impratio, contact_timeconst=options.contact_timeconst,
+                       noslip_iterations=options.noslip_iterations, warn_unphysical=False)
     mujoco = import_mujoco()
     data = mujoco.MjData(model)
     runner = _Runner(config, trajectory, model, data, mujoco, alloc, gains, options, mu, dt_control)
@@ -338,10 +318,13 @@ class _Runner:
 
     # ------------------------------------------------------------------ state
     def _measure(self):
+        """Trunk position, orientation (rotation vector [rad], matrix), linear and angular
+        velocity (world), joint angles and rates (4, 3)."""
         d = self.data
-        quat = d.qpos[3:7].copy()
-        R = _quat_to_matrix(quat)
-        return d.qpos[:3].copy(), quat, R, d.qvel[:3].copy(), R @ d.qvel[3:6], d.qpos[7:].reshape(4, 3).copy(), d.qvel[6:].reshape(4, 3).copy()
+        rotation = _trunk_rotation(d.qpos)
+        R = rotation.as_matrix()
+        return (d.qpos[:3].copy(), rotation.as_rotvec(), R, d.qvel[:3].copy(), R @ d.qvel[3:6],
+                d.qpos[7:].reshape(4, 3).copy(), d.qvel[6:].reshape(4, 3).copy())
 
     def _contact_forces(self):
         """Per leg: in contact with the floor, world-frame force on the foot (4, 3) [N]."""
@@ -368,8 +351,9 @@ class _Runner:
     def start(self, rng: np.random.Generator) -> None:
         mj, d, m = self.mj, self.data, self.model
         noise = np.asarray(self.options.init_noise, dtype=float) * rng.standard_normal(5)
+        roll, pitch, yaw = noise[2:]
         d.qpos[:3] = [noise[0], noise[1], self.h]
-        d.qpos[3:7] = _quat_from_rpy(*noise[2:])
+        d.qpos[3:7] = Rotation.from_euler("ZYX", [yaw, pitch, roll]).as_quat(scalar_first=True)
         d.qpos[7:] = self.traj.q[0].ravel()
         d.qvel[:] = 0.0
         mj.mj_forward(m, d)
@@ -398,7 +382,7 @@ class _Runner:
 
     # ------------------------------------------------------------------ control
     def _control(self, t, stance, q_ref, qd_ref, free):
-        pos, quat, R, vel, omega, q, qd = self._measure()
+        pos, tilt, R, vel, omega, q, qd = self._measure()
         # feet and Jacobians from our forward kinematics of the measured q
         p_leg, J = self.leg.foot_and_jacobian(q)
         feet_body = np.einsum("lij,lj->li", self.R_leg, p_leg) + self.hips
@@ -413,7 +397,7 @@ class _Runner:
             target, v_ref = np.array([self.origin[0], self.origin[1], self.h]), np.zeros(3)
         force = self.kp_pos * (target - pos) + self.kd_pos * (v_ref - vel)
         force[2] += self.mass * self.g
-        moment = -self.kp_rot * _rotvec(quat) - self.kd_rot * omega
+        moment = -self.kp_rot * tilt - self.kd_rot * omega
         if self.options.frame == "body":
             force, moment = R.T @ force, R.T @ moment
         W = np.concatenate([force, moment])
@@ -460,7 +444,7 @@ class _Runner:
         self.stance_slip += slip
         self.prev_stance = stance.copy()
         pos = self.data.qpos[:3]
-        roll, pitch, yaw = _rpy(_quat_to_matrix(self.data.qpos[3:7]))
+        yaw, pitch, roll = _trunk_rotation(self.data.qpos).as_euler("ZYX")
         row = np.concatenate([[t + self.dt, pos[0], pos[1], pos[2], roll, pitch, yaw, power],
                               stance, contact, forces.ravel(), slip, self.data.qpos[7:]])
         self.records.append(row)
@@ -586,7 +570,9 @@ def add_parser(subparsers) -> None:
 
     sim = subparsers.add_parser("simulate", help="walk the robot in MuJoCo on any allocator (needs footforce[sim])")
     sim.add_argument("--config", default="paper", help="preset name or TOML file (default: paper)")
-    sim.add_argument("--allocator", default="min-force", help="allocator name (default: min-force; see `footforce list`)")
+    sim.add_argument("--allocator", default="min-force",
+                     help="allocator, NAME or NAME:KEY=VALUE,... (e.g. qp-force:cone=inner-pyramid; "
+                          "default: min-force; see `footforce list`)")
     sim.add_argument("--cycles", type=_positive_int, default=3, help="gait cycles to walk (default: 3)")
     sim.add_argument("--mu", type=_positive_float, default=0.6, help="floor friction coefficient (default: 0.6)")
     sim.add_argument("--seed", type=int, default=0, help="seed of the initial trunk perturbation (default: 0)")

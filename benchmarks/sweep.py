@@ -33,7 +33,6 @@ import json
 import math
 import time
 import tomllib
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -149,9 +148,7 @@ def parse_grid(data: dict, name: str = "grid") -> Grid:
     config = data.get("config", "paper")
     if not isinstance(config, str):
         raise ConfigError(f"config in grid {name!r} must be a preset name or TOML path, got {config!r}")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", dynamics.PhysicalConsistencyWarning)
-        dynamics.load_config(config)  # an unknown base config fails now, not in every case
+    dynamics.load_config(config, warn_unphysical=False)  # an unknown base config fails now, not in every case
     entries = expand_allocators(allocators, [solver] if solver else None)
     return Grid(name, config, axes, mus, tuple(allocators), solver, str(data.get("description", "")), entries)
 
@@ -178,12 +175,12 @@ def run_case(base: dynamics.Config, overrides: dict, mu: float, entries: list) -
     """The rows of one case: ``base`` with ``overrides``, one walked cycle, each entry
     (see :func:`benchmarks.bench.expand_allocators`) on it. A FootforceError from the
     overrides or the walk (a bad value) is every row's error. Runs on a Dask worker; the
-    base config travels with the task, so workers need no access to the grid's files."""
+    base config travels with the task, so workers need no access to the grid's files. A
+    leg rebuilt by the overrides warns of unphysical inertias as ``base``'s leg does
+    (:func:`run_sweep` loads the base with ``warn_unphysical=False``)."""
     start = time.perf_counter()
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", dynamics.PhysicalConsistencyWarning)
-            trajectory = dynamics.walk(base.with_overrides(overrides) if overrides else base)
+        trajectory = dynamics.walk(base.with_overrides(overrides) if overrides else base)
         error = ""
     except FootforceError as exc:
         trajectory, error = None, f"{type(exc).__name__}: {exc}"
@@ -301,9 +298,7 @@ def run_sweep(
         if todo:
             tasks.append((overrides, mu, keys, todo))
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", dynamics.PhysicalConsistencyWarning)
-        base = dynamics.load_config(grid.config)
+    base = dynamics.load_config(grid.config, warn_unphysical=False)
     computed = 0
     if tasks:
         from dask.distributed import as_completed

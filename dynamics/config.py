@@ -217,7 +217,9 @@ class Config:
                 raise ConfigError(f"unknown config key {dotted!r}; known keys: {sorted(known_keys())}")
             tree[section][key] = value.tolist() if isinstance(value, np.ndarray) else value
         same_leg = not any(key in LEG_KEYS for key in overrides)  # keep the built (and reported) leg
-        return build_config(tree, name or f"{self.name}+overrides", leg=self.robot.leg if same_leg else None)
+        leg = self.robot.leg
+        return build_config(tree, name or f"{self.name}+overrides", leg=leg if same_leg else None,
+                            warn_unphysical=leg.warn_unphysical)
 
     def __str__(self) -> str:
         g = self.gait
@@ -240,9 +242,11 @@ def _tree(flat: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     return tree
 
 
-def build_config(tree: Mapping[str, Any], name: str, leg: LegModel | None = None) -> Config:
+def build_config(tree: Mapping[str, Any], name: str, leg: LegModel | None = None, *,
+                 warn_unphysical: bool = True) -> Config:
     """Validate a complete ``{section: {key: value}}`` tree and build the :class:`Config`
-    (``leg``: an already built leg for unchanged ``robot.link_*`` values)."""
+    (``leg``: an already built leg for unchanged ``robot.link_*`` values; else a new one,
+    built with ``warn_unphysical``, see :class:`~dynamics.leg.LegModel`)."""
     for section in tree:
         if section not in SCHEMA:
             raise ConfigError(f"unknown section [{section}] in config {name!r}; known: {list(SCHEMA)}")
@@ -270,6 +274,7 @@ def build_config(tree: Mapping[str, Any], name: str, leg: LegModel | None = None
                 v["robot.link_coms"],
                 v["robot.link_inertias"],
                 inertia_about=v["robot.inertia_about"],
+                warn_unphysical=warn_unphysical,
             )
         except ModelError as exc:
             raise ConfigError(f"config {name!r}: robot.{exc}") from exc
@@ -321,9 +326,15 @@ def _resolve(name_or_path: str | Path, seen: tuple[str, ...] = ()) -> tuple[dict
     return merged, name
 
 
-def load_config(name_or_path: str | Path = "paper", overrides: Mapping[str, Any] | None = None) -> Config:
+def load_config(name_or_path: str | Path = "paper", overrides: Mapping[str, Any] | None = None, *,
+                warn_unphysical: bool = True) -> Config:
     """Read a preset by name (``"paper"``) or a TOML file; optional ``{"section.key": value}``
-    overrides on top. Raises :class:`~footforce.errors.ConfigError` naming any bad key."""
+    overrides on top. Raises :class:`~footforce.errors.ConfigError` naming any bad key.
+
+    ``warn_unphysical``: emit a :class:`~dynamics.leg.PhysicalConsistencyWarning` for a
+    link inertia no rigid body can have (the paper's link 3); False for callers that
+    report it otherwise. :meth:`Config.with_overrides` keeps the choice for a rebuilt leg.
+    """
     tree, name = _resolve(name_or_path)
-    config = build_config(tree, name)
+    config = build_config(tree, name, warn_unphysical=warn_unphysical)
     return config.with_overrides(overrides, name) if overrides else config

@@ -67,6 +67,7 @@ TRUNK_THICKNESS = 0.03  # [m], not in the config
 FOOT_RADIUS = 0.005  # [m]
 TIMESTEP = 5e-4  # [s]
 CONTACT_TIMECONST = 4e-3  # [s]
+IMPRATIO = 10.0  # MuJoCo's frictional-to-normal impedance ratio
 
 
 def import_mujoco():
@@ -192,11 +193,12 @@ def build_mjcf(
     foot_radius: float = FOOT_RADIUS,
     trunk_thickness: float = TRUNK_THICKNESS,
     timestep: float = TIMESTEP,
-    impratio: float = 10.0,
+    impratio: float = IMPRATIO,
     contact_timeconst: float = CONTACT_TIMECONST,
     noslip_iterations: int = 0,
     torque_limit: float | None = None,
     trunk_height: float | None = None,
+    warn_unphysical: bool = True,
 ) -> str:
     """MJCF text of the robot of ``config`` standing on a floor (see the module docstring).
 
@@ -228,17 +230,21 @@ def build_mjcf(
     trunk_height:
         Initial (or, welded, fixed) height of the trunk origin [m]; default the body
         height h, i.e. standing with foot centres at world z = 0.
+    warn_unphysical:
+        Emit a :class:`~dynamics.leg.PhysicalConsistencyWarning` for each link inertia
+        replaced (False for callers that report ``sim_inertials(leg).report`` otherwise).
 
     A link inertia that no rigid body can have is replaced by the nearest physical tensor
-    with a :class:`~dynamics.leg.PhysicalConsistencyWarning` (see :func:`sim_inertials`).
+    (see :func:`sim_inertials`).
     Raises :class:`~footforce.errors.ConfigError` for a non-positive ``mu`` or size.
     """
     _check_options(mu, foot_radius, trunk_thickness, timestep, impratio, contact_timeconst, torque_limit)
     robot, gait = config.robot, config.gait
     leg = robot.leg
     inertials = sim_inertials(leg)
-    for line in inertials.report:
-        warnings.warn(f"MuJoCo model of {config.name!r}: {line}", PhysicalConsistencyWarning, stacklevel=2)
+    if warn_unphysical:
+        for line in inertials.report:
+            warnings.warn(f"MuJoCo model of {config.name!r}: {line}", PhysicalConsistencyWarning, stacklevel=2)
     height = gait.body_height if trunk_height is None else float(trunk_height)
     lx, ly = (float(x) for x in robot.hip_spacing)
     trunk_size = (lx, ly, float(trunk_thickness))

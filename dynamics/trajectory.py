@@ -83,16 +83,16 @@ class Trajectory:
     __repr__ = __str__
 
 
-def _stance_kinematics(config: Config, stance_time: np.ndarray):
-    """Leg-frame stance foot position, q, qd, qdd at ``stance_time`` (N, 4) [s]."""
+def _stance_kinematics(config: Config, stance_time: np.ndarray, legs: np.ndarray):
+    """Leg-frame stance foot position [m], q, qd, qdd [rad, rad/s, rad/s^2] of leg
+    ``legs`` (indices 0..3) at ``stance_time`` [s] since its touch-down (broadcast shapes)."""
     robot, gait = config.robot, config.gait
     leg = robot.leg
     x = gait.stroke_offset + gait.stroke / 2 - gait.body_speed * stance_time
-    offset_body = np.stack(
-        [x, np.broadcast_to(robot.sides * gait.foot_lateral_offset, x.shape), np.full(x.shape, -gait.body_height)], -1
-    )
-    R_T = np.swapaxes(robot.rotations, -1, -2)
-    p = np.einsum("lij,...lj->...li", R_T, offset_body)
+    y = robot.sides[legs] * gait.foot_lateral_offset
+    offset_body = np.stack(np.broadcast_arrays(x, y, -gait.body_height), -1)
+    R_T = np.swapaxes(robot.rotations, -1, -2)[legs]
+    p = np.einsum("...ij,...j->...i", R_T, offset_body)
     try:
         q = leg.inverse_kinematics(p, robot.knee)
     except UnreachableError as exc:
@@ -107,7 +107,7 @@ def _stance_kinematics(config: Config, stance_time: np.ndarray):
             f"a stance posture is singular (|det J| = {np.abs(det).min():.3g} m^3): the leg is stretched "
             f"or folded at body_height = {gait.body_height} m, foot_lateral_offset = {gait.foot_lateral_offset} m"
         )
-    p_dot = np.einsum("lij,j->li", R_T, [-gait.body_speed, 0.0, 0.0])
+    p_dot = np.einsum("...ij,j->...i", R_T, [-gait.body_speed, 0.0, 0.0])
     qd = np.linalg.solve(J, np.broadcast_to(p_dot, q.shape)[..., None])[..., 0]
     qdd = np.linalg.solve(J, -np.einsum("...ij,...j->...i", leg.jacobian_dot(q, qd), qd)[..., None])[..., 0]
     return p, q, qd, qdd
@@ -116,8 +116,8 @@ def _stance_kinematics(config: Config, stance_time: np.ndarray):
 def _swing_coefficients(config: Config) -> np.ndarray:
     """Degree-6 coefficients per leg and joint, (4, 3, 7)."""
     gait, leg = config.gait, config.robot.leg
-    ends = np.array([[gait.duty_factor * gait.cycle_time], [0.0]]) * np.ones((2, 4))  # lift-off, touch-down
-    p, q, qd, qdd = _stance_kinematics(config, ends)
+    ends = np.array([[gait.duty_factor * gait.cycle_time], [0.0]])  # lift-off, touch-down
+    p, q, qd, qdd = _stance_kinematics(config, ends, np.arange(4))
     p_mid = 0.5 * (p[0] + p[1]) + np.array([0.0, 0.0, gait.step_height])
     try:
         q_mid = leg.inverse_kinematics(p_mid, config.robot.knee)
@@ -148,14 +148,13 @@ def walk(config: Config) -> Trajectory:
     robot, gait, leg = config.robot, config.gait, config.robot.leg
     t = sample_times(gait.cycle_time, gait.dt)
     sched = schedule(t, gait.cycle_time, gait.duty_factor, gait.liftoff_phases)
-    _, q_st, qd_st, qdd_st = _stance_kinematics(config, sched.stance_time)
+    q, qd, qdd = (np.zeros((len(t), 4, 3)) for _ in range(3))
+    on = np.nonzero(sched.stance)  # (sample, leg) pairs; each is evaluated on its own path only
+    _, q[on], qd[on], qdd[on] = _stance_kinematics(config, sched.stance_time[on], on[1])
     if gait.duty_factor < 1.0:
-        coefficients = _swing_coefficients(config)
-        q_sw, qd_sw, qdd_sw = swing.evaluate(coefficients[None], sched.swing_time[..., None], gait.swing_time)
-    else:
-        q_sw = qd_sw = qdd_sw = np.zeros_like(q_st)
-    mask = sched.stance[..., None]
-    q, qd, qdd = np.where(mask, q_st, q_sw), np.where(mask, qd_st, qd_sw), np.where(mask, qdd_st, qdd_sw)
+        off = np.nonzero(~sched.stance)
+        coefficients = _swing_coefficients(config)[off[1]]  # (n_swing, 3, 7)
+        q[off], qd[off], qdd[off] = swing.evaluate(coefficients, sched.swing_time[off][:, None], gait.swing_time)
     gravity_leg = np.einsum("lji,j->li", robot.rotations, [0.0, 0.0, -config.wrench.gravity])
     feet_leg, jacobians = leg.foot_and_jacobian(q)
     arrays = dict(

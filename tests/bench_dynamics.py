@@ -9,8 +9,6 @@ The issue asks that the paper trajectory at dt = 1 ms (4000 samples x 4 legs) is
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 import pytest
 
@@ -19,9 +17,7 @@ import dynamics
 
 @pytest.fixture(scope="module")
 def paper_1ms():
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", dynamics.PhysicalConsistencyWarning)
-        return dynamics.load_config("paper", overrides={"gait.dt": 0.001})
+    return dynamics.load_config("paper", overrides={"gait.dt": 0.001}, warn_unphysical=False)
 
 
 def test_walk_paper_dt_1ms(benchmark, paper_1ms):

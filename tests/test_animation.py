@@ -1,11 +1,8 @@
 """The walk as a GIF: a short closed-loop run, its joint angles logged, drawn as a stick figure."""
 
-import warnings
-
 import pytest
 
 from dynamics.config import LEG_NAMES
-from dynamics.leg import PhysicalConsistencyWarning
 from footforce.errors import ConfigError
 
 pytest.importorskip("mujoco")
@@ -14,14 +11,12 @@ from PIL import Image  # noqa: E402
 from benchmarks.animation import animate, joint_columns, stick_figure  # noqa: E402
 from benchmarks.closed_loop import simulate  # noqa: E402
 
-pytestmark = pytest.mark.sim
+pytestmark = [pytest.mark.sim, pytest.mark.filterwarnings("error::dynamics.leg.PhysicalConsistencyWarning")]
 
 
 @pytest.fixture(scope="module")
 def result():
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", PhysicalConsistencyWarning)
-        return simulate("paper", "min-force", cycles=1, mu=0.6, progress=False)
+    return simulate("paper", "min-force", cycles=1, mu=0.6, progress=False)
 
 
 def test_steps_log_joint_angles(result):

@@ -62,3 +62,14 @@ def test_simulate_bad_numbers_are_usage_errors(capsys, flag, value):
 def test_bench_unknown_allocator(capsys, tmp_path):
     assert main(["--quiet", "bench", "energy", "--allocators", "min-fun", "--out", str(tmp_path)]) == EXIT_INPUT
     assert "min-fun" in _one_line_error(capsys)
+
+
+@pytest.mark.parametrize("spec, named", [("qp-force:cone", "KEY=VALUE"), ("qp-force:kone=cone", "kone"),
+                                         ("qp-force:cone=bogus", "bogus")])
+def test_simulate_takes_the_allocator_specs_of_bench(capsys, tmp_path, spec, named):
+    """``simulate --allocator`` parses NAME:KEY=VALUE,... as ``bench`` does: the same error
+    for a bad spec, and its options reach the allocator (a bad cone value is rejected)."""
+    assert main(["--quiet", "bench", "energy", "--allocators", spec, "--out", str(tmp_path / "b")]) == EXIT_INPUT
+    bench_error = _one_line_error(capsys)
+    assert main(["--quiet", "simulate", "--allocator", spec, "--cycles", "1", "--out", str(tmp_path / "s")]) == EXIT_INPUT
+    assert _one_line_error(capsys) == bench_error and named in bench_error

@@ -6,29 +6,27 @@ between tests through a module-level cache so every (allocator, mu) is simulated
 """
 
 import math
-import warnings
 from functools import lru_cache
 
 import pandas as pd
 import pytest
 
-from dynamics.leg import PhysicalConsistencyWarning
+from allocation import get_allocator
 from footforce.errors import AllocatorNotFound, ConfigError
 
 pytest.importorskip("mujoco")
 from benchmarks.closed_loop import TIMING_KEYS, SimulationResult, simulate  # noqa: E402
 
-pytestmark = [pytest.mark.sim, pytest.mark.slow]
+# simulate reports the paper's link-3 inertia in model_report, never as a warning
+pytestmark = [pytest.mark.sim, pytest.mark.slow, pytest.mark.filterwarnings("error::dynamics.leg.PhysicalConsistencyWarning")]
 
 CYCLES = 3
 OPTIONS = {"qp-torque": {"cone": "pyramid"}}
 
 
 def _run(allocator: str, mu: float, seed: int = 0) -> SimulationResult:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", PhysicalConsistencyWarning)
-        return simulate("paper", allocator, cycles=CYCLES, mu=mu, seed=seed,
-                        allocator_options=OPTIONS.get(allocator), progress=False)
+    return simulate("paper", allocator, cycles=CYCLES, mu=mu, seed=seed,
+                    allocator_options=OPTIONS.get(allocator), progress=False)
 
 
 run = lru_cache(maxsize=None)(_run)
@@ -56,28 +54,54 @@ def test_same_seed_same_run():
     pd.testing.assert_frame_equal(first.steps.drop(columns="alloc_us"), second.steps.drop(columns="alloc_us"))
 
 
-MU_05_NOT_ROBUST = pytest.mark.xfail(
-    strict=False,
-    reason=(
-        "at mu = 0.5 the two slip about equally, within seed noise (3 cycles, total slip): "
-        "seed 0 qp-torque 36.30 mm vs min-torque 36.72 mm (passes), seed 1 40.05 vs 39.74, "
-        "seed 2 39.99 vs 37.27 (fail); touch-down slip of the paper's instant load transfer "
-        "dominates. At mu = 0.3 the friction constraint halves the slip (33.9 vs 73.2 mm)."
-    ),
-)
-
-
-@pytest.mark.parametrize("mu", [pytest.param(0.5, marks=MU_05_NOT_ROBUST), 0.3])
-def test_friction_constrained_allocator_slips_no_more(mu):
+def test_friction_constrained_allocator_slips_less_at_low_friction():
+    """At mu = 0.3 the friction constraint halves the slip (3 cycles, seed 0: qp-torque
+    33.9 mm, min-torque 73.2 mm). At mu = 0.5 slip does not tell them apart: seed 0
+    36.30 vs 36.72 mm, seed 1 40.05 vs 40.50, seed 2 39.99 vs 35.67 (touch-down slip of the
+    paper's instant load transfer dominates); see the next test for what holds there."""
+    mu = 0.3
     free, constrained = run("min-torque", mu), run("qp-torque", mu)
     for result in (free, constrained):
         assert not result.summary["fell"], result.summary["failure"]
-    # the unconstrained closed form uses the whole friction cone (foot forces reach mu)
+    # the unconstrained closed form uses the whole friction cone (measured forces reach mu)
     assert free.summary["max_friction_ratio"] >= 0.95 * mu
     slip_free, slip_qp = free.summary["slip_total_m"], constrained.summary["slip_total_m"]
     assert slip_qp <= slip_free, (
         f"mu = {mu}: qp-torque slipped {slip_qp * 1e3:.2f} mm, min-torque {slip_free * 1e3:.2f} mm"
     )
+
+
+class Recorder:
+    """An allocator that keeps every :class:`~allocation.Allocation` it returns."""
+
+    def __init__(self, allocator):
+        self.inner, self.name, self.allocations = allocator, allocator.name, []
+
+    def allocate(self, problem):
+        allocation = self.inner.allocate(problem)
+        self.allocations.append(allocation)
+        return allocation
+
+
+def test_friction_constrained_allocator_commands_forces_inside_the_pyramid():
+    """What the QP guarantees whatever the slip: at mu = 0.5 every force qp-torque commands
+    (settling included, soft fallbacks too) lies in the friction pyramid of the problem's
+    mu, while min-torque asks for more friction than the floor has. (The measured forces
+    cannot tell: MuJoCo's cone caps both at mu.) Observed, 1 cycle: qp-torque's worst excess
+    ~2e-13 N, min-torque's ~0.8 N, with 14.6 N of weight."""
+    mu = 0.5
+    free = Recorder(get_allocator("min-torque"))
+    constrained = Recorder(get_allocator("qp-torque", cone="pyramid", fallback="soft"))  # as simulate builds it
+    for recorder in (free, constrained):
+        result = simulate("paper", recorder, cycles=1, mu=mu, progress=False)
+        assert not result.summary["fell"], result.summary["failure"]
+    weight = result.config.robot.total_mass * result.config.wrench.gravity
+
+    def worst_excess(recorder) -> float:
+        return max(a.friction_violation(cone="pyramid") for a in recorder.allocations)  # [N], at the problem's mu
+
+    assert worst_excess(constrained) <= 1e-9 * weight
+    assert worst_excess(free) >= 0.02 * weight
 
 
 def test_write(tmp_path):

@@ -322,6 +322,20 @@ def test_physical_consistency_warning_is_a_user_warning():
     assert [type(w.message) for w in record] == [PhysicalConsistencyWarning]
 
 
+def test_warn_unphysical_false_silences_the_loader_and_the_legs_it_rebuilds():
+    """``load_config(..., warn_unphysical=False)`` emits nothing, nor does an override that
+    rebuilds the leg; the default warns in both places. The leg is the same either way."""
+    longer = {"robot.link_lengths": [0.085, 0.115, 0.101]}  # rebuilds the leg, link 3 stays unphysical
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", PhysicalConsistencyWarning)
+        quiet = dynamics.load_config("paper", warn_unphysical=False)
+        rebuilt = quiet.with_overrides(longer)
+    assert rebuilt.robot.leg is not quiet.robot.leg and "non-positive" in rebuilt.robot.leg.inertia_report()[2]
+    np.testing.assert_array_equal(quiet.robot.leg.link_inertias, paper_leg().link_inertias)
+    with pytest.warns(PhysicalConsistencyWarning, match="link 3"):
+        dynamics.load_config("paper", longer)
+
+
 def test_relative_base_file_is_found_beside_the_config(tmp_path, monkeypatch):
     (tmp_path / "cfg").mkdir()
     (tmp_path / "cfg" / "a.toml").write_text('base = "paper"\n[gait]\nstep_height = 0.011\n')

@@ -1,16 +1,17 @@
 """Gait schedule and trajectories of ``dynamics.walk``.
 
 References: the stance foot path written out from DESIGN.md (not read from the code under
-test), its inverse kinematics differentiated numerically in time; numpy's own polynomial
-routines for the swing polynomial; finite differences of the sampled trajectory.
+test), against Pinocchio's foot position, velocity and acceleration of the sampled stance
+q, q̇, q̈, and (for the swing end conditions) its inverse kinematics differentiated
+numerically in time; numpy's own polynomial routines for the swing polynomial; finite
+differences of the sampled trajectory.
 """
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 import numpy.polynomial.polynomial as npoly
+import pinocchio as pin
 import pytest
 from reference.pinocchio_leg import build as build_pinocchio
 
@@ -20,10 +21,7 @@ from dynamics import trajectory as trajectory_module
 
 
 def paper(**overrides) -> dynamics.Config:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", dynamics.PhysicalConsistencyWarning)
-        config = dynamics.load_config("paper")
-        return config.with_overrides(overrides) if overrides else config
+    return dynamics.load_config("paper", overrides, warn_unphysical=False)
 
 
 TROT = {"gait.duty_factor": 0.5, "gait.liftoff_phases": [0.0, 0.5, 0.5, 0.0]}
@@ -69,12 +67,15 @@ def leg_rotations():
     return np.array([rz(1.0), rz(-1.0), rz(1.0), rz(-1.0)])
 
 
+def stance_foot_leg(config, ts):
+    """The stance foot of :func:`stance_foot_body` in each leg frame {0} (..., 4, 3) [m]."""
+    hips = np.r_[config.robot.hip_spacing, 0.0] / 2 * np.array([[1, 1, 0], [1, -1, 0], [-1, 1, 0], [-1, -1, 0]])
+    return np.einsum("lji,...lj->...li", leg_rotations(), stance_foot_body(config, ts) - hips)
+
+
 def stance_ik(config, ts):
     """q (..., 4, 3) of the stance path at stance time ts (..., 4)."""
-    R = leg_rotations()
-    hips = np.r_[config.robot.hip_spacing, 0.0] / 2 * np.array([[1, 1, 0], [1, -1, 0], [-1, 1, 0], [-1, -1, 0]])
-    p_leg = np.einsum("lji,...lj->...li", R, stance_foot_body(config, ts) - hips)
-    return config.robot.leg.inverse_kinematics(p_leg, config.robot.knee)
+    return config.robot.leg.inverse_kinematics(stance_foot_leg(config, ts), config.robot.knee)
 
 
 def time_derivatives(f, x, h):
@@ -86,25 +87,35 @@ def time_derivatives(f, x, h):
 
 
 # --------------------------------------------------------------------------- stance
-def test_stance_rates_and_accelerations_against_differences_of_ik(case):
-    """q, q̇, q̈ of every stance sample against the IK of the analytic foot path at t ± h."""
+def test_stance_joint_motion_keeps_the_foot_on_the_planned_path(case):
+    """q, q̇, q̈ of every stance sample by Pinocchio's kinematics (no IK involved): the foot
+    stands at the planned point, moves at ṗ = Rᵢᵀ(-v, 0, 0) and does not accelerate (the
+    leg-frame path is a straight line at constant speed); the knee is on the configured
+    branch (θ3 < 0 "up")."""
     config, traj = case
     ts = stance_time(config, traj.t)
     mask = ~np.isnan(ts)
     np.testing.assert_array_equal(mask, traj.stance)
-    ts0 = np.where(mask, ts, 0.0)
-    q_ref = stance_ik(config, ts0)
-    qd_ref, qdd_ref = time_derivatives(lambda s: stance_ik(config, s), ts0, 1e-3)
-    err_q = np.abs(traj.q - q_ref)[mask].max()
-    err_qd = np.abs(traj.qd - qd_ref)[mask].max()
-    err_qdd = np.abs(traj.qdd - qdd_ref)[mask].max()
+    planned = stance_foot_leg(config, np.where(mask, ts, 0.0))
+    velocity = np.einsum("lji,j->li", leg_rotations(), [-config.gait.body_speed, 0.0, 0.0])  # (4, 3) [m/s]
+    ref = build_pinocchio(config.robot.leg)
+    frame, aligned = ref.foot_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    err = np.zeros(3)  # position [m], velocity [m/s], acceleration [m/s^2]
+    for n, l in zip(*np.nonzero(mask)):
+        pin.forwardKinematics(ref.model, ref.data, traj.q[n, l], traj.qd[n, l], traj.qdd[n, l])
+        pin.updateFramePlacements(ref.model, ref.data)
+        got = (
+            ref.data.oMf[frame].translation - planned[n, l],
+            pin.getFrameVelocity(ref.model, ref.data, frame, aligned).linear - velocity[l],
+            pin.getFrameClassicalAcceleration(ref.model, ref.data, frame, aligned).linear,
+        )
+        err = np.maximum(err, [np.abs(e).max() for e in got])
     print(
-        f"\n  stance vs IK differences: |q| {err_q:.1e} rad, |qd| {err_qd:.1e} rad/s "
-        f"(max {np.abs(traj.qd[mask]).max():.2f}), |qdd| {err_qdd:.1e} rad/s^2 (max {np.abs(traj.qdd[mask]).max():.2f})"
+        f"\n  stance foot by Pinocchio vs the planned path: |p| {err[0]:.1e} m, |v| {err[1]:.1e} m/s, "
+        f"|a| {err[2]:.1e} m/s^2 (|qdd| max {np.abs(traj.qdd[mask]).max():.2f} rad/s^2)"
     )
-    assert err_q < 1e-12
-    assert err_qd < 1e-9
-    assert err_qdd < 1e-6
+    assert err[0] < 1e-14 and err[1] < 1e-14 and err[2] < 1e-12
+    assert np.all(np.sign(traj.q[..., 2][mask]) == (-1 if config.robot.knee == "up" else 1))
 
 
 def test_stance_rates_against_differences_of_sampled_q():

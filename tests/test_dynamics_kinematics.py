@@ -7,7 +7,6 @@ Jacobian (model built from the DH rows only), and numerical differentiation of F
 
 from __future__ import annotations
 
-import warnings
 
 import numpy as np
 import pytest
@@ -18,9 +17,7 @@ from reference.pinocchio_leg import build as build_pinocchio
 import dynamics
 from dynamics import LegModel
 
-with warnings.catch_warnings():
-    warnings.simplefilter("ignore", dynamics.PhysicalConsistencyWarning)
-    PAPER_LEG = dynamics.load_config("paper").robot.leg
+PAPER_LEG = dynamics.load_config("paper", warn_unphysical=False).robot.leg
 
 
 def kinematic_leg(lengths, twists=(np.pi / 2, 0.0, 0.0), offsets=(0.0, 0.0, 0.0)) -> LegModel:

@@ -23,9 +23,7 @@ TOL = 1e-9  # [N m], [kg m^2]: the issue's bar
 
 
 def paper_leg() -> LegModel:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", PhysicalConsistencyWarning)
-        return dynamics.load_config("paper").robot.leg
+    return dynamics.load_config("paper", warn_unphysical=False).robot.leg
 
 
 def random_rotation(rng) -> np.ndarray:

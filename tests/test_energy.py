@@ -10,7 +10,7 @@ from footforce.errors import ProblemError
 
 @pytest.fixture(scope="module")
 def trajectory():
-    return dynamics.walk(dynamics.load_config("paper"))
+    return dynamics.walk(dynamics.load_config("paper", warn_unphysical=False))
 
 
 def test_mechanical_power_of_one_joint_matches_the_integral():

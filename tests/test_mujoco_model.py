@@ -23,15 +23,11 @@ pytestmark = pytest.mark.sim
 
 @pytest.fixture(scope="module")
 def config():
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", PhysicalConsistencyWarning)
-        return dynamics.load_config("paper")
+    return dynamics.load_config("paper", warn_unphysical=False)
 
 
 def _load(config, **options):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", PhysicalConsistencyWarning)
-        return load_model(config, **options)
+    return load_model(config, warn_unphysical=False, **options)
 
 
 def test_paper_mjcf_loads_free_floating(config):
@@ -50,6 +46,9 @@ def test_paper_mjcf_loads_free_floating(config):
 def test_unphysical_link_inertia_is_reported(config):
     with pytest.warns(PhysicalConsistencyWarning, match="link 3.*nearest physical"):
         build_mjcf(config)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", PhysicalConsistencyWarning)
+        build_mjcf(config, warn_unphysical=False)
     report = sim_inertials(config.robot.leg)
     assert report.substituted == (2,)
     assert all(np.linalg.eigvalsh(I)[0] > 0 for I in report.com_inertias)
