@@ -25,6 +25,8 @@ from allocation.solvers import QP, make_backend
 from footforce.errors import NoSolution, ProblemError
 
 FALLBACKS = ("raise", "soft", "previous", "closed-form", None)
+#: the member itself: looking it up on the Enum class costs about 70 ns, on the 1 kHz path
+_OPTIMAL = Status.OPTIMAL
 EQUILIBRIA = ("hard", "soft")
 
 
@@ -76,6 +78,7 @@ class QPAllocator:
             raise ProblemError(f"cone='cone' (the exact second-order cone) needs "
                                f"solver='clarabel', got solver={solver!r}")
         self.solver = self._backend.name
+        self._tolerance = self._backend.tolerance
         eps = check_eps(eps)
         self._form = QPForm(objective, cone, equilibrium == "soft", eps, wrench_weight)
         self._soft_form = QPForm(objective, cone, True, eps, wrench_weight)
@@ -103,13 +106,13 @@ class QPAllocator:
                                     perf_counter() - start)
         qp = self._form.build(problem)
         x, status, reason = self._solve_checked(qp, problem)
-        if status is not Status.OPTIMAL and qp.n_eq == 6:
+        if status is not _OPTIMAL and qp.n_eq == 6:
             # dependent rows of C (collinear feet) stall active-set solvers: retry over
             # the independent ones
             reduced = self._form.build(problem, independent_rows=True)
             if reduced.n_eq < 6:
                 x, status, reason = self._solve_checked(reduced, problem)
-        if status is Status.OPTIMAL:
+        if status is _OPTIMAL:
             allocation = Allocation(problem, x.reshape(-1, 3), status, self.solver,
                                     perf_counter() - start)
             self._previous = allocation
@@ -119,13 +122,13 @@ class QPAllocator:
     def _solve_checked(self, qp: QP, problem: AllocationProblem
                        ) -> tuple[np.ndarray | None, Status, str]:
         """Solve and verify the answer against the QP's rows and cones."""
-        tol = self._backend.tolerance * problem.scale
+        tol = self._tolerance * problem.scale
         if qp.wrench_gap > tol:
             return None, Status.INFEASIBLE, (
                 f"wrench out of reach of {problem.n_feet} stance feet (its part outside "
                 f"their span is {qp.wrench_gap:.3e})")
         x, status, reason = self._backend.solve(qp)
-        if status is not Status.OPTIMAL:
+        if status is not _OPTIMAL:
             return None, status, reason
         worst = qp.violation(x)
         if not worst <= tol:  # also catches NaN / inf in x

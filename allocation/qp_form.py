@@ -43,6 +43,7 @@ RANK_RTOL = 1e-9
 @dataclass(slots=True)
 class _Template:
     qp: QP
+    bounds: np.ndarray  # (2, rows): qp.l and qp.u are its rows (one write sets both)
     tau_rows: tuple[np.ndarray, np.ndarray] | None  # fancy index of B's blocks in A
     tau_slice: slice | None
 
@@ -76,22 +77,21 @@ class QPForm:
         numerical range U_r of C, with the wrench's part outside it as
         ``QP.wrench_gap``. For the soft equilibrium both are the same QP.
         """
-        C, W = problem.equilibrium_matrix(), problem.wrench
+        C, W, structure = problem.equilibrium_matrix(), problem.wrench, problem.structure
         n_eq = 0 if self.soft else 6
-        if n_eq and (independent_rows or problem.n_feet < 3):
+        if n_eq and (independent_rows or structure[0] < 3):
             U, singular_values, _ = np.linalg.svd(C)
             n_eq = int((singular_values > RANK_RTOL * singular_values[0]).sum())
             span, rest = U[:, :n_eq], U[:, n_eq:]
             C, W, gap = span.T @ C, span.T @ W, float(np.abs(rest.T @ W).max(initial=0.0))
-        key = problem.structure + (n_eq,)
+        key = structure + (n_eq,)
         template = self._templates.get(key)
         if template is None:
             template = self._new_template(key)
         qp = template.qp
         if n_eq:
             qp.A[:n_eq] = C
-            qp.l[:n_eq] = W
-            qp.u[:n_eq] = W
+            template.bounds[:, :n_eq] = W
             if n_eq < 6:
                 qp.wrench_gap = gap
         if template.tau_rows is not None:
@@ -138,11 +138,11 @@ class QPForm:
             blocks.append(np.zeros((m, m)))
             lower.append(np.zeros(m))
             upper.append(np.zeros(m))
-        qp = QP(P=np.eye(m), q=np.zeros(m), A=np.vstack(blocks), l=np.concatenate(lower),
-                u=np.concatenate(upper), n_eq=n_eq, soc=soc,
-                fixed_objective=self.objective == "force" and not self.soft)
+        bounds = np.stack([np.concatenate(lower), np.concatenate(upper)])
+        qp = QP(P=np.eye(m), q=np.zeros(m), A=np.vstack(blocks), l=bounds[0], u=bounds[1],
+                n_eq=n_eq, soc=soc, fixed_objective=self.objective == "force" and not self.soft)
         if len(self._templates) >= _MAX_TEMPLATES:
             self._templates.clear()
-        template = _Template(qp, tau_rows, tau_slice)
+        template = _Template(qp, bounds, tau_rows, tau_slice)
         self._templates[key] = template
         return template

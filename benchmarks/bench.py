@@ -399,6 +399,16 @@ class _Outcome:
     reasons: list[str]
 
 
+def _warm_up(allocator, problem: AllocationProblem) -> None:
+    """One untimed call (the compiled kernels' first call compiles or loads them), then
+    ``reset()``, so that no warm start is left behind."""
+    try:
+        allocator.allocate(problem)
+    except FootforceError:  # the timed calls record it
+        pass
+    allocator.reset()
+
+
 def _time_calls(call, problems, repeats: int) -> _Outcome:
     """Time ``call(problem)`` on each problem in order, ``repeats`` passes; a problem's
     time is its fastest pass (noise on shared cores only ever adds time)."""
@@ -447,8 +457,10 @@ def _grade(outcome: _Outcome, cone: str) -> dict:
 
 
 def _time_batched(allocator, scenario: Scenario, repeats: int) -> dict:
-    """The batched path: ``repeats`` calls of ``allocate_batch``, each's time / N."""
+    """The batched path: ``repeats`` calls of ``allocate_batch``, each's time / N, after
+    one untimed call (the compiled kernel's first call compiles or loads it)."""
     n = len(scenario.batch)
+    allocator.allocate_batch(scenario.batch)
     per_instant = np.empty(repeats)
     for r in range(repeats):
         start = time.perf_counter_ns()
@@ -596,7 +608,8 @@ def run_timing(
 
     ``allocators`` default to every registered one, ``solvers`` (for ``qp-*``) to every
     installed backend. Each problem is timed as one ``allocate`` call, in order (warm
-    starts act as in a controller), the fastest of ``repeats`` passes; closed forms get a
+    starts act as in a controller), the fastest of ``repeats`` passes, after one untimed
+    call that compiles the kernels; closed forms get a
     second row with ``path = batched`` (one ``allocate_batch`` over the scenario, per
     instant). ``baselines`` adds ``raw-daqp`` (only the ``daqp.solve`` call is timed;
     the matrices are built beforehand) and ``cvxpy-clarabel`` (``Problem.solve`` with the
@@ -645,6 +658,7 @@ def run_timing(
                 graded = _time_batched(what.build(), scenario, max(10, 3 * repeats))
             else:
                 allocator = what.build()
+                _warm_up(allocator, scenario.problems[0])
                 graded = _grade(_time_calls(allocator.allocate, scenario.problems, repeats), what.spec.cone)
             rows.append({"scenario": name, "allocator": allocator_label, "solver": solver_label, "settings": settings,
                          "path": kind, "stance_feet": stance_feet, "median_vs_raw_daqp": math.nan,
