@@ -46,6 +46,7 @@ class _Template:
     bounds: np.ndarray  # (2, rows): qp.l and qp.u are its rows (one write sets both)
     tau_rows: tuple[np.ndarray, np.ndarray] | None  # fancy index of B's blocks in A
     tau_slice: slice | None
+    structure: tuple | None = None  # the problem structure its mu / fz rows are written for
 
 
 class QPForm:
@@ -84,10 +85,11 @@ class QPForm:
             n_eq = int((singular_values > RANK_RTOL * singular_values[0]).sum())
             span, rest = U[:, :n_eq], U[:, n_eq:]
             C, W, gap = span.T @ C, span.T @ W, float(np.abs(rest.T @ W).max(initial=0.0))
-        key = structure + (n_eq,)
-        template = self._templates.get(key)
-        if template is None:
-            template = self._new_template(key)
+        n, mu, _, _, has_limits = structure
+        key = (n, mu is None, has_limits, n_eq)  # the shapes; mu and fz bounds are data
+        template = self._templates.get(key) or self._new_template(key)
+        if template.structure != structure:  # another mu or fz bound than the last call's
+            self._write_constants(template, structure)
         qp = template.qp
         if n_eq:
             qp.A[:n_eq] = C
@@ -118,16 +120,14 @@ class QPForm:
             qp.q[:] = -w * (C.T @ W)
 
     def _new_template(self, key: tuple) -> _Template:
-        n, mu, fz_min, fz_max, has_limits, n_eq = key
+        """Buffers for one shape of QP (rows: equilibrium, normal forces, friction
+        pyramid, torque limits); mu and the fz bounds are written by _write_constants."""
+        n, frictionless, has_limits, n_eq = key
         m = 3 * n
         blocks = [np.zeros((n_eq, m)), normal_rows(n)]
-        lower = [np.zeros(n_eq), np.full(n, fz_min)]
-        upper = [np.zeros(n_eq), np.full(n, fz_max)]
-        soc = None
-        if mu is not None and self.cone == "cone":
-            soc = cone_matrices(n, mu)
-        elif mu is not None:
-            blocks.append(pyramid_rows(n, mu, self.cone))
+        lower, upper = [np.zeros(n_eq), np.zeros(n)], [np.zeros(n_eq), np.zeros(n)]
+        if not frictionless and self.cone != "cone":
+            blocks.append(np.zeros((4 * n, m)))
             lower.append(np.full(4 * n, -np.inf))
             upper.append(np.zeros(4 * n))
         tau_rows = tau_slice = None
@@ -140,9 +140,21 @@ class QPForm:
             upper.append(np.zeros(m))
         bounds = np.stack([np.concatenate(lower), np.concatenate(upper)])
         qp = QP(P=np.eye(m), q=np.zeros(m), A=np.vstack(blocks), l=bounds[0], u=bounds[1],
-                n_eq=n_eq, soc=soc, fixed_objective=self.objective == "force" and not self.soft)
+                n_eq=n_eq, fixed_objective=self.objective == "force" and not self.soft)
         if len(self._templates) >= _MAX_TEMPLATES:
             self._templates.clear()
         template = _Template(qp, bounds, tau_rows, tau_slice)
         self._templates[key] = template
         return template
+
+    def _write_constants(self, template: _Template, structure: tuple) -> None:
+        """Write the rows and bounds that depend on mu and the fz bounds [N]."""
+        n, mu, fz_min, fz_max, _ = structure
+        qp = template.qp
+        normal = slice(qp.n_eq, qp.n_eq + n)
+        template.bounds[0, normal], template.bounds[1, normal] = fz_min, fz_max
+        if mu is not None and self.cone == "cone":
+            qp.soc = cone_matrices(n, mu)
+        elif mu is not None:
+            qp.A[qp.n_eq + n:qp.n_eq + 5 * n] = pyramid_rows(n, mu, self.cone)
+        template.structure = structure

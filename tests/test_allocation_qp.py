@@ -259,3 +259,25 @@ def test_a_backend_answer_that_breaks_a_row_is_a_solver_error(make_instant, monk
     bad = allocator.allocate(problem)
     assert bad.status is Status.SOLVER_ERROR and "violates a constraint" in bad.reason
     assert not bad.forces.any()  # zeros, never the wrong vector
+
+
+@pytest.mark.parametrize("cone", ["pyramid", "inner-pyramid", "cone"])
+def test_one_allocator_over_changing_mu_and_bounds_equals_fresh_ones(make_instant, cone):
+    # the QP buffers are shared by problems of one shape: mu and fz rows must follow each call
+    arrays = make_instant(np.random.default_rng(11), 4)
+    arrays["wrench"][:2] = np.array([3.2, -0.6]) / (math.sqrt(2) if cone == "inner-pyramid" else 1)
+    fz = get_allocator("min-force").allocate(AllocationProblem(**arrays)).forces[:, 2]
+    settings = [dict(mu=0.6), dict(mu=0.23), dict(mu=0.6, fz_max=fz.max() - 0.005),
+                dict(mu=0.6, fz_min=fz.min() + 0.005), dict(mu=None), dict(mu=0.6)]
+    shared = get_allocator("qp-force", cone=cone)
+    for options in settings:
+        problem = AllocationProblem(**arrays, **options)
+        fresh = get_allocator("qp-force", cone=cone).allocate(problem)
+        again = shared.allocate(problem)
+        assert again.status is fresh.status is Status.OPTIMAL, (options, again.reason)
+        np.testing.assert_allclose(again.forces, fresh.forces, atol=1e-6, err_msg=str(options))
+        unconstrained = get_allocator("min-force").allocate(problem)
+        if options.get("mu") == 0.23 or len(options) > 1:  # these constraints bind
+            assert max(unconstrained.friction_violation(cone=cone),
+                       unconstrained.unilateral_violation()) > 4e-3, options
+            assert max(again.friction_violation(cone=cone), again.unilateral_violation()) < 1e-6
