@@ -13,9 +13,10 @@ independent combinations, and the wrench's part outside their span as
 ``QP.wrench_gap``) -- or, soft, the term w/2 ||C F - W||^2 added to the
 objective with w = wrench_weight x mean(diag P) --; fz_min <= fz_i <= fz_max; friction
 pyramid |fx_i|, |fy_i| <= mu_e fz_i (or the exact cone S_i F in SOC(3)); torque limits
-free - lim <= B F <= free + lim. Everything that does not change between instants of the
-same structure (n, mu, bounds, limits present) is built once and cached: on the hot path
-(qp-force, hard, pyramid) only C and W are written per call.
+free - lim <= B F <= free + lim. The buffers of each shape (n, friction or not, limits
+present, equality rows) are built once; the friction rows and fz bounds are rewritten only
+when mu or the bounds change, so on the hot path (qp-force, hard, pyramid) only C and W
+are written per call.
 """
 
 from __future__ import annotations
