@@ -25,9 +25,9 @@ from allocation.solvers import QP, make_backend
 from footforce.errors import NoSolution, ProblemError
 
 FALLBACKS = ("raise", "soft", "previous", "closed-form", None)
+EQUILIBRIA = ("hard", "soft")
 #: the member itself: looking it up on the Enum class costs about 70 ns, on the 1 kHz path
 _OPTIMAL = Status.OPTIMAL
-EQUILIBRIA = ("hard", "soft")
 
 
 def check_choice(name: str, value, choices: tuple) -> None:
@@ -113,8 +113,7 @@ class QPAllocator:
             if reduced.n_eq < 6:
                 x, status, reason = self._solve_checked(reduced, problem)
         if status is _OPTIMAL:
-            allocation = Allocation(problem, x.reshape(-1, 3), status, self.solver,
-                                    perf_counter() - start)
+            allocation = self._allocation(problem, x, status, "", start)
             self._previous = allocation
             return allocation
         return self._fail(problem, status, f"{self.name}/{self.solver}: {reason}", start)
