@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from allocation.compiled import jit
 from footforce.errors import ProblemError
 
 #: |det J| below this fraction of the product of J's column norms is a singular leg.
@@ -68,6 +69,9 @@ def check_regular(jacobians: np.ndarray, label: str = "foot", det: np.ndarray | 
     of its column norms (Hadamard's bound, so the test is scale-free), e.g. a fully
     stretched leg. The message names the index (``label``: foot, or instant and leg) and
     the determinant (``det`` if the caller has it)."""
+    if mask is None and det is None and not _any_singular(
+            jacobians.reshape(-1, 3, 3), SINGULAR_JACOBIAN_RTOL):
+        return  # the common case, compiled: 0.4 us for 4 legs against 6 us in numpy
     det = np.linalg.det(jacobians) if det is None else det
     bound = np.sqrt(np.einsum("...ik,...ik->...k", jacobians, jacobians).prod(axis=-1))
     singular = ~(np.abs(det) > SINGULAR_JACOBIAN_RTOL * bound)
@@ -80,6 +84,22 @@ def check_regular(jacobians: np.ndarray, label: str = "foot", det: np.ndarray | 
             f"(det J = {det[where]:.3e}, column-norm product {bound[where]:.3e}): "
             "torque-based allocation needs J^-T"
         )
+
+
+@jit
+def _any_singular(jacobians, rtol):
+    """True if a J of ``jacobians`` (k, 3, 3) fails the test of :func:`check_regular`
+    (NaN entries count as singular)."""
+    for J in jacobians:
+        det = (J[0, 0] * (J[1, 1] * J[2, 2] - J[2, 1] * J[1, 2])
+               - J[0, 1] * (J[1, 0] * J[2, 2] - J[2, 0] * J[1, 2])
+               + J[0, 2] * (J[1, 0] * J[2, 1] - J[2, 0] * J[1, 1]))
+        bound = 1.0
+        for c in range(3):
+            bound *= J[0, c] * J[0, c] + J[1, c] * J[1, c] + J[2, c] * J[2, c]
+        if not abs(det) > rtol * math.sqrt(bound):
+            return True
+    return False
 
 
 def inverse_transpose(jacobians: np.ndarray, label: str = "foot") -> np.ndarray:

@@ -113,7 +113,8 @@ class QPForm:
             weights = 1.0
             if self.objective == "power":
                 weights = (problem.require_joint_rates() ** 2 + self.eps)[..., None]
-            qp.P[:] = 0.0
+            if self.soft:  # the hard QP's off-diagonal blocks stay zero
+                qp.P[:] = 0.0
             qp.P[block_diagonal_index(n)] = B.swapaxes(1, 2) @ (weights * B)
         if self.soft:
             w = self.wrench_weight * np.trace(qp.P) / (3 * n)
