@@ -609,9 +609,8 @@ def run_timing(
     ``allocators`` default to every registered one, ``solvers`` (for ``qp-*``) to every
     installed backend. Each problem is timed as one ``allocate`` call, in order (warm
     starts act as in a controller), the fastest of ``repeats`` passes, after one untimed
-    call that compiles the kernels; closed forms get a
-    second row with ``path = batched`` (one ``allocate_batch`` over the scenario, per
-    instant). ``baselines`` adds ``raw-daqp`` (only the ``daqp.solve`` call is timed;
+    call that compiles the kernels; closed forms get a second row with ``path = batched``
+    (one ``allocate_batch`` over the scenario, per instant). ``baselines`` adds ``raw-daqp`` (only the ``daqp.solve`` call is timed;
     the matrices are built beforehand) and ``cvxpy-clarabel`` (``Problem.solve`` with the
     parameters set; compiled once before timing) on the same problems, and the ratio
     columns divide each row's median by theirs.
