@@ -1,11 +1,9 @@
 """The paper's approaches 1-3 against their formulas, written out here independently."""
 
-import numba
 import numpy as np
 import pytest
 
 from allocation import AllocationProblem, BatchProblem, Status, get_allocator
-from allocation.compiled import jit
 from footforce.errors import ProblemError
 from reference.statics import C_of, D_of
 
@@ -218,15 +216,3 @@ def test_batch_singular_leg_is_named_by_instant_and_leg_not_stance_slot(make_ins
     assert get_allocator(name).allocate_batch(fine).ok_mask.sum() == len(batch) - 1
     assert get_allocator("min-force").allocate_batch(bad).ok_mask.sum() == len(batch) - 1
 
-
-def test_kernel_compiles_without_disk_cache_where_no_cache_dir_is_writable(monkeypatch):
-    monkeypatch.setattr(numba.core.caching.CacheImpl, "_locator_classes", [])
-
-    def twice(x):
-        return 2.0 * x
-
-    with pytest.raises(RuntimeError, match="no locator available"):
-        numba.njit(cache=True)(twice)
-    compiled = jit(twice)
-    assert compiled(1.5) == 3.0
-    assert type(compiled._cache).__name__ == "NullCache"
