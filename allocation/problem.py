@@ -118,15 +118,6 @@ def inverse_transpose(jacobians: np.ndarray, label: str = "foot") -> np.ndarray:
     return adjugate_t / det[..., None, None]
 
 
-def skew(r: np.ndarray) -> np.ndarray:
-    """[r]x (..., 3, 3) of vectors r (..., 3): [r]x v = r x v."""
-    S = np.zeros(r.shape + (3,))
-    x, y, z = r[..., 0], r[..., 1], r[..., 2]
-    S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -z, y, -x
-    S[..., 1, 0], S[..., 2, 0], S[..., 2, 1] = z, -y, x
-    return S
-
-
 def sum_over_feet(blocks: np.ndarray) -> np.ndarray:
     """Sum over the feet axis 1 of (N, n, ...) (a loop over n <= 4 beats a strided reduce)."""
     total = blocks[:, 0].copy()
