@@ -319,9 +319,9 @@ class AllocationProblem:
 
     @property
     def structure(self) -> tuple:
-        """(n_feet, mu, fz_min, fz_max, has torque limits): problems with the same
-        structure have QPs of the same shape and constant rows (allocators cache them
-        by it)."""
+        """(n_feet, mu, fz_min, fz_max, has torque limits): what fixes a QP allocator's
+        rows other than C, W and the torque rows (it rewrites a cached QP's friction and
+        fz-bound rows only when this changes)."""
         return self._structure
 
     def equilibrium_matrix(self) -> np.ndarray:
