@@ -32,7 +32,6 @@ from allocation.problem import (
     AllocationProblem,
     check_regular,
     equilibrium_matrices,
-    inverse_transpose,
     wrench_residuals,
 )
 from allocation.result import Allocation, Status
@@ -60,12 +59,12 @@ def _require_inputs(objective: str, jacobians, joint_rates) -> None:
 def weight_factors(objective: str, jacobians, rotations, joint_rates, eps: float):
     """Blocks L_i (..., n, 3, 3) of Q = L L^T for ``objective``; None for min-force.
 
-    Raises ProblemError for missing jacobians / joint rates or a singular Jacobian.
+    For the least-squares instants only: the kernel has checked their inputs and that
+    every Jacobian is regular (:func:`~allocation.problem.check_regular`).
     """
-    _require_inputs(objective, jacobians, joint_rates)
     if objective == "force":
         return None
-    D = rotations @ inverse_transpose(jacobians)  # D_i = R_i J_i^-T
+    D = rotations @ np.linalg.inv(jacobians).swapaxes(-1, -2)  # D_i = R_i J_i^-T
     if objective == "torque":
         return D
     return D / np.sqrt(joint_rates**2 + eps)[..., None, :]

@@ -27,9 +27,6 @@ from footforce.errors import ProblemError
 
 #: |det J| below this fraction of the product of J's column norms is a singular leg.
 SINGULAR_JACOBIAN_RTOL = 1e-9
-#: up to this many Jacobian entries (about 100 legs) J^-T is LAPACK's, above it the
-#: vectorised adjugate's (measured crossover: 4 legs 11 vs 33 us, 6000 legs 2.9 vs 0.7 ms)
-_LAPACK_MAX_ENTRIES = 900
 
 
 def as_float_array(name: str, value, shape: tuple) -> np.ndarray:
@@ -62,17 +59,16 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
-def check_regular(jacobians: np.ndarray, label: str = "foot", det: np.ndarray | None = None,
+def check_regular(jacobians: np.ndarray, label: str = "foot",
                   mask: np.ndarray | None = None) -> None:
     """Raise :class:`ProblemError` if a leg Jacobian in ``(..., 3, 3)`` (where ``mask``,
     if given) is singular: ``|det J|`` below ``SINGULAR_JACOBIAN_RTOL`` times the product
     of its column norms (Hadamard's bound, so the test is scale-free), e.g. a fully
     stretched leg. The message names the index (``label``: foot, or instant and leg) and
-    the determinant (``det`` if the caller has it)."""
-    if mask is None and det is None and not _any_singular(
-            jacobians.reshape(-1, 3, 3), SINGULAR_JACOBIAN_RTOL):
+    the determinant."""
+    if mask is None and not _any_singular(jacobians.reshape(-1, 3, 3), SINGULAR_JACOBIAN_RTOL):
         return  # the common case, compiled: 0.4 us for 4 legs against 6 us in numpy
-    det = np.linalg.det(jacobians) if det is None else det
+    det = np.linalg.det(jacobians)
     bound = np.sqrt(np.einsum("...ik,...ik->...k", jacobians, jacobians).prod(axis=-1))
     singular = ~(np.abs(det) > SINGULAR_JACOBIAN_RTOL * bound)
     if mask is not None:
@@ -100,22 +96,6 @@ def _any_singular(jacobians, rtol):
         if not abs(det) > rtol * math.sqrt(bound):
             return True
     return False
-
-
-def inverse_transpose(jacobians: np.ndarray, label: str = "foot") -> np.ndarray:
-    """J^-T of every leg Jacobian in ``(..., 3, 3)``: LAPACK for a few legs, else the
-    vectorised adjugate (columns c_k of J: J^-T = [c1 x c2, c2 x c0, c0 x c1] / det J).
-
-    Raises :class:`ProblemError` for a singular Jacobian (:func:`check_regular`).
-    """
-    if jacobians.size <= _LAPACK_MAX_ENTRIES:  # one instant: LAPACK's calls cost less than the stacks
-        check_regular(jacobians, label)
-        return np.linalg.inv(jacobians).swapaxes(-1, -2)
-    c0, c1, c2 = jacobians[..., :, 0], jacobians[..., :, 1], jacobians[..., :, 2]
-    adjugate_t = np.stack([cross(c1, c2), cross(c2, c0), cross(c0, c1)], axis=-1)
-    det = np.einsum("...i,...i->...", c0, adjugate_t[..., 0])
-    check_regular(jacobians, label, det)
-    return adjugate_t / det[..., None, None]
 
 
 def sum_over_feet(blocks: np.ndarray) -> np.ndarray:
@@ -294,15 +274,11 @@ class AllocationProblem:
         return problem
 
     def _derive(self) -> None:
-        """C, B = J^T R^T (the contact map), the tolerance scale and the structure key,
-        built once."""
+        """C, the tolerance scale and the structure key, built once (B on first use:
+        force objectives never need it)."""
         put = object.__setattr__
         put(self, "_C", read_only(equilibrium_matrices(self.feet)))
-        B = None
-        if self.jacobians is not None:  # B_i = J_i^T R_i^T maps F_i to tau_c,i
-            B = read_only(np.matmul(self.jacobians.transpose(0, 2, 1),
-                                    self.rotations.transpose(0, 2, 1)))
-        put(self, "_B", B)
+        put(self, "_B", None)
         put(self, "_scale", max(1.0, *map(abs, self.wrench.tolist())))
         put(self, "_structure", (self.feet.shape[0], self.mu, self.fz_min, self.fz_max,
                                  self.torque_limits is not None))
@@ -334,11 +310,18 @@ class AllocationProblem:
         With ``regular=True`` a singular leg Jacobian raises :class:`ProblemError`
         naming the foot and det (the torque-based objectives need J^-T).
         """
-        if self._B is None:
+        if self.jacobians is None:
             raise ProblemError("this allocation needs jacobians; the problem has none")
         if regular:
             check_regular(self.jacobians)
+        if self._B is None:  # B_i = J_i^T R_i^T maps F_i to tau_c,i
+            object.__setattr__(self, "_B", read_only(np.matmul(
+                self.jacobians.transpose(0, 2, 1), self.rotations.transpose(0, 2, 1))))
         return self._B
+
+    def wrench_residual(self, forces: np.ndarray) -> float:
+        """||C F - W||_inf [N or N m] of forces F (n, 3) or stacked (3n,) [N]."""
+        return float(np.abs(self._C @ forces.ravel() - self.wrench).max())
 
     def require_joint_rates(self) -> np.ndarray:
         """The joint rates (n, 3) [rad/s]; :class:`ProblemError` if they are missing."""

@@ -81,7 +81,8 @@ class QPAllocator:
         self._tolerance = self._backend.tolerance
         eps = check_eps(eps)
         self._form = QPForm(objective, cone, equilibrium == "soft", eps, wrench_weight)
-        self._soft_form = QPForm(objective, cone, True, eps, wrench_weight)
+        self._soft_form = self._form if equilibrium == "soft" else QPForm(
+            objective, cone, True, eps, wrench_weight)
         self._closed_form = ClosedFormAllocator(objective, eps=eps)
         self._previous: Allocation | None = None
 
@@ -148,10 +149,9 @@ class QPAllocator:
             x, soft_status, soft_reason = self._solve_checked(
                 self._soft_form.build(problem), problem)
             if soft_status is Status.OPTIMAL:
-                residual = np.abs(problem.equilibrium_matrix() @ x - problem.wrench).max()
                 return self._allocation(
-                    problem, x, Status.FALLBACK_SOFT,
-                    f"{reason}; soft equilibrium used, residual {residual:.3e}", start, status)
+                    problem, x, Status.FALLBACK_SOFT, f"{reason}; soft equilibrium used, "
+                    f"residual {problem.wrench_residual(x):.3e}", start, status)
             reason += f"; soft fallback failed too: {soft_reason}"
         elif self.fallback == "previous":
             if self._previous is not None and self._previous.problem.n_feet == n:

@@ -101,10 +101,11 @@ class QPForm:
             qp.A[template.tau_rows] = problem.contact_map()
             qp.l[template.tau_slice], qp.u[template.tau_slice] = torque_bounds(problem)
         if self.objective != "force" or self.soft:
-            self._objective(problem, qp, problem.equilibrium_matrix(), problem.wrench)
+            self._objective(problem, qp)
         return qp
 
-    def _objective(self, problem: AllocationProblem, qp: QP, C, W) -> None:
+    def _objective(self, problem: AllocationProblem, qp: QP) -> None:
+        """Write P (and, soft, q) of the objective; the soft term uses the full C and W."""
         n = problem.n_feet
         if self.objective == "force":
             qp.P[:] = np.eye(3 * n)
@@ -118,8 +119,9 @@ class QPForm:
             qp.P[block_diagonal_index(n)] = B.swapaxes(1, 2) @ (weights * B)
         if self.soft:
             w = self.wrench_weight * np.trace(qp.P) / (3 * n)
+            C = problem.equilibrium_matrix()
             qp.P += w * (C.T @ C)
-            qp.q[:] = -w * (C.T @ W)
+            qp.q[:] = -w * (C.T @ problem.wrench)
 
     def _new_template(self, key: tuple) -> _Template:
         """Buffers for one shape of QP (rows: equilibrium, normal forces, friction

@@ -53,11 +53,12 @@ def get_allocator(name: str, **options) -> Allocator:
         raise AllocatorNotFound(
             f"no allocator named {name!r}; known: {', '.join(available_allocators())}"
         ) from None
-    try:
-        return factory(**options)
+    try:  # the options against the signature, so a TypeError inside is not one of them
+        inspect.signature(factory).bind(**options)
     except TypeError as exc:
         raise TypeError(f"allocator {name!r} got an unexpected option: {exc}. "
                         f"It takes: {_option_names(factory) or 'no options'}") from None
+    return factory(**options)
 
 
 def _option_names(factory) -> str:

@@ -93,8 +93,7 @@ class Allocation:
 
     def wrench_residual(self) -> float:
         """||C F - W||_inf [N or N m]."""
-        p = self.problem
-        return float(np.abs(p.equilibrium_matrix() @ self.forces.ravel() - p.wrench).max())
+        return self.problem.wrench_residual(self.forces)
 
     def friction_violation(self, mu: float | None = None, cone: str = "cone") -> float:
         """Largest friction-cone violation over the feet [N]; 0.0 without friction.

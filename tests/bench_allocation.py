@@ -24,27 +24,12 @@ import pytest
 
 from allocation import (AllocationProblem, BatchProblem, available_solvers,
                         get_allocator)
+from conftest import leg_jacobian, rz
 
 FEET = np.array([[0.177, 0.203, -0.13], [0.177, -0.203, -0.13],
                  [-0.177, 0.203, -0.13], [-0.177, -0.203, -0.13]])
 WRENCH = np.array([0.8, -0.3, 14.6, 0.05, -0.12, 0.02])
 MU = 0.6
-
-
-def rz(angle):
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def leg_jacobian(q, a=(0.085, 0.115, 0.100)):
-    """Eq. 9 of the paper."""
-    reach = a[0] + a[1] * math.cos(q[1]) + a[2] * math.cos(q[1] + q[2])
-    up = a[1] * math.sin(q[1]) + a[2] * math.sin(q[1] + q[2])
-    s23, c23 = math.sin(q[1] + q[2]), math.cos(q[1] + q[2])
-    c1, s1 = math.cos(q[0]), math.sin(q[0])
-    return np.array([[-reach * s1, -up * c1, -a[2] * s23 * c1],
-                     [reach * c1, -up * s1, -a[2] * s23 * s1],
-                     [0.0, a[1] * math.cos(q[1]) + a[2] * c23, a[2] * c23]])
 
 
 def four_foot_problem(rng=None):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 
-def _leg_jacobian(q, a=(0.085, 0.115, 0.100)):
+def leg_jacobian(q, a=(0.085, 0.115, 0.100)):
     """The paper's eq. 9 foot Jacobian of an RRR leg at joint angles q (3,) [rad]."""
     a1, a2, a3 = a
     c1, s1 = math.cos(q[0]), math.sin(q[0])
@@ -20,7 +20,7 @@ def _leg_jacobian(q, a=(0.085, 0.115, 0.100)):
     ])
 
 
-def _rz(angle):
+def rz(angle):
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
@@ -38,8 +38,8 @@ def random_instant(rng, n, *, zero_rate_joints=0):
     feet = np.column_stack([xy, np.full(n, -0.13)])
     q = np.column_stack([rng.uniform(-0.5, 0.5, n), rng.uniform(-0.9, -0.3, n),
                          rng.uniform(-1.8, -0.6, n)])
-    jacobians = np.array([_leg_jacobian(qi) for qi in q]).reshape(n, 3, 3)
-    rotations = np.array([_rz(math.pi / 2 if xy_i[1] > 0 else -math.pi / 2) for xy_i in xy]).reshape(n, 3, 3)
+    jacobians = np.array([leg_jacobian(qi) for qi in q]).reshape(n, 3, 3)
+    rotations = np.array([rz(math.pi / 2 if xy_i[1] > 0 else -math.pi / 2) for xy_i in xy]).reshape(n, 3, 3)
     qd = rng.uniform(0.1, 1.0, (n, 3)) * rng.choice([-1.0, 1.0], (n, 3))
     if zero_rate_joints:
         qd.flat[rng.choice(3 * n, zero_rate_joints, replace=False)] = 0.0

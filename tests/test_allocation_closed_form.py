@@ -85,9 +85,10 @@ def test_two_feet_out_of_reach_reports_least_squares(make_instant, name):
     r = C @ allocation.forces.ravel() - arrays["wrench"]
     np.testing.assert_allclose(C.T @ r, 0.0, atol=1e-9)
     assert allocation.wrench_residual() == pytest.approx(np.abs(r).max())
-    if name == "min-force":
-        np.testing.assert_allclose(allocation.forces.ravel(),
-                                   np.linalg.pinv(C) @ arrays["wrench"], atol=1e-9)
+    # and the weighted minimum-norm one among them: L (C L)^+ W
+    Lw = _weight_factor(name, arrays)
+    np.testing.assert_allclose(allocation.forces.ravel(),
+                               Lw @ np.linalg.pinv(C @ Lw) @ arrays["wrench"], atol=1e-9)
 
 
 def test_two_feet_reachable_wrench_is_optimal(make_instant):
