@@ -1,7 +1,10 @@
 """Leg kinematics in standard DH convention, batched over leading axes.
 
-Every function takes a leg (anything with ``link_lengths``, ``link_twists``,
-``link_offsets``, such as :class:`dynamics.LegModel`) and joint arrays of shape (..., 3).
+:func:`frames` and :func:`inverse_kinematics` take a leg (anything with ``link_lengths``,
+``link_twists``, ``link_offsets``, such as :class:`dynamics.LegModel`) and arrays of
+shape (..., 3); the quantities derived from the frames (:func:`foot_and_jacobian`,
+:func:`jacobian_dot`, and the dynamics of :mod:`dynamics.lagrange_euler`) take the frames
+``P`` themselves, so that a caller needing several of them builds the chain once.
 Positions are in the leg frame {0} [m], angles in [rad].
 """
 
@@ -58,30 +61,25 @@ def forward_kinematics(leg, q: np.ndarray) -> np.ndarray:
     return frames(leg, q)[..., N_JOINTS, :3, 3]
 
 
-def _axes_and_origins(leg, q):
-    P = frames(leg, q)
+def _axes_and_origins(P: np.ndarray):
     z = P[..., :N_JOINTS, :3, 2]  # joint axes z_0..z_2, (..., 3, 3)
     o = P[..., :N_JOINTS, :3, 3]  # their origins
     p = P[..., N_JOINTS, :3, 3]
     return z, o, p
 
 
-def foot_and_jacobian(leg, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Foot position (..., 3) [m] and Jacobian (eq. 9) (..., 3, 3) from one pass over the
-    frames: column i of J is z_{i-1} x (p - o_{i-1})."""
-    z, o, p = _axes_and_origins(leg, q)
+def foot_and_jacobian(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Foot position (..., 3) [m] and Jacobian (eq. 9) (..., 3, 3) [m/rad] from the frames
+    ``P = frames(leg, q)``: column i of J is z_{i-1} x (p - o_{i-1})."""
+    z, o, p = _axes_and_origins(P)
     return p, np.swapaxes(np.cross(z, p[..., None, :] - o), -1, -2)
 
 
-def jacobian(leg, q: np.ndarray) -> np.ndarray:
-    """Foot Jacobian (eq. 9), (..., 3, 3)."""
-    return foot_and_jacobian(leg, q)[1]
-
-
-def jacobian_dot(leg, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-    """dJ/dt along ``qd``: column i = ż_{i-1} x (p - o_{i-1}) + z_{i-1} x (ṗ - ȯ_{i-1}),
-    with ż_{i-1} = ω_{i-1} x z_{i-1} and ω_k = Σ_{m<=k} θ̇_m z_{m-1}."""
-    z, o, p = _axes_and_origins(leg, q)
+def jacobian_dot(P: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """dJ/dt [m/(rad s)] at the frames ``P = frames(leg, q)`` along ``qd`` [rad/s]: column
+    i = ż_{i-1} x (p - o_{i-1}) + z_{i-1} x (ṗ - ȯ_{i-1}), with ż_{i-1} = ω_{i-1} x z_{i-1}
+    and ω_k = Σ_{m<=k} θ̇_m z_{m-1}."""
+    z, o, p = _axes_and_origins(P)
     rates = qd[..., :, None] * z  # θ̇_m z_{m-1}, (..., 3, 3)
     omega_prev = np.cumsum(rates, axis=-2) - rates  # ω_{i-1}: joints before i
     # velocity of o_{i-1} and of p: Σ over the joints m that move them of θ̇_m z_{m-1} x (x - o_{m-1})

@@ -11,28 +11,26 @@ generator of a revolute joint about z,
     G_i   = -Σ_{j>=i} m_j gᵀ U_ji r̄_j
 
 Sums over j are folded into tail sums of ``S_j = P_j J_j P_jᵀ`` (pseudo-inertia in the
-leg frame), so each entry is one trace.
+leg frame), so each entry is one trace. ``Δ_i`` needs no inverse: with z, o the axis and
+origin of frame {i-1}, ``Δ_i = [[z]×, o × z; 0, 0]`` (the twist of a unit rotation about
+that axis). Every function takes the frames ``P = kinematics.frames(leg, q)``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from dynamics.kinematics import N_JOINTS, frames
-
-_Q = np.zeros((4, 4))
-_Q[0, 1], _Q[1, 0] = -1.0, 1.0
+from dynamics.kinematics import N_JOINTS
 
 
 def _generators(P: np.ndarray) -> np.ndarray:
-    """Δ_i = P_{i-1} Q P_{i-1}^{-1} for joints i = 1..3, shape (..., 3, 4, 4)."""
-    base = P[..., :N_JOINTS, :, :]
-    inv = np.zeros_like(base)
-    R, t = base[..., :3, :3], base[..., :3, 3]
-    inv[..., :3, :3] = np.swapaxes(R, -1, -2)
-    inv[..., :3, 3] = -np.einsum("...ji,...j->...i", R, t)
-    inv[..., 3, 3] = 1.0
-    return base @ _Q @ inv
+    """Δ_i = P_{i-1} Q P_{i-1}^{-1} = [[z]×, o × z; 0, 0] for joints i = 1..3, (..., 3, 4, 4)."""
+    z, o = P[..., :N_JOINTS, :3, 2], P[..., :N_JOINTS, :3, 3]
+    D = np.zeros(P.shape[:-3] + (N_JOINTS, 4, 4))
+    D[..., 0, 1], D[..., 0, 2], D[..., 1, 2] = -z[..., 2], z[..., 1], -z[..., 0]
+    D[..., 1, 0], D[..., 2, 0], D[..., 2, 1] = z[..., 2], -z[..., 1], z[..., 0]
+    D[..., :3, 3] = np.cross(o, z)
+    return D
 
 
 def _tail_inertias(leg, P: np.ndarray) -> np.ndarray:
@@ -77,27 +75,24 @@ def _gravity(leg, P: np.ndarray, D: np.ndarray, gravity: np.ndarray) -> np.ndarr
     return -np.einsum("...a,...iab,...ib->...i", g, D, tail)
 
 
-def mass_matrix(leg, q: np.ndarray) -> np.ndarray:
+def mass_matrix(leg, P: np.ndarray) -> np.ndarray:
     """M(θ), (..., 3, 3) [kg m^2]."""
-    P = frames(leg, q)
     return _mass(_generators(P), _tail_inertias(leg, P))
 
 
-def bias_torques(leg, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-    """H(θ, θ̇): Coriolis and centrifugal torques, (..., 3) [N m]."""
-    P = frames(leg, q)
+def bias_torques(leg, P: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """H(θ, θ̇): Coriolis and centrifugal torques, (..., 3) [N m], for rates ``qd`` [rad/s]."""
     return _bias(_generators(P), _tail_inertias(leg, P), qd)
 
 
-def gravity_torques(leg, q: np.ndarray, gravity: np.ndarray) -> np.ndarray:
+def gravity_torques(leg, P: np.ndarray, gravity: np.ndarray) -> np.ndarray:
     """G(θ) for a gravity vector ``gravity`` [m/s^2] in the leg frame, (..., 3) [N m]."""
-    P = frames(leg, q)
     return _gravity(leg, P, _generators(P), gravity)
 
 
-def inverse_dynamics(leg, q, qd, qdd, gravity) -> np.ndarray:
-    """M θ̈ + H + G, (..., 3) [N m] (eq. 10 without the foot force); the frames,
-    generators and tail inertias are built once for all three terms."""
-    P = frames(leg, q)
+def inverse_dynamics(leg, P: np.ndarray, qd: np.ndarray, qdd: np.ndarray, gravity: np.ndarray) -> np.ndarray:
+    """M θ̈ + H + G, (..., 3) [N m] (eq. 10 without the foot force) for rates [rad/s],
+    accelerations [rad/s^2] and gravity [m/s^2] in the leg frame; the generators and tail
+    inertias are built once for all three terms."""
     D, S = _generators(P), _tail_inertias(leg, P)
     return np.einsum("...ij,...j->...i", _mass(D, S), qdd) + _bias(D, S, qd) + _gravity(leg, P, D, gravity)

@@ -211,14 +211,16 @@ class LegModel:
         return out
 
     # ------------------------------------------------------------------ kinematics
+    def frames(self, q) -> np.ndarray:
+        """``^0T_k`` for k = 0..3 (k = 0 the identity), (..., 4, 4, 4) [m in the last column]."""
+        return kinematics.frames(self, kinematics.check_vector(q))
+
     def link_transforms(self, q) -> np.ndarray:
         """``^{i-1}T_i`` for i = 1..3, shape (..., 3, 4, 4)."""
-
         return kinematics.link_transforms(self, kinematics.check_vector(q))
 
     def forward_kinematics(self, q) -> np.ndarray:
         """Foot position in the leg frame {0} (eqs. 1-3 for the paper's DH rows), (..., 3) [m]."""
-
         return kinematics.forward_kinematics(self, kinematics.check_vector(q))
 
     def inverse_kinematics(self, p, knee: str = "up") -> np.ndarray:
@@ -228,38 +230,32 @@ class LegModel:
         Raises :class:`~footforce.errors.UnreachableError` naming the target, its distance
         from joint 2 and the leg's reach.
         """
-
         return kinematics.inverse_kinematics(self, p, knee)
 
     def foot_and_jacobian(self, q) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`forward_kinematics` and :meth:`jacobian` of the same ``q`` in one pass."""
-        return kinematics.foot_and_jacobian(self, kinematics.check_vector(q))
+        return kinematics.foot_and_jacobian(self.frames(q))
 
     def jacobian(self, q) -> np.ndarray:
         """Foot linear-velocity Jacobian in the leg frame (eq. 9), (..., 3, 3) [m/rad]."""
-
-        return kinematics.jacobian(self, kinematics.check_vector(q))
+        return self.foot_and_jacobian(q)[1]
 
     def jacobian_dot(self, q, qd) -> np.ndarray:
         """Time derivative of :meth:`jacobian` along ``qd`` [rad/s], (..., 3, 3) [m/(rad s)]."""
-
-        return kinematics.jacobian_dot(self, kinematics.check_vector(q), kinematics.check_vector(qd, "qd"))
+        return kinematics.jacobian_dot(self.frames(q), kinematics.check_vector(qd, "qd"))
 
     # ------------------------------------------------------------------ dynamics
     def mass_matrix(self, q) -> np.ndarray:
         """Lagrange-Euler mass matrix M(θ), (..., 3, 3) [kg m^2]."""
-
-        return lagrange_euler.mass_matrix(self, kinematics.check_vector(q))
+        return lagrange_euler.mass_matrix(self, self.frames(q))
 
     def bias_torques(self, q, qd) -> np.ndarray:
         """Coriolis and centrifugal torques H(θ, θ̇), (..., 3) [N m]."""
-
-        return lagrange_euler.bias_torques(self, kinematics.check_vector(q), kinematics.check_vector(qd, "qd"))
+        return lagrange_euler.bias_torques(self, self.frames(q), kinematics.check_vector(qd, "qd"))
 
     def gravity_torques(self, q, gravity=(0.0, 0.0, -STANDARD_GRAVITY)) -> np.ndarray:
         """Gravity torques G(θ) for a gravity vector [m/s^2] in the leg frame, (..., 3) [N m]."""
-
-        return lagrange_euler.gravity_torques(self, kinematics.check_vector(q), kinematics.check_vector(gravity, "gravity"))
+        return lagrange_euler.gravity_torques(self, self.frames(q), kinematics.check_vector(gravity, "gravity"))
 
     def inverse_dynamics(
         self, q, qd, qdd, foot_force=None, gravity=(0.0, 0.0, -STANDARD_GRAVITY)
@@ -269,16 +265,15 @@ class LegModel:
         ``foot_force`` is the ground reaction force on the foot in the **leg** frame [N]
         (``Rᵢᵀ Fᵢ`` of a body-frame force), broadcast against ``q``; None means swing.
         """
-
-        q = kinematics.check_vector(q)
+        P = self.frames(q)
         tau = lagrange_euler.inverse_dynamics(
             self,
-            q,
+            P,
             kinematics.check_vector(qd, "qd"),
             kinematics.check_vector(qdd, "qdd"),
             kinematics.check_vector(gravity, "gravity"),
         )
         if foot_force is not None:
             force = kinematics.check_vector(foot_force, "foot_force")
-            tau = tau - np.einsum("...ji,...j->...i", kinematics.jacobian(self, q), force)
+            tau = tau - np.einsum("...ji,...j->...i", kinematics.foot_and_jacobian(P)[1], force)
         return tau

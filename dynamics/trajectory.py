@@ -17,10 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dynamics import swing
+from dynamics import kinematics, lagrange_euler, swing
 from dynamics.config import LEG_NAMES, Config
 from dynamics.gait import sample_times, schedule
-from dynamics.kinematics import frames
 from footforce.errors import ConfigError, UnreachableError
 
 _SINGULAR_DET = 1e-9  # |det J| [m^3] below which a stance posture counts as singular
@@ -83,41 +82,47 @@ class Trajectory:
     __repr__ = __str__
 
 
-def _stance_kinematics(config: Config, stance_time: np.ndarray, legs: np.ndarray):
-    """Leg-frame stance foot position [m], q, qd, qdd [rad, rad/s, rad/s^2] of leg
-    ``legs`` (indices 0..3) at ``stance_time`` [s] since its touch-down (broadcast shapes)."""
+def _stance_postures(config: Config, stance_time: np.ndarray, legs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Leg-frame stance foot position [m] and its IK q [rad] of leg ``legs`` (indices 0..3)
+    at ``stance_time`` [s] since its touch-down (broadcast shapes)."""
     robot, gait = config.robot, config.gait
-    leg = robot.leg
     x = gait.stroke_offset + gait.stroke / 2 - gait.body_speed * stance_time
     y = robot.sides[legs] * gait.foot_lateral_offset
     offset_body = np.stack(np.broadcast_arrays(x, y, -gait.body_height), -1)
-    R_T = np.swapaxes(robot.rotations, -1, -2)[legs]
-    p = np.einsum("...ij,...j->...i", R_T, offset_body)
+    p = np.einsum("...ji,...j->...i", robot.rotations[legs], offset_body)
     try:
-        q = leg.inverse_kinematics(p, robot.knee)
+        return p, robot.leg.inverse_kinematics(p, robot.knee)
     except UnreachableError as exc:
         raise ConfigError(
             f"gait.body_height = {gait.body_height} m with gait.foot_lateral_offset = "
             f"{gait.foot_lateral_offset} m and stroke {gait.stroke:.4g} m is beyond the leg's reach: {exc}"
         ) from exc
-    J = leg.jacobian(q)
+
+
+def _stance_rates(config: Config, P: np.ndarray, J: np.ndarray, legs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eqs. (7)-(8): q̇ = J⁻¹ ṗ [rad/s] and q̈ = -J⁻¹ J̇ q̇ [rad/s^2] of stance postures with
+    frames ``P`` and Jacobians ``J`` of leg ``legs``, the foot moving at ṗ = Rᵢᵀ(-v, 0, 0)."""
+    gait = config.gait
     det = np.linalg.det(J)
     if np.any(np.abs(det) < _SINGULAR_DET):
         raise ConfigError(
             f"a stance posture is singular (|det J| = {np.abs(det).min():.3g} m^3): the leg is stretched "
             f"or folded at body_height = {gait.body_height} m, foot_lateral_offset = {gait.foot_lateral_offset} m"
         )
-    p_dot = np.einsum("...ij,j->...i", R_T, [-gait.body_speed, 0.0, 0.0])
-    qd = np.linalg.solve(J, np.broadcast_to(p_dot, q.shape)[..., None])[..., 0]
-    qdd = np.linalg.solve(J, -np.einsum("...ij,...j->...i", leg.jacobian_dot(q, qd), qd)[..., None])[..., 0]
-    return p, q, qd, qdd
+    p_dot = np.einsum("...ji,j->...i", config.robot.rotations[legs], [-gait.body_speed, 0.0, 0.0])
+    qd = np.linalg.solve(J, p_dot[..., None])[..., 0]
+    qdd = np.linalg.solve(J, -np.einsum("...ij,...j->...i", kinematics.jacobian_dot(P, qd), qd)[..., None])[..., 0]
+    return qd, qdd
 
 
 def _swing_coefficients(config: Config) -> np.ndarray:
     """Degree-6 coefficients per leg and joint, (4, 3, 7)."""
     gait, leg = config.gait, config.robot.leg
     ends = np.array([[gait.duty_factor * gait.cycle_time], [0.0]])  # lift-off, touch-down
-    p, q, qd, qdd = _stance_kinematics(config, ends, np.arange(4))
+    legs = np.broadcast_to(np.arange(4), (2, 4))
+    p, q = _stance_postures(config, ends, legs)
+    P = leg.frames(q)
+    qd, qdd = _stance_rates(config, P, kinematics.foot_and_jacobian(P)[1], legs)
     p_mid = 0.5 * (p[0] + p[1]) + np.array([0.0, 0.0, gait.step_height])
     try:
         q_mid = leg.inverse_kinematics(p_mid, config.robot.knee)
@@ -128,15 +133,16 @@ def _swing_coefficients(config: Config) -> np.ndarray:
     return swing.swing_coefficients(q[0], qd[0], qdd[0], q_mid, q[1], qd[1], qdd[1], gait.swing_time)
 
 
-def _wrench(config: Config, q: np.ndarray) -> np.ndarray:
+def _wrench(config: Config, P: np.ndarray) -> np.ndarray:
+    """Body wrench (N, 6) [N, N m] the stance feet supply, for leg frames ``P`` (N, 4, 4, 4, 4)."""
     robot, spec = config.robot, config.wrench
     mass = robot.total_mass if spec.weight == "total" else robot.trunk_mass
-    W = np.zeros((len(q), 6))
+    W = np.zeros((len(P), 6))
     W[:, 2] = mass * spec.gravity
     if spec.moment_about == "cog" and spec.weight == "total":
         leg = robot.leg
-        P = frames(leg, q)[..., 1:, :, :]  # (N, 4, 3 links, 4, 4)
-        com_leg = np.einsum("...jab,jb->...ja", P[..., :3, :3], leg.link_coms) + P[..., :3, 3]
+        links = P[..., 1:, :, :]  # (N, 4, 3 links, 4, 4)
+        com_leg = np.einsum("...jab,jb->...ja", links[..., :3, :3], leg.link_coms) + links[..., :3, 3]
         com_body = np.einsum("lab,nljb->nlja", robot.rotations, com_leg) + robot.hips[None, :, None, :]
         r_cog = np.einsum("nlja,j->na", com_body, leg.link_masses) / mass  # trunk COM at the origin
         W[:, 3:] = np.cross(r_cog, W[:, :3])
@@ -150,13 +156,15 @@ def walk(config: Config) -> Trajectory:
     sched = schedule(t, gait.cycle_time, gait.duty_factor, gait.liftoff_phases)
     q, qd, qdd = (np.zeros((len(t), 4, 3)) for _ in range(3))
     on = np.nonzero(sched.stance)  # (sample, leg) pairs; each is evaluated on its own path only
-    _, q[on], qd[on], qdd[on] = _stance_kinematics(config, sched.stance_time[on], on[1])
+    q[on] = _stance_postures(config, sched.stance_time[on], on[1])[1]
     if gait.duty_factor < 1.0:
         off = np.nonzero(~sched.stance)
         coefficients = _swing_coefficients(config)[off[1]]  # (n_swing, 3, 7)
         q[off], qd[off], qdd[off] = swing.evaluate(coefficients, sched.swing_time[off][:, None], gait.swing_time)
+    P = leg.frames(q)  # the one kinematic chain every array below derives from
+    feet_leg, jacobians = kinematics.foot_and_jacobian(P)
+    qd[on], qdd[on] = _stance_rates(config, P[on], jacobians[on], on[1])
     gravity_leg = np.einsum("lji,j->li", robot.rotations, [0.0, 0.0, -config.wrench.gravity])
-    feet_leg, jacobians = leg.foot_and_jacobian(q)
     arrays = dict(
         t=t,
         q=q,
@@ -164,10 +172,10 @@ def walk(config: Config) -> Trajectory:
         qdd=qdd,
         feet=np.einsum("lij,nlj->nli", robot.rotations, feet_leg) + robot.hips,
         stance=sched.stance,
-        wrench=_wrench(config, q),
+        wrench=_wrench(config, P),
         jacobians=jacobians,
         rotations=robot.rotations.copy(),
-        free_torques=leg.inverse_dynamics(q, qd, qdd, gravity=gravity_leg[None]),
+        free_torques=lagrange_euler.inverse_dynamics(leg, P, qd, qdd, gravity_leg[None]),
     )
     for array in arrays.values():
         array.setflags(write=False)

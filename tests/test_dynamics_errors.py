@@ -88,7 +88,7 @@ def test_unknown_inertia_reference():
 
 
 # --------------------------------------------------------------------------- joint states
-@pytest.mark.parametrize("method", ["forward_kinematics", "jacobian", "mass_matrix", "gravity_torques"])
+@pytest.mark.parametrize("method", ["frames", "forward_kinematics", "jacobian", "mass_matrix", "gravity_torques"])
 def test_nan_q(leg, method):
     with pytest.raises(ModelError, match=r"q must be finite, got nan at index \(1,\)"):
         getattr(leg, method)([0.1, np.nan, 0.2])
@@ -246,49 +246,38 @@ def test_toml_file_with_base_and_overrides(tmp_path):
     assert config.robot.leg.link_masses.tolist() == [0.152, 0.040, 0.106]
 
 
-@pytest.mark.parametrize(
-    ("text", "pattern"),
-    [
-        ('[gait]\nstep_hieght = 0.01\n', r"unknown key gait\.step_hieght in config 'mine'"),
-        ('[robot]\nlink_lenghts = [0.1, 0.1, 0.1]\n', r"unknown key robot\.link_lenghts"),
-        ('[controller]\ngain = 1.0\n', r"unknown section \[controller\] in config 'mine'"),
-        ("dt = 0.001\n", r"\[dt\] in config .* must be a table, got 0\.001"),
-    ],
-)
-def test_unknown_toml_key(tmp_path, text, pattern):
-    path = write(tmp_path, 'base = "paper"\n' + text)
-    with pytest.raises(ConfigError, match=pattern):
-        dynamics.load_config(path)
+BASE = 'base = "paper"\n'
 
 
 @pytest.mark.parametrize(
     ("text", "pattern"),
     [
-        ('[gait]\nbody_height = "high"\n', r"gait\.body_height must be a number, got 'high' \(str\)"),
-        ("[gait]\ndt = true\n", r"gait\.dt must be a number, got True \(bool\)"),
-        ('[gait]\nswing_end_rates = 0\n', r"gait\.swing_end_rates must be a string, .* got 0 \(int\)"),
-        ('[robot]\nlink_lengths = [0.085, "a", 0.1]\n', r"robot\.link_lengths must be an array of numbers of shape \(3,\), got \[0\.085, 'a', 0\.1\]"),
-        ("[robot]\nlink_lengths = 0.1\n", r"robot\.link_lengths must be an array of numbers .* got 0\.1"),
-        ("[robot]\nhip_spacing = [0.3, 0.1, 0.0]\n", r"robot\.hip_spacing must have shape \(2,\), got \(3,\)"),
-        ("[robot]\nlink_coms = [[0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]\n", r"robot\.link_coms must be an array of numbers of shape \(3, 3\)"),
+        # unknown keys and sections
+        (BASE + '[gait]\nstep_hieght = 0.01\n', r"unknown key gait\.step_hieght in config 'mine'"),
+        (BASE + '[robot]\nlink_lenghts = [0.1, 0.1, 0.1]\n', r"unknown key robot\.link_lenghts"),
+        (BASE + '[controller]\ngain = 1.0\n', r"unknown section \[controller\] in config 'mine'"),
+        (BASE + "dt = 0.001\n", r"\[dt\] in config .* must be a table, got 0\.001"),
+        # wrong value types
+        (BASE + '[gait]\nbody_height = "high"\n', r"gait\.body_height must be a number, got 'high' \(str\)"),
+        (BASE + "[gait]\ndt = true\n", r"gait\.dt must be a number, got True \(bool\)"),
+        (BASE + '[gait]\nswing_end_rates = 0\n', r"gait\.swing_end_rates must be a string, .* got 0 \(int\)"),
+        (BASE + '[robot]\nlink_lengths = [0.085, "a", 0.1]\n', r"robot\.link_lengths must be an array of numbers of shape \(3,\), got \[0\.085, 'a', 0\.1\]"),
+        (BASE + "[robot]\nlink_lengths = 0.1\n", r"robot\.link_lengths must be an array of numbers .* got 0\.1"),
+        (BASE + "[robot]\nhip_spacing = [0.3, 0.1, 0.0]\n", r"robot\.hip_spacing must have shape \(2,\), got \(3,\)"),
+        (BASE + "[robot]\nlink_coms = [[0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]\n", r"robot\.link_coms must be an array of numbers of shape \(3, 3\)"),
         ("base = 3\n", r"base in .* must be a preset name or path, got 3"),
+        # a missing key (no base to fill it), a bad value
+        ("[gait]\ndt = 0.001\n", r"missing key robot\.link_lengths in config 'mine'"),
+        (BASE + "[gait]\nduty_factor = 1.5\n", r"gait\.duty_factor must lie in \(0, 1\], got 1\.5"),
     ],
 )
-def test_wrong_toml_value_type(tmp_path, text, pattern):
-    body = text if text.startswith("base") else 'base = "paper"\n' + text
-    path = write(tmp_path, body)
+def test_bad_toml_file_names_the_key(tmp_path, text, pattern):
     with pytest.raises(ConfigError, match=pattern):
-        dynamics.load_config(path)
-
-
-def test_missing_key_without_base(tmp_path):
-    path = write(tmp_path, "[gait]\ndt = 0.001\n")
-    with pytest.raises(ConfigError, match=r"missing key robot\.link_lengths in config 'mine'"):
-        dynamics.load_config(path)
+        dynamics.load_config(write(tmp_path, text))
 
 
 def test_invalid_toml_syntax(tmp_path):
-    path = write(tmp_path, 'base = "paper"\n[gait\n')
+    path = write(tmp_path, BASE + "[gait\n")
     with pytest.raises(ConfigError, match=rf"{re.escape(str(path))} is not valid TOML"):
         dynamics.load_config(path)
 
@@ -298,12 +287,6 @@ def test_circular_base_chain(tmp_path):
     write(tmp_path, f'base = "{a}"\n', "b.toml")
     with pytest.raises(ConfigError, match=r"circular base chain"):
         dynamics.load_config(a)
-
-
-def test_bad_value_in_a_toml_file_names_the_key(tmp_path):
-    path = write(tmp_path, 'base = "paper"\n[gait]\nduty_factor = 1.5\n')
-    with pytest.raises(ConfigError, match=r"gait\.duty_factor must lie in \(0, 1\], got 1\.5"):
-        dynamics.load_config(path)
 
 
 def test_a_directory_named_like_a_preset_does_not_shadow_it(tmp_path, monkeypatch):

@@ -49,12 +49,17 @@ def stance_time(config, t):
     return np.where(ts >= 0.0, ts, np.nan)
 
 
+def hip_positions(config):
+    """Body-frame hips (4, 3) [m] at (±Lx/2, ±Ly/2, 0), front +, left +, LF RF LH RH (DESIGN.md)."""
+    return np.r_[config.robot.hip_spacing, 0.0] / 2 * np.array([[1, 1, 0], [1, -1, 0], [-1, 1, 0], [-1, -1, 0]])
+
+
 def stance_foot_body(config, ts):
     """Body-frame stance foot (..., 4, 3) at stance time ts (..., 4): x = hip_x + x_off + S/2 - v ts,
     y = hip_y ± R0 outward, z = -h. Valid (extended) outside [0, βT] too."""
-    g, robot = config.gait, config.robot
+    g = config.gait
     stroke = g.duty_factor * g.body_speed * g.cycle_time
-    hips = np.array(robot.hip_spacing) / 2 * np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]])
+    hips = hip_positions(config)
     sides = np.array([1.0, -1.0, 1.0, -1.0])
     x = hips[:, 0] + g.stroke_offset + stroke / 2 - g.body_speed * ts
     y = np.broadcast_to(hips[:, 1] + sides * g.foot_lateral_offset, x.shape)
@@ -69,8 +74,7 @@ def leg_rotations():
 
 def stance_foot_leg(config, ts):
     """The stance foot of :func:`stance_foot_body` in each leg frame {0} (..., 4, 3) [m]."""
-    hips = np.r_[config.robot.hip_spacing, 0.0] / 2 * np.array([[1, 1, 0], [1, -1, 0], [-1, 1, 0], [-1, -1, 0]])
-    return np.einsum("lji,...lj->...li", leg_rotations(), stance_foot_body(config, ts) - hips)
+    return np.einsum("lji,...lj->...li", leg_rotations(), stance_foot_body(config, ts) - hip_positions(config))
 
 
 def stance_ik(config, ts):
@@ -289,7 +293,7 @@ def test_trajectory_jacobians_and_free_torques_match_pinocchio():
     leg frame) of the paper trajectory, every 10th sample, against Pinocchio."""
     config = paper()
     traj = dynamics.walk(config)
-    R = leg_rotations()
+    R, hips = leg_rotations(), hip_positions(config)
     np.testing.assert_array_equal(traj.rotations, R)
     refs = [build_pinocchio(config.robot.leg, gravity=R[l].T @ [0.0, 0.0, -9.81]) for l in range(4)]
     worst = 0.0
@@ -298,7 +302,7 @@ def test_trajectory_jacobians_and_free_torques_match_pinocchio():
             q, qd, qdd = traj.q[n, l], traj.qd[n, l], traj.qdd[n, l]
             np.testing.assert_allclose(traj.jacobians[n, l], refs[l].foot_jacobian(q), atol=1e-15)
             worst = max(worst, np.abs(traj.free_torques[n, l] - refs[l].rnea(q, qd, qdd)).max())
-            np.testing.assert_allclose(traj.feet[n, l], R[l] @ refs[l].foot_position(q) + config.robot.hips[l], atol=1e-15)
+            np.testing.assert_allclose(traj.feet[n, l], R[l] @ refs[l].foot_position(q) + hips[l], atol=1e-15)
     print(f"\n  free torques vs Pinocchio along the paper gait: {worst:.1e} N m")
     assert worst < 1e-12
 
@@ -315,18 +319,17 @@ def test_wrench_moments_about_the_centre_of_gravity():
     """``moment_about = "cog"``: M = r_cog × F with r_cog from link COMs by Pinocchio's FK."""
     config = paper(**{"wrench.moment_about": "cog"})
     traj = dynamics.walk(config)
-    leg, R = config.robot.leg, leg_rotations()
+    leg, R, hips = config.robot.leg, leg_rotations(), hip_positions(config)
+    mass = config.robot.trunk_mass + 4 * leg.link_masses.sum()  # trunk COM at the origin
     ref = build_pinocchio(leg)
-    import pinocchio as pin
-
     for n in range(0, len(traj), 97):
         weighted = np.zeros(3)
         for l in range(4):
             pin.forwardKinematics(ref.model, ref.data, traj.q[n, l])
             for j in range(3):
                 com_leg = ref.data.oMi[j + 1].act(ref.model.inertias[j + 1].lever)
-                weighted += leg.link_masses[j] * (R[l] @ com_leg + config.robot.hips[l])
-        r_cog = weighted / config.robot.total_mass
-        F = np.array([0.0, 0.0, config.robot.total_mass * 9.81])
+                weighted += leg.link_masses[j] * (R[l] @ com_leg + hips[l])
+        r_cog = weighted / mass
+        F = np.array([0.0, 0.0, mass * 9.81])
         np.testing.assert_allclose(traj.wrench[n], np.r_[F, np.cross(r_cog, F)], atol=1e-12)
     assert np.abs(traj.wrench[:, 3:]).max() > 1e-3  # the legs' motion moves the COG

@@ -133,7 +133,7 @@ def test_gravity_torques_equal_rnea_at_rest(leg_and_ref):
 
 def test_gravity_torques_for_any_gravity_vector(leg_and_ref):
     """G for a gravity vector in the leg frame (how walk() feeds Rᵢᵀ g) vs Pinocchio with
-    that model.gravity; and G is linear in g."""
+    that model.gravity; and no gravity gives no torque."""
     name, leg, _ = leg_and_ref
     q = random_states(5, 30)[0]
     g = np.array([3.0, -4.0, -8.0])
