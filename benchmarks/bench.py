@@ -35,6 +35,7 @@ from tqdm.auto import tqdm
 
 import dynamics
 from allocation import AllocationProblem, BatchProblem, Status, available_allocators, available_solvers, get_allocator
+from allocation.problem import check_scalars
 from allocation.result import Allocation
 from benchmarks.energy import energy_report
 from benchmarks.problems import batch_problem, wrench_residuals
@@ -92,7 +93,6 @@ TIMING = Schema(
 )
 
 SCENARIOS = ("paper", "random", "infeasible")
-BASELINES = ("raw-daqp", "cvxpy-clarabel")
 DEFAULT_ENERGY_ALLOCATORS = ("min-force", "min-torque", "min-power", "min-abs-power", "qp-force", "qp-torque", "qp-power")
 NO_SOLVER = "none"
 DEFAULT_SETTINGS = "default"
@@ -179,6 +179,11 @@ class Entry:
     def build(self):
         return self.spec.build(self.solver)
 
+    @property
+    def keys(self) -> dict[str, str]:
+        """The key columns this entry contributes to a report row."""
+        return {"allocator": self.spec.name, "solver": self.solver_label, "settings": self.spec.settings}
+
 
 def expand_allocators(allocators: Iterable, solvers: Sequence[str] | None = None) -> list[Entry]:
     """Allocator specs x solvers, each built once up front so that a bad name, option or
@@ -213,13 +218,16 @@ def expand_allocators(allocators: Iterable, solvers: Sequence[str] | None = None
 # --------------------------------------------------------------------------- energy
 
 
-def _describe_failures(status: np.ndarray, reasons: list[str], t: np.ndarray | None = None) -> str:
-    bad = [k for k, s in enumerate(status) if not s.ok]
+def _describe_failures(status: Sequence, reasons: list[str], t: np.ndarray | None = None) -> str:
+    """"k of n not optimal; first at ...: status: reason" ("" when all are OPTIMAL); a
+    status None is a problem whose call raised. ``t``: sample times [s], else indices."""
+    bad = [k for k, s in enumerate(status) if s is None or not s.ok]
     if not bad:
         return ""
     k = bad[0]
     when = f"t = {t[k]:.3f} s" if t is not None else f"problem {k}"
-    return f"{len(bad)} of {len(status)} not optimal; first at {when}: {status[k].value}: {reasons[k] or 'no reason given'}"
+    label = status[k].value if status[k] is not None else "error"
+    return f"{len(bad)} of {len(status)} not optimal; first at {when}: {label}: {reasons[k] or 'no reason given'}"
 
 
 def energy_row(trajectory, allocator, mu: float | None) -> dict:
@@ -260,9 +268,23 @@ def failed_energy_row(error: str) -> dict:
             **dict.fromkeys(METRIC_COLUMNS, math.nan)}
 
 
-def read_existing(path: Path, schema: Schema, rerun: bool) -> tuple[pd.DataFrame, set]:
-    """The rows already in a report, and the keys to skip (none with ``rerun``)."""
-    existing = read_report(path, schema)
+def energy_rows(config: dynamics.Config, jobs: Iterable[tuple[Entry, float]], overrides: dict | None = None) -> list[dict]:
+    """``config`` (with ``overrides``) walked once, then one row per (entry, mu) of
+    ``jobs``: the entry's key columns, ``mu`` and :func:`energy_row`. A FootforceError
+    from the overrides or the walk (a bad value) is every row's error."""
+    try:
+        trajectory, error = dynamics.walk(config.with_overrides(overrides) if overrides else config), ""
+    except FootforceError as exc:
+        trajectory, error = None, f"{type(exc).__name__}: {exc}"
+    return [{**entry.keys, "mu": mu,
+             **(failed_energy_row(error) if trajectory is None else energy_row(trajectory, entry.build(), mu))}
+            for entry, mu in jobs]
+
+
+def read_existing(path: Path | None, schema: Schema, rerun: bool) -> tuple[pd.DataFrame, set]:
+    """The rows already in a report (none without ``path``), and the keys to skip
+    (none with ``rerun``)."""
+    existing = read_report(path, schema) if path is not None else schema.empty()
     return existing, (set() if rerun else key_set(existing, schema))
 
 
@@ -287,47 +309,27 @@ def run_energy(
     """
     mus = [float(m) for m in mus]
     for mu in mus:
-        if not (math.isfinite(mu) and mu > 0):
-            raise ProblemError(f"mu must be a positive number, got {mu}")
+        check_scalars(mu, 0.0, math.inf)  # mu > 0, finite
     entries = expand_allocators(allocators, solvers)
     loaded = [(c.name, c) if isinstance(c, dynamics.Config) else (str(c), dynamics.load_config(c, warn_unphysical=False))
               for c in configs]
     path = ensure_folder(out) / "energy.csv" if out is not None else None
-    existing, done = read_existing(path, ENERGY, rerun) if path is not None else (ENERGY.empty(), set())
-    todo = [
-        (label, config, entry, mu)
-        for label, config in loaded
-        for entry in entries
-        for mu in mus
-        if (label, entry.spec.name, entry.solver_label, entry.spec.settings, mu) not in done
-    ]
-    rows: list[dict] = []
-    bar = tqdm(total=len(todo), desc="bench energy", disable=not progress, leave=False)
+    existing, done = read_existing(path, ENERGY, rerun)
+    todo = {label: [(entry, mu) for entry in entries for mu in mus
+                    if ENERGY.key_of({"config": label, **entry.keys, "mu": mu}) not in done]
+            for label, _ in loaded}
+    bar = tqdm(total=sum(map(len, todo.values())), desc="bench energy", disable=not progress, leave=False)
     for label, config in loaded:
-        mine = [t for t in todo if t[0] == label]
-        if not mine:
-            continue
-        try:
-            trajectory, walk_error = dynamics.walk(config), ""
-        except FootforceError as exc:
-            trajectory, walk_error = None, f"{type(exc).__name__}: {exc}"
-        for _, _, entry, mu in mine:
-            bar.set_postfix_str(f"{label} {entry.spec.name}/{entry.solver_label} mu={mu:g}")
-            row = {"config": label, "allocator": entry.spec.name, "solver": entry.solver_label,
-                   "settings": entry.spec.settings, "mu": mu}
-            row |= failed_energy_row(walk_error) if trajectory is None else energy_row(trajectory, entry.build(), mu)
-            rows.append(row)
-            bar.update()
-        if path is not None:  # one atomic write per config: a crash loses at most one config
+        if todo[label]:
+            bar.set_postfix_str(label)
+            rows = [{"config": label, **row} for row in energy_rows(config, todo[label])]
             existing = merge_rows(existing, pd.DataFrame(rows), ENERGY)
-            write_report(existing, path, ENERGY)
-            rows = []
+            if path is not None:  # one atomic write per config: a crash loses at most one config
+                write_report(existing, path, ENERGY)
+            bar.update(len(rows))
     bar.close()
-    if path is None:
-        return ENERGY.conform(pd.DataFrame(rows)) if rows else ENERGY.empty()
-    if rows:
-        existing = merge_rows(existing, pd.DataFrame(rows), ENERGY)
-    write_report(existing, path, ENERGY)
+    if path is not None:  # also when every row was there already
+        write_report(existing, path, ENERGY)
     return existing
 
 
@@ -409,9 +411,12 @@ def _warm_up(allocator, problem: AllocationProblem) -> None:
     allocator.reset()
 
 
-def _time_calls(call, problems, repeats: int) -> _Outcome:
+def _time_calls(call, problems, repeats: int, *, own_clock: bool = False) -> _Outcome:
     """Time ``call(problem)`` on each problem in order, ``repeats`` passes; a problem's
-    time is its fastest pass (noise on shared cores only ever adds time)."""
+    time [us] is its fastest pass (noise on shared cores only ever adds time). With
+    ``own_clock`` the time is the one the call measured around the solve itself
+    (``Allocation.solve_time``): for the baselines, so that only the vendor call counts,
+    not our grading wrapper."""
     times = np.empty((repeats, len(problems)))
     allocations, reasons = [None] * len(problems), [""] * len(problems)
     clock = time.perf_counter_ns
@@ -422,9 +427,11 @@ def _time_calls(call, problems, repeats: int) -> _Outcome:
                 result = call(problem)
             except FootforceError as exc:  # bad input for this allocator (e.g. singular J)
                 result = exc
-            times[r, k] = (clock() - start) / 1e3
+            elapsed_ns = clock() - start
+            failed = isinstance(result, FootforceError)
+            times[r, k] = result.solve_time * 1e6 if own_clock and not failed else elapsed_ns / 1e3
             if r == 0:
-                if isinstance(result, FootforceError):
+                if failed:
                     reasons[k] = f"{type(result).__name__}: {result}"
                 else:
                     allocations[k], reasons[k] = result, result.reason
@@ -432,18 +439,12 @@ def _time_calls(call, problems, repeats: int) -> _Outcome:
 
 
 def _grade(outcome: _Outcome, cone: str) -> dict:
+    """A timing row's runtime and outcome columns; violations of ``cone`` [N]."""
     found = [a is not None and a.status.ok for a in outcome.allocations]
     good = [a for a, f in zip(outcome.allocations, found) if f]
-    first_bad = next((k for k, f in enumerate(found) if not f), None)
-    error = ""
-    if first_bad is not None:
-        a = outcome.allocations[first_bad]
-        label = a.status.value if a is not None else "error"
-        error = (f"{len(found) - sum(found)} of {len(found)} not optimal; first at problem {first_bad}: "
-                 f"{label}: {outcome.reasons[first_bad] or 'no reason given'}")
     t = outcome.times_us
     return {
-        "n_problems": len(t),
+        "n_problems": len(outcome.allocations),
         "runtime_median_us": float(np.median(t)),
         "runtime_p95_us": float(np.percentile(t, 95)),
         "runtime_min_us": float(t.min()),
@@ -452,38 +453,25 @@ def _grade(outcome: _Outcome, cone: str) -> dict:
         "max_wrench_residual": max((a.wrench_residual() for a in good), default=math.nan),
         "max_friction_violation_N": max((a.friction_violation(cone=cone) for a in good), default=math.nan),
         "max_cone_violation_N": max((a.friction_violation(cone="cone") for a in good), default=math.nan),
-        "error": error,
+        "error": _describe_failures([a.status if a is not None else None for a in outcome.allocations],
+                                    outcome.reasons),
     }
 
 
-def _time_batched(allocator, scenario: Scenario, repeats: int) -> dict:
-    """The batched path: ``repeats`` calls of ``allocate_batch``, each's time / N, after
-    one untimed call (the compiled kernel's first call compiles or loads it)."""
-    n = len(scenario.batch)
-    allocator.allocate_batch(scenario.batch)
+def _time_batched(allocator, batch: BatchProblem, repeats: int) -> _Outcome:
+    """The batched path: ``repeats`` calls of ``allocate_batch``, each's time / N [us],
+    after one untimed call (the compiled kernel's first call compiles or loads it); the
+    last call's forces as one :class:`Allocation` per instant, for :func:`_grade`."""
+    n = len(batch)
+    allocator.allocate_batch(batch)
     per_instant = np.empty(repeats)
     for r in range(repeats):
         start = time.perf_counter_ns()
-        result = allocator.allocate_batch(scenario.batch)
+        result = allocator.allocate_batch(batch)
         per_instant[r] = (time.perf_counter_ns() - start) / 1e3 / n
-    ok = result.ok_mask
-    F = np.asarray(result.forces)
-    fx, fy, fz = F[..., 0], F[..., 1], F[..., 2]
-    mu, stance = scenario.batch.mu, scenario.batch.stance
-    pyramid = np.where(stance, np.maximum(np.abs(fx), np.abs(fy)) - mu * fz, -np.inf).max(axis=1)
-    cone = np.where(stance, np.hypot(fx, fy) - mu * fz, -np.inf).max(axis=1)
-    return {
-        "n_problems": n,
-        "runtime_median_us": float(np.median(per_instant)),
-        "runtime_p95_us": float(np.percentile(per_instant, 95)),
-        "runtime_min_us": float(per_instant.min()),
-        "found": bool(ok.all()),
-        "found_share": float(ok.mean()),
-        "max_wrench_residual": float(result.wrench_residual()[ok].max()) if ok.any() else math.nan,
-        "max_friction_violation_N": float(np.maximum(pyramid[ok], 0).max()) if ok.any() else math.nan,
-        "max_cone_violation_N": float(np.maximum(cone[ok], 0).max()) if ok.any() else math.nan,
-        "error": _describe_failures(result.status, result.reason),
-    }
+    allocations = [Allocation(batch.instant(k), result.forces[k, batch.stance[k]], result.status[k], result.solver,
+                              result.solve_time[k], result.reason[k]) for k in range(n)]
+    return _Outcome(per_instant, allocations, list(result.reason))
 
 
 def friction_pyramid_qp(problem: AllocationProblem):
@@ -539,11 +527,16 @@ def _raw_daqp_call():
 def _cvxpy_call():
     import cvxpy as cp
 
-    models: dict[int, tuple] = {}
+    models: dict[tuple, tuple] = {}
+
+    def constants(problem: AllocationProblem) -> tuple:
+        """What a model bakes in (C and W are its parameters)."""
+        return problem.n_feet, problem.mu, problem.fz_min, problem.fz_max
 
     def model(problem: AllocationProblem):
-        n = problem.n_feet
-        if n not in models:
+        key = constants(problem)
+        if key not in models:
+            n = problem.n_feet
             x = cp.Variable(3 * n)
             C, W = cp.Parameter((6, 3 * n)), cp.Parameter(6)
             fx, fy, fz = x[0::3], x[1::3], x[2::3]
@@ -553,8 +546,8 @@ def _cvxpy_call():
             if problem.mu is not None:
                 mu = problem.mu
                 constraints += [fx <= mu * fz, -fx <= mu * fz, fy <= mu * fz, -fy <= mu * fz]
-            models[n] = (cp.Problem(cp.Minimize(0.5 * cp.sum_squares(x)), constraints), x, C, W)
-        return models[n]
+            models[key] = (cp.Problem(cp.Minimize(0.5 * cp.sum_squares(x)), constraints), x, C, W)
+        return models[key]
 
     def call(problem: AllocationProblem) -> Allocation:
         qp, x, C, W = model(problem)
@@ -572,11 +565,15 @@ def _cvxpy_call():
         return Allocation(problem, forces, Status.OPTIMAL if ok else failure, "clarabel", elapsed,
                           "" if ok else f"cvxpy status {status}")
 
-    def prepare(problems):  # compile each problem size once: the parametrised fast path
-        for n in sorted({p.n_feet for p in problems}):
-            call(next(p for p in problems if p.n_feet == n))
+    def prepare(problems):  # compile each model once: the parametrised fast path
+        for problem in {constants(p): p for p in problems}.values():
+            call(problem)
 
     return call, prepare
+
+
+#: the baselines of ``bench timing``: name -> (solver label, factory of (call, prepare))
+BASELINES = {"raw-daqp": ("daqp", _raw_daqp_call), "cvxpy-clarabel": ("clarabel", _cvxpy_call)}
 
 
 def _add_ratios(table: pd.DataFrame) -> pd.DataFrame:
@@ -617,75 +614,55 @@ def run_timing(
     """
     if repeats < 1 or instants < 1:
         raise ProblemError(f"repeats and instants must be >= 1, got {repeats} and {instants}")
-    if not (math.isfinite(mu) and mu > 0):
-        raise ProblemError(f"mu must be a positive number, got {mu}")
+    check_scalars(float(mu), 0.0, math.inf)  # mu > 0, finite
     for name in scenarios:
         if name not in SCENARIOS:
             raise ProblemError(f"scenario must be one of {SCENARIOS}, got {name!r}")
     entries = expand_allocators(allocators or available_allocators(), solvers or available_solvers())
     path = ensure_folder(out) / "timing.csv" if out is not None else None
-    existing, done = read_existing(path, TIMING, rerun) if path is not None else (TIMING.empty(), set())
+    existing, done = read_existing(path, TIMING, rerun)
 
-    jobs = []  # (scenario, allocator label, solver label, settings, path, runner)
+    jobs = {}  # scenario -> [(key columns, Entry or baseline name)]
     for scenario in scenarios:
+        mine = []
         for entry in entries:
-            label = (scenario, entry.spec.name, entry.solver_label, entry.spec.settings)
-            jobs.append((*label, "single", entry))
-            if entry.solver_label == NO_SOLVER:
-                jobs.append((*label, "batched", entry))
+            paths = ("single", "batched") if entry.solver_label == NO_SOLVER else ("single",)
+            mine += [({"scenario": scenario, **entry.keys, "path": kind}, entry) for kind in paths]
         if baselines:
-            jobs.append((scenario, "raw-daqp", "daqp", "cone=pyramid", "single", "raw-daqp"))
-            jobs.append((scenario, "cvxpy-clarabel", "clarabel", "cone=pyramid", "single", "cvxpy-clarabel"))
-    jobs = [job for job in jobs if job[:5] not in done]
+            mine += [({"scenario": scenario, "allocator": name, "solver": solver, "settings": "cone=pyramid",
+                       "path": "single"}, name) for name, (solver, _) in BASELINES.items()]
+        jobs[scenario] = [(keys, what) for keys, what in mine if TIMING.key_of(keys) not in done]
 
-    trajectory = _paper_trajectory() if jobs else None
-    rows: list[dict] = []
-    bar = tqdm(total=len(jobs), desc="bench timing", disable=not progress, leave=False)
-    for scenario_name in scenarios:
-        mine = [job for job in jobs if job[0] == scenario_name]
+    trajectory = _paper_trajectory() if any(jobs.values()) else None
+    bar = tqdm(total=sum(map(len, jobs.values())), desc="bench timing", disable=not progress, leave=False)
+    for scenario_name, mine in jobs.items():
         if not mine:
             continue
         scenario = make_scenario(scenario_name, instants, mu=mu, seed=seed, trajectory=trajectory)
         stance_feet = max(p.n_feet for p in scenario.problems)
-        for name, allocator_label, solver_label, settings, kind, what in mine:
-            bar.set_postfix_str(f"{name} {allocator_label}/{solver_label} {kind}")
+        rows = []
+        for keys, what in mine:
+            bar.set_postfix_str(" ".join(keys.values()))
             if what in BASELINES:
-                call, prepare = _raw_daqp_call() if what == "raw-daqp" else _cvxpy_call()
+                call, prepare = BASELINES[what][1]()
                 prepare(scenario.problems)
-                graded = _grade(_best_of(call, scenario.problems, repeats), "pyramid")
-            elif kind == "batched":
-                graded = _time_batched(what.build(), scenario, max(10, 3 * repeats))
+                graded = _grade(_time_calls(call, scenario.problems, repeats, own_clock=True), "pyramid")
+            elif keys["path"] == "batched":
+                graded = _grade(_time_batched(what.build(), scenario.batch, max(10, 3 * repeats)), what.spec.cone)
             else:
                 allocator = what.build()
                 _warm_up(allocator, scenario.problems[0])
                 graded = _grade(_time_calls(allocator.allocate, scenario.problems, repeats), what.spec.cone)
-            rows.append({"scenario": name, "allocator": allocator_label, "solver": solver_label, "settings": settings,
-                         "path": kind, "stance_feet": stance_feet, "median_vs_raw_daqp": math.nan,
-                         "median_vs_cvxpy": math.nan, **graded})
+            rows.append({**keys, "stance_feet": stance_feet, "median_vs_raw_daqp": math.nan,
+                         "median_vs_cvxpy": math.nan, **graded})  # ratios: _add_ratios, over the whole table
             bar.update()
+        existing = _add_ratios(merge_rows(existing, pd.DataFrame(rows), TIMING))
         if path is not None:  # one atomic write per scenario
-            existing = _add_ratios(merge_rows(existing, pd.DataFrame(rows), TIMING))
             write_report(existing, path, TIMING)
-            rows = []
     bar.close()
-    if path is None:
-        return TIMING.conform(_add_ratios(pd.DataFrame(rows))) if rows else TIMING.empty()
-    existing = _add_ratios(merge_rows(existing, pd.DataFrame(rows), TIMING) if rows else existing)
-    write_report(existing, path, TIMING)
+    if path is not None:  # also when every row was there already
+        write_report(existing, path, TIMING)
     return TIMING.conform(existing)
-
-
-def _best_of(call, problems, repeats: int) -> _Outcome:
-    """Like :func:`_time_calls`, but the time is the one the call measured around the
-    solve itself (``Allocation.solve_time``): for baselines, so that only the vendor call
-    counts, not our grading wrapper."""
-    times = np.empty((repeats, len(problems)))
-    first = None
-    for r in range(repeats):
-        outcome = [call(p) for p in problems]
-        times[r] = [a.solve_time * 1e6 for a in outcome]
-        first = first or outcome
-    return _Outcome(times.min(axis=0), first, [a.reason for a in first])
 
 
 # --------------------------------------------------------------------------- summaries

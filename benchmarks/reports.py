@@ -39,6 +39,10 @@ class Schema:
         out = table[list(self.columns)].astype(self.columns)
         return out.sort_values(list(self.keys), kind="stable").reset_index(drop=True)
 
+    def key_of(self, row: dict) -> tuple:
+        """The key of a row given as a dict, as :func:`key_set` lists them."""
+        return tuple(row[k] for k in self.keys)
+
     def empty(self) -> pd.DataFrame:
         """A table with no rows and the schema's dtypes."""
         return pd.DataFrame({c: pd.Series(dtype=d) for c, d in self.columns.items()})

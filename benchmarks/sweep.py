@@ -34,6 +34,7 @@ import math
 import time
 import tomllib
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -41,9 +42,10 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 import dynamics
-from benchmarks.bench import METRIC_COLUMNS, OUTCOME_COLUMNS, energy_row, expand_allocators, failed_energy_row, read_existing
+from benchmarks.bench import (METRIC_COLUMNS, OUTCOME_COLUMNS, Entry, energy_rows, expand_allocators, failed_energy_row,
+                              read_existing)
 from benchmarks.reports import Schema, ensure_folder, merge_rows, write_atomic, write_report
-from footforce.errors import ConfigError, FootforceError
+from footforce.errors import ConfigError
 
 GRID_KEYS = ("description", "config", "allocators", "solver", "mu", "grid")
 DEFAULT_ALLOCATORS = ("min-force", "min-torque", "min-power")
@@ -63,7 +65,12 @@ class Grid:
     allocators: tuple[str, ...]
     solver: str | None = None
     description: str = ""
-    entries: list = field(default=None, repr=False, compare=False)
+
+    @cached_property
+    def entries(self) -> list[Entry]:
+        """The (allocator, solver, settings) combinations each case runs, validated
+        (:func:`benchmarks.bench.expand_allocators`; ``solver`` for the ``qp-*`` ones)."""
+        return expand_allocators(self.allocators, [self.solver] if self.solver else None)
 
     def cases(self) -> list[tuple[dict, float]]:
         """Every (overrides, mu) of the Cartesian product, in grid order."""
@@ -149,8 +156,9 @@ def parse_grid(data: dict, name: str = "grid") -> Grid:
     if not isinstance(config, str):
         raise ConfigError(f"config in grid {name!r} must be a preset name or TOML path, got {config!r}")
     dynamics.load_config(config, warn_unphysical=False)  # an unknown base config fails now, not in every case
-    entries = expand_allocators(allocators, [solver] if solver else None)
-    return Grid(name, config, axes, mus, tuple(allocators), solver, str(data.get("description", "")), entries)
+    grid = Grid(name, config, axes, mus, tuple(allocators), solver, str(data.get("description", "")))
+    grid.entries  # noqa: B018 -- an unknown allocator, option or solver fails now, not in every case
+    return grid
 
 
 def load_grid(path: str | Path) -> Grid:
@@ -172,34 +180,15 @@ def load_grid(path: str | Path) -> Grid:
 
 
 def run_case(base: dynamics.Config, overrides: dict, mu: float, entries: list) -> list[dict]:
-    """The rows of one case: ``base`` with ``overrides``, one walked cycle, each entry
-    (see :func:`benchmarks.bench.expand_allocators`) on it. A FootforceError from the
-    overrides or the walk (a bad value) is every row's error. Runs on a Dask worker; the
+    """The rows of one case, :func:`benchmarks.bench.energy_rows` of ``base`` with
+    ``overrides`` (a bad value is every row's error), with ``case_time_s`` [s]. Runs on a Dask worker; the
     base config travels with the task, so workers need no access to the grid's files. A
     leg rebuilt by the overrides warns of unphysical inertias as ``base``'s leg does
     (:func:`run_sweep` loads the base with ``warn_unphysical=False``)."""
     start = time.perf_counter()
-    try:
-        trajectory = dynamics.walk(base.with_overrides(overrides) if overrides else base)
-        error = ""
-    except FootforceError as exc:
-        trajectory, error = None, f"{type(exc).__name__}: {exc}"
-    rows = []
-    for entry in entries:
-        row = _entry_keys(entry)
-        if trajectory is None:
-            row |= failed_row(error)
-        else:
-            row |= energy_row(trajectory, entry.build(), mu)
-        rows.append(row)
-    for row in rows:
-        row["case_time_s"] = time.perf_counter() - start
-    return rows
-
-
-def _entry_keys(entry) -> dict:
-    """The key columns an allocator entry contributes to a row."""
-    return {"allocator": entry.spec.name, "solver": entry.solver_label, "settings": entry.spec.settings}
+    rows = energy_rows(base, [(entry, mu) for entry in entries], overrides)
+    elapsed = time.perf_counter() - start
+    return [{**row, "case_time_s": elapsed} for row in rows]
 
 
 def failed_row(error: str) -> dict:
@@ -230,12 +219,6 @@ class SweepResult:
             lines.append(f"{numerator}/{denominator} power ratio: {r.min():.3f} .. {r.max():.3f}; "
                          f"{numerator} is the lower in {int((r < 1).sum())} of {len(r)} cases")
         return "\n".join(lines)
-
-
-def _key_tuples(rows: list[dict], schema: Schema) -> list[tuple]:
-    keys = list(schema.keys)
-    frame = pd.DataFrame(rows, columns=keys).astype({k: schema.columns[k] for k in keys})
-    return list(frame.astype(object).itertuples(index=False, name=None))
 
 
 def _client(workers: int, scheduler: str | None):
@@ -292,8 +275,7 @@ def run_sweep(
     tasks, skipped = [], 0  # (case key columns, entries to run)
     for overrides, mu in grid.cases():
         keys = grid.key_values(overrides, mu)
-        candidates = [{**keys, **_entry_keys(e)} for e in grid.entries]
-        todo = [e for e, k in zip(grid.entries, _key_tuples(candidates, schema)) if k not in done]
+        todo = [e for e in grid.entries if schema.key_of({**keys, **e.keys}) not in done]
         skipped += len(grid.entries) - len(todo)
         if todo:
             tasks.append((overrides, mu, keys, todo))
@@ -317,7 +299,7 @@ def run_sweep(
                 try:
                     rows = future.result()
                 except Exception as exc:  # noqa: BLE001 -- a worker-side bug is a row, not a lost sweep
-                    rows = [{**_entry_keys(e), **failed_row(f"{type(exc).__name__}: {exc}")} for e in todo]
+                    rows = [{**e.keys, **failed_row(f"{type(exc).__name__}: {exc}")} for e in todo]
                 pending += [{**keys, **row} for row in rows]
                 computed += len(rows)
                 bar.update()

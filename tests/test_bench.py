@@ -95,3 +95,32 @@ def test_cli_bench_timing_and_bad_allocator(tmp_path, capsys):
     assert main(["--quiet", "bench", "energy", "--allocators", "qp-forse", "--out", str(tmp_path)]) == EXIT_INPUT
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "qp-forse" in err and "Traceback" not in err
+
+
+def test_baselines_and_qp_force_solve_the_same_qp():
+    """The raw-daqp matrices (written out apart from :mod:`allocation`), the cvxpy model
+    and ``qp-force`` are three formulations of one strictly convex QP: the same forces,
+    with friction binding (mu just below what the unconstrained min-force forces need)."""
+    import dataclasses
+
+    import numpy as np
+
+    from allocation import get_allocator
+    from benchmarks.bench import BASELINES, make_scenario
+
+    closed_form, allocator = get_allocator("min-force"), get_allocator("qp-force", solver="daqp")
+    problems, expected = [], []
+    for problem in make_scenario("random", 6, mu=0.6, seed=1).problems:
+        free = closed_form.allocate(problem).forces
+        needed = (np.abs(free[:, :2]).max(axis=1) / free[:, 2]).max()  # max(|fx|, |fy|) / fz
+        problem = dataclasses.replace(problem, mu=0.99 * needed)
+        allocation = allocator.allocate(problem)
+        assert allocation.status.ok and np.abs(allocation.forces - free).max() > 1e-3  # friction binds
+        problems.append(problem)
+        expected.append(allocation.forces)
+    tolerance_N = {"raw-daqp": 1e-9, "cvxpy-clarabel": 1e-3}  # Clarabel's default accuracy: ~1e-4 N here
+    for name, (_, factory) in BASELINES.items():
+        call, prepare = factory()
+        prepare(problems)
+        for problem, forces in zip(problems, expected):
+            np.testing.assert_allclose(call(problem).forces, forces, rtol=0, atol=tolerance_N[name], err_msg=name)

@@ -54,12 +54,20 @@ def test_report_bounds_and_shares(trajectory):
     forces = np.zeros(trajectory.q.shape)
     forces[..., 2] = 5.0
     forces[..., 0] = rng.uniform(-4, 4, size=forces.shape[:2])
+    forces[..., 1] = rng.uniform(-2, 2, size=forces.shape[:2])
     forces *= trajectory.stance[..., None]
-    report = energy_report(trajectory, forces, mu=0.5)
+    motor = MotorModel(torque_constant=0.05, winding_resistance=3.0, gear_ratio=10.0)
+    report = energy_report(trajectory, forces, mu=0.5, motor=motor)
     assert 0 < report.positive_power_W <= report.power_W
-    # share outside the pyramid, counted by hand over stance samples
-    fx = forces[..., 0][trajectory.stance]
-    assert report.outside_pyramid_share == pytest.approx(np.mean(np.abs(fx) > 2.5))
+    # cycle averages written out: sum over samples x dt / T of each power [W]
+    tau, qd, dt, T = joint_torques(trajectory, forces), trajectory.qd, trajectory.dt, trajectory.cycle_time
+    assert report.positive_power_W == pytest.approx(np.sum(np.clip(tau * qd, 0, None)) * dt / T, rel=1e-12)
+    assert report.joule_power_W == pytest.approx(np.sum(3.0 * (tau / 0.5) ** 2) * dt / T, rel=1e-12)
+    # shares outside the pyramid and the cone, counted by hand over stance samples
+    fx, fy = forces[..., 0][trajectory.stance], forces[..., 1][trajectory.stance]
+    assert report.outside_pyramid_share == pytest.approx(np.mean((np.abs(fx) > 2.5) | (np.abs(fy) > 2.5)))
+    assert report.outside_cone_share == pytest.approx(np.mean(fx**2 + fy**2 > 2.5**2))
+    assert report.outside_cone_share > report.outside_pyramid_share  # the cone is the smaller set
     assert report.negative_normal_share == 0.0
     assert report.peak_normal_force_N == pytest.approx(5.0)
     m, g, v = trajectory.config.robot.total_mass, 9.81, trajectory.config.gait.body_speed

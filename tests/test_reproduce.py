@@ -26,6 +26,7 @@ def test_table3_within_two_percent_of_the_paper(out):
     for row in table.itertuples():
         assert row.paper_W == PAPER_TABLE3_W[row.approach]
         assert abs(row.power_W / row.paper_W - 1) < 0.02, row
+        assert row.rel_error == pytest.approx(row.power_W / row.paper_W - 1, rel=1e-6)
     p = dict(zip(table.approach, table.power_W))
     assert p[3] < p[1] < p[2]
 
@@ -35,6 +36,7 @@ def test_lower_bound_is_the_smallest_power(out):
     bound = comparison.loc[comparison.allocator == "min-abs-power", "power_W"].item()
     others = comparison.loc[comparison.allocator != "min-abs-power", "power_W"]
     assert (others >= bound - 1e-12).all()
+    np.testing.assert_allclose(comparison.above_bound, comparison.power_W / bound - 1, rtol=1e-6)
     # every allocator balanced the wrench
     assert (comparison.max_wrench_residual < 1e-6).all()
 

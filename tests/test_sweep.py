@@ -23,6 +23,9 @@ def test_sweep_two_workers_resume_and_failed_case(tmp_path):
     assert not table.duplicated(["gait.body_height", "gait.step_height", "allocator"]).any()
     good, bad = table[table["gait.body_height"] == 0.13], table[table["gait.body_height"] == 0.5]
     assert good.found.all() and (good.error == "").all() and (good.power_W > 0).all()
+    paper = good[good["gait.step_height"] == 0.006].set_index("allocator").power_W  # the paper preset's case
+    assert paper["min-force"] == pytest.approx(0.0731, rel=0.02)  # the paper's Table 3
+    assert paper["min-power"] == pytest.approx(0.0706, rel=0.02)
     assert (~bad.found).all() and bad.error.str.contains("body_height").all() and bad.power_W.isna().all()
     png = out / "ratio_A3_A1.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
