@@ -162,11 +162,6 @@ class SimulationResult:
 
 
 # ---------------------------------------------------------------------------- helpers
-def _trunk_rotation(qpos: np.ndarray) -> Rotation:
-    """World<-trunk rotation of the free joint's quaternion ``qpos[3:7]`` (MuJoCo: w, x, y, z)."""
-    return Rotation.from_quat(qpos[3:7], scalar_first=True)
-
-
 def _check_inputs(mu, cycles, dt_control, options: SimOptions) -> None:
     if isinstance(mu, bool) or not isinstance(mu, (int, float)) or not math.isfinite(mu) or mu <= 0:
         raise ConfigError(f"mu must be a finite number > 0, got {mu!r}")
@@ -302,9 +297,12 @@ class _Runner:
         kp_st = kp_sw if gains.kp_joint_stance is None else np.array(gains.kp_joint_stance, float)
         kd_st = kd_sw if gains.kd_joint_stance is None else np.array(gains.kd_joint_stance, float)
         self.kp_j, self.kd_j = np.stack([kp_sw, kp_st]), np.stack([kd_sw, kd_st])  # [swing, stance]
-        self.foot_geoms = np.array([model.geom(n).id for n in FOOT_GEOMS])
+        self.leg_of_geom = {model.geom(n).id: leg for leg, n in enumerate(FOOT_GEOMS)}
         self.foot_sites = np.array([model.site(n).id for n in FOOT_SITES])
         self.floor = model.geom("floor").id
+        self.sole_offset = np.array([0.0, 0.0, -options.foot_radius])  # foot centre -> lowest point [m]
+        self.fall_angle = math.radians(options.fall_angle_deg)  # [rad]
+        self.trunk_rotation: Rotation | None = None  # trunk rotation of the current state, see _trunk
         self.fell_at: float | None = None
         self.failure = ""
         self.walking = False
@@ -317,11 +315,19 @@ class _Runner:
         self.alloc_us: list[float] = []
 
     # ------------------------------------------------------------------ state
+    def _trunk(self) -> Rotation:
+        """World<-trunk rotation of the free joint's quaternion ``qpos[3:7]`` (MuJoCo's order
+        w, x, y, z), built once per state: the log after a step and the next step's
+        measurement share it (:meth:`_advance` clears it)."""
+        if self.trunk_rotation is None:
+            self.trunk_rotation = Rotation.from_quat(self.data.qpos[3:7], scalar_first=True)
+        return self.trunk_rotation
+
     def _measure(self):
         """Trunk position, orientation (rotation vector [rad], matrix), linear and angular
         velocity (world), joint angles and rates (4, 3)."""
         d = self.data
-        rotation = _trunk_rotation(d.qpos)
+        rotation = self._trunk()
         R = rotation.as_matrix()
         return (d.qpos[:3].copy(), rotation.as_rotvec(), R, d.qvel[:3].copy(), R @ d.qvel[3:6],
                 d.qpos[7:].reshape(4, 3).copy(), d.qvel[6:].reshape(4, 3).copy())
@@ -335,11 +341,9 @@ class _Runner:
         for c in range(d.ncon):
             con = d.contact[c]
             g1, g2 = int(con.geom1), int(con.geom2)
-            other = g2 if g1 == self.floor else g1 if g2 == self.floor else -1
-            hits = np.flatnonzero(self.foot_geoms == other)
-            if other < 0 or hits.size == 0:
+            leg = self.leg_of_geom.get(g2 if g1 == self.floor else g1 if g2 == self.floor else -1)
+            if leg is None:  # not a foot on the floor
                 continue
-            leg = int(hits[0])
             mj.mj_contactForce(self.model, d, c, f6)
             frame = con.frame.reshape(3, 3)  # rows: normal, tangent 1, tangent 2 (world)
             f = frame.T @ f6[:3]  # force of geom1 on geom2 ... sign below
@@ -377,8 +381,10 @@ class _Runner:
         self.walking = True
 
     def _advance(self) -> None:
+        """One control period of MuJoCo steps (a new state: the cached trunk rotation goes)."""
         for _ in range(self.n_sub):
             self.mj.mj_step(self.model, self.data)
+        self.trunk_rotation = None
 
     # ------------------------------------------------------------------ control
     def _control(self, t, stance, q_ref, qd_ref, free):
@@ -390,12 +396,9 @@ class _Runner:
         feet = feet_body @ A.T
         rotations = A @ self.R_leg
         # wrench: weight + trunk PD, world axes, moments about the trunk origin
-        if self.walking:
-            target = np.array([self.origin[0] + self.v * t, self.origin[1], self.h])
-            v_ref = np.array([self.v, 0.0, 0.0])
-        else:
-            target, v_ref = np.array([self.origin[0], self.origin[1], self.h]), np.zeros(3)
-        force = self.kp_pos * (target - pos) + self.kd_pos * (v_ref - vel)
+        speed = self.v if self.walking else 0.0  # settling: t = 0, standing still
+        target = np.array([self.origin[0] + speed * t, self.origin[1], self.h])
+        force = self.kp_pos * (target - pos) + self.kd_pos * (np.array([speed, 0.0, 0.0]) - vel)
         force[2] += self.mass * self.g
         moment = -self.kp_rot * tilt - self.kd_rot * omega
         if self.options.frame == "body":
@@ -437,23 +440,21 @@ class _Runner:
         counted = stance & contact & self.prev_stance
         slip = np.where(counted, travel, 0.0)
         # per-stance accumulation: a stance ends when the plan leaves stance
-        for leg in range(4):
-            if self.prev_stance[leg] and not stance[leg]:
-                self.stance_slips.append(self.stance_slip[leg])
-                self.stance_slip[leg] = 0.0
+        ended = self.prev_stance & ~stance
+        self.stance_slips.extend(self.stance_slip[ended].tolist())
+        self.stance_slip[ended] = 0.0
         self.stance_slip += slip
         self.prev_stance = stance.copy()
         pos = self.data.qpos[:3]
-        yaw, pitch, roll = _trunk_rotation(self.data.qpos).as_euler("ZYX")
+        yaw, pitch, roll = self._trunk().as_euler("ZYX")
         row = np.concatenate([[t + self.dt, pos[0], pos[1], pos[2], roll, pitch, yaw, power],
                               stance, contact, forces.ravel(), slip, self.data.qpos[7:]])
         self.records.append(row)
-        limit = math.radians(self.options.fall_angle_deg)
         if self._diverged():
             self.fail(t + self.dt, "the simulation diverged (MuJoCo: bad qacc)")
         elif pos[2] < self.options.fall_height * self.h:
             self.fail(t + self.dt, f"trunk height {pos[2]:.4f} m below {self.options.fall_height:g} h")
-        elif abs(roll) > limit or abs(pitch) > limit:
+        elif abs(roll) > self.fall_angle or abs(pitch) > self.fall_angle:
             self.fail(t + self.dt, f"|roll| or |pitch| above {self.options.fall_angle_deg:g} deg")
 
     def _site_rotations(self) -> np.ndarray:
@@ -461,12 +462,11 @@ class _Runner:
 
     def _soles(self) -> np.ndarray:
         """World position of the lowest point of each spherical foot, (4, 3) [m]."""
-        return self.data.site_xpos[self.foot_sites] - np.array([0.0, 0.0, self.options.foot_radius])
+        return self.data.site_xpos[self.foot_sites] + self.sole_offset
 
     def _sole_points_local(self) -> np.ndarray:
         """The lowest foot points in their link frames (material points), (4, 3) [m]."""
-        down = np.array([0.0, 0.0, -self.options.foot_radius])
-        return np.einsum("lji,j->li", self._site_rotations(), down)
+        return np.einsum("lji,j->li", self._site_rotations(), self.sole_offset)
 
     def _diverged(self) -> bool:
         d = self.data

@@ -138,29 +138,10 @@ def _vec(v) -> str:
     return " ".join(_num(x) for x in np.ravel(v))
 
 
-def _quat_from_matrix(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z) of a rotation matrix."""
-    R = np.asarray(R, dtype=float)
-    tr = np.trace(R)
-    if tr > 0:
-        s = 2.0 * math.sqrt(1.0 + tr)
-        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
-    else:
-        i = int(np.argmax(np.diag(R)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * math.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
-        q = [0.0] * 4
-        q[0] = (R[k, j] - R[j, k]) / s
-        q[1 + i] = 0.25 * s
-        q[1 + j] = (R[j, i] + R[i, j]) / s
-        q[1 + k] = (R[k, i] + R[i, k]) / s
-    q = np.array(q)
-    return q / np.linalg.norm(q) * (1.0 if q[0] >= 0 else -1.0)
-
-
-def _rot_x(alpha: float) -> np.ndarray:
-    c, s = math.cos(alpha), math.sin(alpha)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+def _xyaxes(R: np.ndarray) -> str:
+    """MJCF ``xyaxes`` of a child->parent rotation: its x and y axes in parent coordinates
+    (the first two columns of ``R``); MuJoCo derives the orientation from them."""
+    return _vec(np.asarray(R)[:, :2].T)
 
 
 def _box_inertia(mass: float, size) -> np.ndarray:
@@ -249,7 +230,7 @@ def build_mjcf(
     lx, ly = (float(x) for x in robot.hip_spacing)
     trunk_size = (lx, ly, float(trunk_thickness))
     g = config.wrench.gravity
-    a, alpha, d = leg.link_lengths, leg.link_twists, leg.link_offsets
+    fixed = leg.link_transforms(np.zeros(3))  # ^{j-1}T_j at θ = 0: the fixed Tz(d) Tx(a) Rx(α) of each DH row
 
     out: list[str] = []
     w = out.append
@@ -280,15 +261,13 @@ def build_mjcf(
       f'friction="{_num(mu)} 0.005 0.0001" rgba="0.25 0.35 0.6 1"/>')
     w('      <site name="imu" pos="0 0 0" size="0.005"/>')
     for i, name in enumerate(LEG_NAMES):
-        quat = _quat_from_matrix(robot.rotations[i])
-        w(f'      <body name="{name}_hip" pos="{_vec(robot.hips[i])}" quat="{_vec(quat)}">')
+        w(f'      <body name="{name}_hip" pos="{_vec(robot.hips[i])}" xyaxes="{_xyaxes(robot.rotations[i])}">')
         indent = "        "
         parent_pos, parent_rot = np.zeros(3), np.eye(3)  # pose of frame {j-1} in the parent body
         for j in range(3):
             # body frame = DH frame {j} turned by θ_{j+1}; fixed part of row j+1 -> frame {j+1}
-            fixed_rot = _rot_x(alpha[j])
-            fixed_pos = np.array([a[j], 0.0, d[j]])
-            w(f'{indent}<body name="{name}_link{j + 1}" pos="{_vec(parent_pos)}" quat="{_vec(_quat_from_matrix(parent_rot))}">')
+            fixed_rot, fixed_pos = fixed[j, :3, :3], fixed[j, :3, 3]
+            w(f'{indent}<body name="{name}_link{j + 1}" pos="{_vec(parent_pos)}" xyaxes="{_xyaxes(parent_rot)}">')
             w(f'{indent}  <joint name="{name}_q{j + 1}" pos="0 0 0" axis="0 0 1"/>')
             com = fixed_pos + fixed_rot @ leg.link_coms[j]
             I_body = fixed_rot @ inertials.com_inertias[j] @ fixed_rot.T

@@ -1,11 +1,13 @@
 """The walk as a GIF: a short closed-loop run, its joint angles logged, drawn as a stick figure."""
 
+import numpy as np
 import pytest
 
 from dynamics.config import LEG_NAMES
+from dynamics.mujoco_model import load_model
 from footforce.errors import ConfigError
 
-pytest.importorskip("mujoco")
+mujoco = pytest.importorskip("mujoco")
 from PIL import Image  # noqa: E402
 
 from benchmarks.animation import animate, joint_columns, stick_figure  # noqa: E402
@@ -30,11 +32,34 @@ def test_steps_log_joint_angles(result):
     assert abs(trunk[..., 2].mean(axis=1) - result.config.gait.body_height).max() < 2e-3
 
 
+def test_stick_figure_is_mujocos_pose(result):
+    """Reference: the logged pose set in the MuJoCo model (trunk orientation by MuJoCo's own
+    Euler conversion, intrinsic z-y-x) and MuJoCo's forward kinematics: the stick figure's
+    hip, joint-2, knee and foot points are the link bodies' origins and the foot site, its
+    trunk corners those of the trunk box. Observed agreement ~1e-16 m."""
+    steps = result.steps.iloc[::250]
+    trunk, legs = stick_figure(steps, result.config)
+    model = load_model(result.config, warn_unphysical=False)
+    data = mujoco.MjData(model)
+    box = model.geom("trunk")
+    corners = np.array([[(c >> k & 1) * 2 - 1 for k in range(3)] for c in range(8)]) * box.size  # (8, 3)
+    for k, (_, row) in enumerate(steps.iterrows()):
+        data.qpos[:3] = row[["x_m", "y_m", "z_m"]].to_numpy(float)
+        mujoco.mju_euler2Quat(data.qpos[3:7], np.radians(row[["yaw_deg", "pitch_deg", "roll_deg"]].to_numpy(float)), "zyx")
+        data.qpos[7:] = row[[c for n in LEG_NAMES for c in joint_columns(n)]].to_numpy(float)
+        mujoco.mj_kinematics(model, data)
+        for leg, name in enumerate(LEG_NAMES):
+            chain = [data.body(f"{name}_link{j}").xpos for j in (1, 2, 3)] + [data.site(f"{name}_foot").xpos]
+            np.testing.assert_allclose(legs[k, leg], chain, rtol=0, atol=1e-12)
+        xpos, xmat = data.geom("trunk").xpos, data.geom("trunk").xmat.reshape(3, 3)
+        np.testing.assert_allclose(trunk[k], xpos + corners @ xmat.T, rtol=0, atol=1e-12)
+
+
 def test_animate_writes_a_gif(result, tmp_path):
     path = animate(result, path=tmp_path / "walk.gif", fps=10, max_frames=6)
     assert path.read_bytes()[:6] == b"GIF89a"
     with Image.open(path) as gif:
-        assert gif.n_frames > 1
+        assert gif.n_frames == 6  # max_frames of a 4 s run at 10 fps (41 frames)
 
 
 def test_animate_bad_input(result, tmp_path):

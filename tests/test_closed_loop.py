@@ -8,10 +8,12 @@ between tests through a module-level cache so every (allocator, mu) is simulated
 import math
 from functools import lru_cache
 
+import numpy as np
 import pandas as pd
 import pytest
 
 from allocation import get_allocator
+from dynamics.config import LEG_NAMES
 from footforce.errors import AllocatorNotFound, ConfigError
 
 pytest.importorskip("mujoco")
@@ -83,18 +85,23 @@ class Recorder:
         return allocation
 
 
+@lru_cache(maxsize=None)
+def recorded(allocator: str, mu: float) -> tuple[SimulationResult, Recorder]:
+    """One cycle at ``mu`` with every allocation kept (QPs built as simulate builds them)."""
+    options = {"cone": "pyramid", "fallback": "soft"} if allocator.startswith("qp-") else {}
+    recorder = Recorder(get_allocator(allocator, **options))
+    result = simulate("paper", recorder, cycles=1, mu=mu, progress=False)
+    assert not result.summary["fell"], result.summary["failure"]
+    return result, recorder
+
+
 def test_friction_constrained_allocator_commands_forces_inside_the_pyramid():
     """What the QP guarantees whatever the slip: at mu = 0.5 every force qp-torque commands
     (settling included, soft fallbacks too) lies in the friction pyramid of the problem's
     mu, while min-torque asks for more friction than the floor has. (The measured forces
     cannot tell: MuJoCo's cone caps both at mu.) Observed, 1 cycle: qp-torque's worst excess
     ~2e-13 N, min-torque's ~0.8 N, with 14.6 N of weight."""
-    mu = 0.5
-    free = Recorder(get_allocator("min-torque"))
-    constrained = Recorder(get_allocator("qp-torque", cone="pyramid", fallback="soft"))  # as simulate builds it
-    for recorder in (free, constrained):
-        result = simulate("paper", recorder, cycles=1, mu=mu, progress=False)
-        assert not result.summary["fell"], result.summary["failure"]
+    (result, free), (_, constrained) = recorded("min-torque", 0.5), recorded("qp-torque", 0.5)
     weight = result.config.robot.total_mass * result.config.wrench.gravity
 
     def worst_excess(recorder) -> float:
@@ -102,6 +109,32 @@ def test_friction_constrained_allocator_commands_forces_inside_the_pyramid():
 
     assert worst_excess(constrained) <= 1e-9 * weight
     assert worst_excess(free) >= 0.02 * weight
+
+
+def test_feet_push_the_allocated_forces():
+    """MuJoCo's measured ground reactions (mj_contactForce, world axes) follow what the
+    allocator commanded through eq. (10): the torque feedforward and the force bookkeeping
+    agree with the physics engine. Compared on every step whose planned stance feet all
+    touch the floor (allocation of step k against the forces measured at its end), qp-torque
+    at mu = 0.5: observed median |fz error| per foot ~0.08 N and median error of the total
+    force ~0.09 N per axis (legs' own inertia and the joint PD make the rest), with 14.6 N
+    of weight; asserted at 2 % of the weight."""
+    result, recorder = recorded("qp-torque", 0.5)
+    steps = result.steps
+    weight = result.config.robot.total_mass * result.config.wrench.gravity
+    allocations = recorder.allocations[-len(steps):]  # the settling ones come first
+    measured = steps[[f"{n}_f{a}_N" for n in LEG_NAMES for a in "xyz"]].to_numpy().reshape(-1, 4, 3)
+    stance = steps[[f"{n}_stance" for n in LEG_NAMES]].to_numpy(bool)
+    contact = steps[[f"{n}_contact" for n in LEG_NAMES]].to_numpy(bool)
+    fz_errors, total_errors = [], []
+    for k, allocation in enumerate(allocations):
+        legs = np.flatnonzero(stance[k])
+        if contact[k, legs].all():
+            fz_errors.extend(np.abs(measured[k, legs, 2] - allocation.forces[:, 2]))
+            total_errors.append(np.abs(measured[k].sum(axis=0) - allocation.forces.sum(axis=0)))
+    assert len(total_errors) >= 0.8 * len(steps)
+    assert np.median(fz_errors) <= 0.02 * weight
+    assert np.all(np.median(total_errors, axis=0) <= 0.02 * weight), np.median(total_errors, axis=0)
 
 
 def test_write(tmp_path):
