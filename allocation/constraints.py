@@ -147,7 +147,20 @@ def block_diagonal_index(n: int) -> tuple[np.ndarray, np.ndarray]:
     return read_only(rows.copy()), read_only(cols.copy())
 
 
-def torque_bounds(problem) -> tuple[np.ndarray, np.ndarray]:
-    """Bounds (3n,) on tau_c = B F from |free - tau_c| <= limit [N m]."""
+def diagonal_blocks(matrix: np.ndarray) -> np.ndarray:
+    """A writable view (n, 3, 3) of the 3x3 diagonal blocks of ``matrix`` (3n, 3n), a
+    view itself: block i is ``matrix[3i:3i+3, 3i:3i+3]``, so ``diagonal_blocks(M)[:] =
+    blocks`` writes them in place without a fancy index."""
+    rows, cols = matrix.strides
+    return np.lib.stride_tricks.as_strided(matrix, (len(matrix) // 3, 3, 3),
+                                           (3 * (rows + cols), rows, cols), writeable=True)
+
+
+def torque_bounds(problem, out: np.ndarray | None = None) -> np.ndarray:
+    """Bounds (2, 3n), lower and upper, on tau_c = B F from |free - tau_c| <= limit
+    [N m]; written into ``out`` (2, 3n) if given."""
     free, limits = problem.free_torques.ravel(), problem.torque_limits.ravel()
-    return free - limits, free + limits
+    out = np.empty((2, free.size)) if out is None else out
+    np.subtract(free, limits, out=out[0])
+    np.add(free, limits, out=out[1])
+    return out

@@ -5,10 +5,16 @@ Variables x = F = (F_1, ..., F_n) [N]. The objective is an
 :class:`~footforce.allocation.objectives.Objective`'s quadratic: P = blockdiag(H_i),
 q = (g_1, ..., g_n) (its constant does not move the minimiser).
 
+The objective is the problem's (each foot's block times its ``foot_weights``, where it
+has them) plus alpha/2 ||F||^2 and, where the problem has ``previous_forces``,
+beta/2 ||F - F_prev||^2, with alpha = force_weight x m and beta = smoothing x m, m the
+objective's mean Hessian diagonal (so the weights do not depend on its units).
+
 Rows: equilibrium C F = W (hard; with fewer than three feet, or collinear feet, its
-independent combinations, and the wrench's part outside their span as
-``QP.wrench_gap``) -- or, soft, the term w/2 ||C F - W||^2 added to the
-objective with w = wrench_weight x mean(diag P) --; fz_min <= F_i . n_i <= fz_max; the
+independent combinations in the metric diag(S) of the wrench weights, and the wrench's
+part they leave out as ``QP.wrench_gap``) -- or, soft, the term
+w/2 (C F - W)^T diag(S) (C F - W) added to the objective with w = wrench_weight x m --;
+fz_min <= F_i . n_i <= fz_max; the
 friction pyramid |F_i . t1_i|, |F_i . t2_i| <= mu_e,i F_i . n_i (or the exact cone S_i F
 in SOC(3)) in each foot's contact frame (:mod:`~footforce.allocation.constraints`);
 torque limits free - lim <= B F <= free + lim. The friction model is the problem's
@@ -39,6 +45,7 @@ import numpy as np
 from footforce.allocation.constraints import (
     block_diagonal_index,
     cone_matrices,
+    diagonal_blocks,
     normal_rows,
     pyramid_rows,
     torque_bounds,
@@ -61,7 +68,7 @@ class _Template:
     cost: float  # d, the objective's largest Hessian diagonal entry (P = d qp.P)
     constant_reach: float  # the normal-force rows' reach (a fixed fz_min > 0 asks for it)
     eq_scale: np.ndarray  # (6,): what the full C's rows are multiplied by (1, 1 / lever)
-    tau_rows: tuple[np.ndarray, np.ndarray] | None  # fancy index of B's blocks in A
+    tau_rows: np.ndarray | None  # (n, 3, 3): B's blocks in qp.A, a writable view
     tau_slice: slice | None
     structure: QPStructure | None = None  # the problem structure its mu / fz rows are written for
     cone: str | None = None  # the friction model its friction rows are written for
@@ -74,16 +81,23 @@ class QPForm:
     Parameters: ``objective`` an :class:`Objective`; ``cone`` "pyramid" | "inner-pyramid"
     | "cone", the friction model of problems whose ``cone`` is None; ``soft`` wrench
     tracking instead of the equality; ``wrench_weight`` w relative to the objective's mean
-    Hessian diagonal (soft only).
+    Hessian diagonal (soft only); ``wrench_weights`` S (6,) > 0, the per-axis metric of
+    the wrench (the soft term's, and the hard equilibrium's where the wrench is out of
+    reach); ``force_weight`` alpha and ``smoothing`` beta >= 0, relative to the same mean
+    diagonal (see the module).
 
     The returned QP's buffers are reused by the next ``build`` call of the same
     structure: a backend must not keep them.
     """
 
-    def __init__(self, objective: Objective, cone: str, soft: bool,
-                 wrench_weight: float) -> None:
+    def __init__(self, objective: Objective, cone: str, soft: bool, wrench_weight: float,
+                 wrench_weights: np.ndarray | None = None, force_weight: float = 0.0,
+                 smoothing: float = 0.0) -> None:
         self.objective, self.cone, self.soft = objective, cone, soft
-        self.wrench_weight = wrench_weight
+        self.wrench_weight, self.force_weight, self.smoothing = (wrench_weight, force_weight,
+                                                                 smoothing)
+        self.wrench_weights = np.ones(6) if wrench_weights is None else wrench_weights
+        self._root_weights = np.sqrt(self.wrench_weights)
         self._templates: dict[tuple, _Template] = {}
         self._last: _Template | None = None
 
@@ -97,17 +111,21 @@ class QPForm:
         The hard equilibrium is C F = W itself for three or more feet -- the hot path,
         no rank test -- and, for fewer feet or with ``independent_rows`` (the retry after
         a failed solve: collinear feet make rows of C dependent, which stalls
-        active-set solvers), its independent combinations U_r^T C F = U_r^T W over the
-        numerical range U_r of C, with the wrench's part outside it as
-        ``QP.wrench_gap`` [N or N m]. For the soft equilibrium both are the same QP.
+        active-set solvers), its independent combinations (:meth:`_reachable`: the
+        wrench's projection in the metric diag(S) met exactly), with the part of the
+        wrench they leave out as ``QP.wrench_gap`` [N or N m]. For the soft equilibrium
+        both are the same QP.
+
+        A template whose objective is fixed (P and q written once) stops being so for
+        good on the first problem with ``foot_weights`` or (with smoothing)
+        ``previous_forces``: from then on P and q are written on every call, so neither
+        the template nor a backend's workspace of its shape keeps a stale objective.
         """
         C, W, structure = problem.equilibrium_matrix(), problem.wrench, problem.structure
         n_eq = 0 if self.soft else 6
         if n_eq and (independent_rows or structure.n_feet < 3):
-            U, singular_values, _ = np.linalg.svd(C)
-            n_eq = int((singular_values > RANK_RTOL * singular_values[0]).sum())
-            span, rest = U[:, :n_eq], U[:, n_eq:]
-            C, W, gap = span.T @ C, span.T @ W, float(np.abs(rest.T @ W).max(initial=0.0))
+            C, W, gap = self._reachable(C, W)
+            n_eq = len(C)
         n, cone = structure.n_feet, cone or problem.cone or self.cone
         # the shapes; mu, the normals and the fz bounds are data
         rows = None if structure.mu is None else cone == "cone"
@@ -139,6 +157,9 @@ class QPForm:
             s = max(s, w[w.argmax()])
         if template.tau_rows is not None:
             s = max(s, self._torque_rows(template, problem))
+        if qp.fixed_objective and (problem.foot_weights is not None or (
+                self.smoothing and problem.previous_forces is not None)):
+            qp.fixed_objective = False  # for good (see above)
         if not qp.fixed_objective:
             s = max(s, self._objective(problem, template))
         s = unit_of_x(s)
@@ -163,35 +184,58 @@ class QPForm:
 
     @staticmethod
     def _torque_rows(template: _Template, problem: AllocationProblem) -> float:
-        """Write the torque rows B (divided) and their unit bounds; their reach."""
-        qp, unit, norms, tau = template.qp, template.unit, template.norms, template.tau_slice
+        """Write the torque rows B (divided) and their unit bounds, in place (views of
+        the template's buffers: no fancy index, no temporaries but |B|); their reach."""
+        tau = template.tau_slice
         B = problem.contact_map()  # (n, 3, 3): row j of foot i is B_i[j]
-        block_norms = row_norms(B)
-        norms[tau] = block_norms.ravel()
-        qp.A[template.tau_rows] = B / block_norms[..., None]
-        lower, upper = torque_bounds(problem)
-        np.divide(lower, norms[tau], out=unit[0, tau])
-        np.divide(upper, norms[tau], out=unit[1, tau])
-        return reach(unit[:, tau])
+        norms = template.norms[tau]  # (3n,), a view
+        block_norms = row_norms(B, out=norms.reshape(B.shape[:2]))
+        np.divide(B, block_norms[..., None], out=template.tau_rows)
+        unit = torque_bounds(problem, out=template.unit[:, tau])
+        unit /= norms
+        return reach(unit)
+
+    def _reachable(self, C: np.ndarray, W: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        """The independent rows (R C, R W) of the equilibrium and the wrench's part they
+        leave out: with diag(S)^(1/2) C = U Sigma V^T and U_r its numerical range (the
+        singular values above ``RANK_RTOL`` times the largest), R = U_r^T diag(S)^(1/2),
+        so R C F = R W holds exactly where C F is W's projection onto C's range in the
+        metric diag(S) -- the least-squares wrench (C F - W)^T diag(S) (C F - W) -- and
+        the part left out is ||W - that projection||_inf [N or N m] (0 where W is in
+        reach)."""
+        root = self._root_weights
+        U, singular_values, _ = np.linalg.svd(root[:, None] * C)
+        span = U[:, :int((singular_values > RANK_RTOL * singular_values[0]).sum())]
+        weighted = root * W
+        left_out = (weighted - span @ (span.T @ weighted)) / root
+        rows = span.T * root
+        return rows @ C, rows @ W, float(np.abs(left_out).max())
 
     def _objective(self, problem: AllocationProblem, template: _Template) -> float:
-        """Write P and q of the objective (the off-diagonal blocks stay zero; the soft term
-        uses the full C and W) divided by d, P's largest diagonal entry (q is still to be
-        divided by the unit of x); |q|_inf / d."""
-        qp = template.qp
-        hessian, linear, _ = self.objective.quadratic(problem)
+        """Write P and q (the module's objective; the off-diagonal blocks stay zero but
+        for the soft term, which uses the full C and W) divided by d, P's largest
+        diagonal entry (q is still to be divided by the unit of x); |q|_inf / d."""
+        qp, n = template.qp, problem.n_feet
+        hessian, linear, _ = self.objective.weighted(problem.foot_weights).quadratic(problem)
         if self.soft:  # the hard QP's off-diagonal blocks stay zero
             qp.P[:] = 0.0
-        qp.P[block_diagonal_index(problem.n_feet)] = hessian
+        qp.P[block_diagonal_index(n)] = hessian
         if linear is None:
             qp.q[:] = 0.0
         else:
             qp.q[:] = linear.ravel()
+        mean = np.trace(qp.P) / (3 * n)  # m, the objective's mean Hessian diagonal
+        previous = problem.previous_forces if self.smoothing else None
+        ridge = self.force_weight + (0.0 if previous is None else self.smoothing)
+        if ridge:
+            qp.P[np.diag_indices(3 * n)] += ridge * mean
+        if previous is not None:
+            qp.q -= (self.smoothing * mean) * previous.ravel()
         if self.soft:
-            w = self.wrench_weight * np.trace(qp.P) / (3 * problem.n_feet)
             C = problem.equilibrium_matrix()
-            qp.P += w * (C.T @ C)
-            qp.q -= w * (C.T @ problem.wrench)
+            CS = C.T * (self.wrench_weight * mean * self.wrench_weights)  # w C^T diag(S)
+            qp.P += CS @ C
+            qp.q -= CS @ problem.wrench
         diagonal = qp.P.diagonal()
         d = template.cost = float(diagonal[diagonal.argmax()])
         qp.P *= 1.0 / d
@@ -210,11 +254,10 @@ class QPForm:
             blocks.append(np.zeros((4 * n, m)))
             lower.append(np.full(4 * n, -np.inf))
             upper.append(np.zeros(4 * n))
-        tau_rows = tau_slice = None
+        tau_slice = None
         if has_limits:
             start = sum(len(b) for b in blocks)
-            rows, cols = block_diagonal_index(n)
-            tau_rows, tau_slice = (rows + start, cols), slice(start, start + m)
+            tau_slice = slice(start, start + m)
             blocks.append(np.zeros((m, m)))
             lower.append(np.zeros(m))
             upper.append(np.zeros(m))
@@ -222,6 +265,7 @@ class QPForm:
         A = np.vstack(blocks)
         qp = QP(P=np.zeros((m, m)), q=np.zeros(m), A=A, l=np.concatenate(lower),
                 u=np.concatenate(upper), n_eq=n_eq, fixed_objective=fixed)
+        tau_rows = None if tau_slice is None else diagonal_blocks(qp.A[tau_slice])
         template = _Template(qp, qp.bounds.copy(), np.ones(len(A)), 1.0, 0.0, np.ones(6),
                              tau_rows, tau_slice)
         if full:
@@ -236,7 +280,8 @@ class QPForm:
     def _write_constants(self, template: _Template, problem: AllocationProblem,
                          cone: str) -> None:
         """Write the rows and bounds that depend on the contact model (mu, normals,
-        ``cone``) and the fz bounds [N], divided by their rows' largest entries."""
+        ``cone``) and the fz bounds [N] (scalars or per foot), divided by their rows'
+        largest entries."""
         n, qp, unit, norms = problem.n_feet, template.qp, template.unit, template.norms
         normal = slice(qp.n_eq, qp.n_eq + n)
         rows = normal_rows(problem)

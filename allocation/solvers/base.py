@@ -161,10 +161,12 @@ def two_sided(qp: QP, y_eq: np.ndarray, z_in: np.ndarray) -> np.ndarray:
     return y
 
 
-def row_norms(rows: np.ndarray) -> np.ndarray:
+def row_norms(rows: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """The largest |entry| of each row of ``rows`` (..., k, m), at least 1e-300 (an
-    all-zero row keeps its bounds): what :func:`normalise` divides each row by."""
-    return np.maximum(np.abs(rows).max(axis=-1), _TINY)
+    all-zero row keeps its bounds): what :func:`normalise` divides each row by; written
+    into ``out`` (..., k) if given."""
+    norms = np.abs(rows).max(axis=-1, out=out)
+    return np.maximum(norms, _TINY, out=norms)
 
 
 def reach(bounds: np.ndarray) -> float:

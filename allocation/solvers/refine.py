@@ -25,6 +25,8 @@ ROUNDS = 8
 POLISH_FROM = 1e-2
 #: Newton steps of the polish (at most)
 NEWTON_STEPS = 5
+#: KKT residual (normalised) at which the polish's Newton iteration has settled
+SETTLED = 1e-12
 
 
 class ConeRefinement:
@@ -108,50 +110,64 @@ def _polish(qp: QP, cones: np.ndarray, x: np.ndarray, y: np.ndarray, k: int,
     multiplier lam_i >= 0 on g_i(x) = ||T_i x|| - N_i x = 0 (S_i = (N_i; T_i)). The
     answer, certified against ``qp`` with the cones (:func:`~.base.certify`: z_i =
     lam_i (1, -d_i), d_i the unit tangential direction), or None if it fails (the
-    refinement goes on)."""
-    active = y[k:k + len(feet)] > 0.0
+    refinement goes on).
+
+    The unknowns v = (x, y_a, lam) in one vector: g_i's Hessian H_i has x in its null
+    space (g_i is homogeneous of degree 1) and its gradient G_i has G_i x = g_i(x), so
+    the KKT residual is K v + (q, -b_a, 0) with K the Newton matrix itself. Newton stops
+    where that residual is below :data:`SETTLED` and gives up as soon as the active set
+    shows wrong (a multiplier of a held inequality or a cone changes sign, or a step
+    grows: no quadratic convergence), so a wrong guess costs one step, not
+    :data:`NEWTON_STEPS`."""
+    cut_y = y[k:k + len(feet)]
+    active = cut_y > 0.0
     if not active.any():
         return None
-    weights = np.bincount(feet[active], y[k:k + len(feet)][active] / norms[active],
-                          minlength=len(cones))
+    weights = np.bincount(feet[active], cut_y[active] / norms[active], minlength=len(cones))
     on_cone = np.flatnonzero(weights > 0.0)
-    lam = weights[on_cone]
     held = y[:k] != 0.0
     held[:qp.n_eq] = True
     A_a, y_a = qp.A[held], y[:k][held]
-    b_a = np.where(y_a > 0.0, qp.u[held], qp.l[held])
+    m, a, c = len(x), len(y_a), len(on_cone)
+    sign = np.sign(y_a)
+    sign[:qp.n_eq] = 0.0  # equality rows: any sign
     N, T = cones[on_cone, 0], cones[on_cone, 1:]  # (c, m), (c, 2, m)
-    m, a = len(x), len(y_a)
-    TtT = (T.transpose(0, 2, 1) @ T).reshape(len(T), m * m)
-    K = np.zeros((m + a + len(on_cone),) * 2)
+    TtT = (T.transpose(0, 2, 1) @ T).reshape(c, m * m)
+    K = np.zeros((m + a + c,) * 2)
     K[:m, m:m + a], K[m:m + a, :m] = A_a.T, A_a
-    rhs = np.empty(len(K))
-    for _ in range(NEWTON_STEPS):
-        t = T @ x
+    constant = np.concatenate((qp.q, -np.where(y_a > 0.0, qp.u[held], qp.l[held]), np.zeros(c)))
+    v = np.concatenate((x, y_a, weights[on_cone]))
+    x, y_a, lam = v[:m], v[m:m + a], v[m + a:]  # views
+    previous = np.inf
+    for _ in range(NEWTON_STEPS + 1):
+        t = T.dot(x)
         r = np.hypot(t[:, 0], t[:, 1])
         if not (r > 0.0).all():
             return None
         Td = (t[:, None, :] @ T)[:, 0] / r[:, None]  # T_i^T d_i
         G = Td - N  # the cones' gradients
-        rhs[:m] = qp.P @ x + qp.q + y_a @ A_a + lam @ G
-        rhs[m:m + a] = A_a @ x - b_a
-        rhs[m + a:] = r - N @ x
         w = lam / r
         K[:m, :m] = qp.P + (w @ TtT).reshape(m, m) - (Td.T * w) @ Td
         K[:m, m + a:], K[m + a:, :m] = G.T, G
+        residual = K.dot(v) + constant
+        if np.abs(residual).max() <= SETTLED:
+            break
         try:
-            step = np.linalg.solve(K, rhs)
+            step = np.linalg.solve(K, residual)
         except np.linalg.LinAlgError:
             return None
-        x, y_a, lam = x - step[:m], y_a - step[m:m + a], lam - step[m + a:]
-        if np.abs(step).max() <= 1e-9:  # the next step would be ~1e-18
-            break
+        size = np.abs(step).max()
+        v -= step
+        if not size < previous or (lam < 0.0).any() or (sign * y_a < 0.0).any():
+            return None
+        previous = size
+    else:
+        return None
     y_full = np.zeros(k)
     y_full[held] = y_a
-    t = T @ x
     z = np.zeros((len(cones), 3))
     z[on_cone, 0] = lam
-    z[on_cone, 1:] = -lam[:, None] * t / np.hypot(t[:, 0], t[:, 1])[:, None]
+    z[on_cone, 1:] = -lam[:, None] * t / r[:, None]
     qp.soc = cones
     try:
         result = certify(qp, BackendResult(x, Status.OPTIMAL, "", y_full, z), tolerance)
