@@ -132,8 +132,18 @@ class SimOptions:
     a URDF robot's foot spheres (None: :func:`dynamics.mjcf_urdf.foot_radius`, from the
     URDF; ``foot_radius`` is the DH robot's); ``bounds`` the fz bounds
     [N] and torque limit [N m] of every allocation problem
-    (:class:`~footforce.benchmarks.defaults.Bounds`; default: fz >= 0, no other). The
-    model settings default to those of :func:`dynamics.mujoco_model.build_mjcf`.
+    (:class:`~footforce.benchmarks.defaults.Bounds`; default: fz >= 0, no other);
+    ``friction_margin`` in (0, 1]: the allocation problems' mu is this times the floor's
+    (default 0.7, under 1/sqrt 2: the default friction pyramid, whose corners reach
+    sqrt 2 mu, stays inside the floor's Coulomb cone; at 1 an allocator that leans on
+    friction -- qp-torque, qp-joule -- plans forces at the pyramid's corners, and the feet
+    slide: Go1's wave walk fell at 40 % of its distance). The model settings default to
+    those of :func:`dynamics.mujoco_model.build_mjcf`. ``load_ramp`` [s]: the normal-force
+    bound of a stance foot ramps from ``fz_min`` up to the robot's weight over this time
+    after its touch-down and back down over this time before its lift-off (as TSID does),
+    so the load moves between feet smoothly instead of at the switch; 0: off. It needs
+    overlapping stance (a walk, duty factor > 0.5): in a trot at duty 0.5 the pair that
+    lifts and the pair that lands would both be near 0 at the switch.
     """
 
     timestep: float = TIMESTEP
@@ -148,6 +158,8 @@ class SimOptions:
     noslip_iterations: int = 0
     bounds: Bounds = Bounds()
     urdf_foot_radius: float | None = None
+    friction_margin: float = 0.7
+    load_ramp: float = 0.0
 
 
 @dataclass(eq=False)
@@ -211,6 +223,12 @@ def _check_inputs(mu, cycles, dt_control, options: SimOptions) -> None:
         raise ConfigError(f"SimOptions.frame must be one of {FRAMES}, got {options.frame!r}")
     if options.settle_time < 0:
         raise ConfigError(f"SimOptions.settle_time must be >= 0 [s], got {options.settle_time!r}")
+    margin = options.friction_margin
+    if isinstance(margin, bool) or not isinstance(margin, (int, float)) or not 0.0 < margin <= 1.0:
+        raise ConfigError(f"SimOptions.friction_margin must be a number in (0, 1], got {margin!r}")
+    ramp = options.load_ramp
+    if isinstance(ramp, bool) or not isinstance(ramp, (int, float)) or not (math.isfinite(ramp) and ramp >= 0.0):
+        raise ConfigError(f"SimOptions.load_ramp must be a finite number >= 0 [s], got {ramp!r}")
     if not isinstance(options.bounds, Bounds):
         raise ConfigError(f"SimOptions.bounds must be a footforce.benchmarks.defaults.Bounds, got {options.bounds!r}")
 
@@ -361,6 +379,7 @@ class _Runner:
     def __init__(self, config, trajectory, model, data, mujoco, allocator, gains, options, mu, dt_control):
         self.config, self.traj, self.model, self.data, self.mj = config, trajectory, model, data, mujoco
         self.allocator, self.gains, self.options, self.mu, self.dt = allocator, gains, options, float(mu), dt_control
+        self.mu_allocation = options.friction_margin * self.mu  # what the problems are told
         robot = config.robot
         self.leg, self.hips, self.R_leg = getattr(robot, "leg", None), robot.hips, robot.rotations  # leg: DH robots
         self.h, self.v = config.gait.body_height, config.gait.body_speed
@@ -368,6 +387,11 @@ class _Runner:
         self.g = config.wrench.gravity
         self.n_sub = int(round(dt_control / options.timestep))
         self.N = len(trajectory)
+        gait = config.gait
+        plan = schedule(trajectory.t, gait.cycle_time, gait.duty_factor, gait.liftoff_phases)
+        self.swing_times = plan.swing_time  # (N, 4) [s] since lift-off, 0 in stance
+        # (N, 4) [s]: the shorter of the time since touch-down and the time to lift-off
+        self.stance_margin = np.minimum(plan.stance_time, gait.duty_factor * gait.cycle_time - plan.stance_time)
         if gains is not None:  # the DH robot's controller (a URDF robot's: _UrdfRunner)
             self.kp_pos, self.kd_pos = np.array(gains.kp_pos), np.array(gains.kd_pos)
             self.kp_rot, self.kd_rot = np.array(gains.kp_rot), np.array(gains.kd_rot)
@@ -484,7 +508,7 @@ class _Runner:
     def _command(self, t: float, i: int):
         """Control step at time t [s] on planned sample i; returns its :class:`~allocation.Allocation`."""
         traj = self.traj
-        return self._control(t, traj.stance[i], traj.q[i], traj.qd[i], traj.free_torques[i])
+        return self._control(t, traj.stance[i], traj.q[i], traj.qd[i], traj.free_torques[i], i)
 
     def _advance(self) -> None:
         """One control period of MuJoCo steps (a new state: the cached trunk rotation goes)."""
@@ -493,7 +517,24 @@ class _Runner:
         self.trunk_rotation = None
 
     # ------------------------------------------------------------------ control
-    def _control(self, t, stance, q_ref, qd_ref, free):
+    def _problem_bounds(self, i: int | None, idx: np.ndarray) -> dict:
+        """The fz bounds [N] and torque limits [N m] of the problem over the stance legs
+        ``idx`` at planned sample ``i`` (None: settling on four feet): ``SimOptions.bounds``,
+        per-joint limits picked for the stance legs, and the load ramp
+        (``SimOptions.load_ramp``) on each foot's ``fz_max``."""
+        bounds = self.options.bounds.problem_options()
+        if np.ndim(bounds["torque_limits"]) == 2:  # per joint (4, 3): the stance legs'
+            bounds["torque_limits"] = np.asarray(bounds["torque_limits"])[idx]
+        ramp = self.options.load_ramp
+        if ramp > 0.0 and i is not None:
+            share = np.clip(self.stance_margin[i, idx] / ramp, 0.0, 1.0)
+            if share.min() < 1.0:
+                low, high = bounds["fz_min"], bounds["fz_max"]
+                ramped = low + share * (max(min(high, self.mass * self.g), low) - low)
+                bounds["fz_max"] = np.where(share < 1.0, ramped, high)
+        return bounds
+
+    def _control(self, t, stance, q_ref, qd_ref, free, i=None):
         pos, tilt, R, vel, omega, q, qd = self._measure()
         # feet and Jacobians from our forward kinematics of the measured q
         p_leg, J = self.leg.foot_and_jacobian(q)
@@ -513,7 +554,7 @@ class _Runner:
         idx = np.flatnonzero(stance)
         problem = AllocationProblem(
             feet[idx], W, jacobians=J[idx], rotations=rotations[idx], joint_rates=qd[idx],
-            free_torques=free[idx], mu=self.mu, **self.options.bounds.problem_options(),
+            free_torques=free[idx], mu=self.mu_allocation, **self._problem_bounds(i, idx),
         )
         allocation = self.allocator.allocate(problem)
         tau = np.array(free, dtype=float, copy=True)
@@ -644,6 +685,7 @@ class _Runner:
             "config": self.config.name,
             "allocator": name,
             "mu": self.mu,
+            "mu_allocation": self.mu_allocation,
             **self.options.bounds.columns(),
             "cycles": int(cycles),
             "seed": int(seed),
@@ -692,8 +734,6 @@ class _UrdfRunner(_Runner):
         self.built = built
         super().__init__(config, trajectory, model, data, mujoco, allocator, None, options, mu, dt_control)
         self.controller = TrunkController(trajectory, trunk_gains)
-        gait = config.gait
-        self.swing_times = schedule(trajectory.t, gait.cycle_time, gait.duty_factor, gait.liftoff_phases).swing_time
 
     def planned_distance(self, cycles):
         """The reference's distance [m]: the plan's, less the lag of its start from rest."""
@@ -713,7 +753,7 @@ class _UrdfRunner(_Runner):
         wrench, free = self.controller.static_plan(self.traj.q[0])
         target = np.array([self.origin[0], self.origin[1], self.h])
         stance, zero = np.ones(4, bool), np.zeros((4, 3))
-        return lambda: self._urdf_control(stance, self.traj.feet[0], zero, free, wrench, target, np.zeros(3), np.zeros(4))
+        return lambda: self._urdf_control(stance, self.traj.feet[0], zero, free, wrench, target, np.zeros(3), None)
 
     def _command(self, t, i):
         traj = self.traj
@@ -721,25 +761,26 @@ class _UrdfRunner(_Runner):
         sway = self.controller.sway[:, i]  # the trunk's sway: footholds stay put, its acceleration is asked for
         feedforward = traj.wrench[i] + np.r_[self.controller.mass * sway[2], 0.0, 0.0, 0.0]
         return self._urdf_control(traj.stance[i], traj.feet[i] - sway[0], traj.qd[i], traj.free_torques[i], feedforward,
-                                  base, base_velocity, self.swing_times[i])
+                                  base, base_velocity, i)
 
-    def _urdf_control(self, stance, planned_feet, qd_ref, free, feedforward, base, base_velocity, swing_time):
+    def _urdf_control(self, stance, planned_feet, qd_ref, free, feedforward, base, base_velocity, i):
+        """One control step towards planned sample ``i`` (None: settling on four feet)."""
         robot, ctl = self.config.robot, self.controller
         q, v = to_pinocchio(robot, self.data.qpos, self.data.qvel, self.q_adr, self.v_adr)
         feet, J = ctl.kinematics(q)
-        W = ctl.wrench(q, v, base, base_velocity, feedforward)
+        W = ctl.wrench(q, v, base, base_velocity, feedforward, 0.0 if i is None else self.dt)
         qd_legs = v[robot.v_index]
         idx = np.flatnonzero(stance)
-        bounds = self.options.bounds.problem_options()
-        if np.ndim(bounds["torque_limits"]) == 2:  # per joint (4, 3): the stance legs'
-            bounds["torque_limits"] = np.asarray(bounds["torque_limits"])[idx]
+        bounds = self._problem_bounds(i, idx)
         W = ctl.reachable(feet[idx], W)
         problem = AllocationProblem(feet[idx], W, jacobians=J[idx], rotations=np.broadcast_to(np.eye(3), (len(idx), 3, 3)),
-                                    joint_rates=qd_legs[idx], free_torques=free[idx], mu=self.mu, **bounds)
+                                    joint_rates=qd_legs[idx], free_torques=free[idx], mu=self.mu_allocation,
+                                    **bounds)
         allocation = self.allocator.allocate(problem)
         tau = np.array(free, dtype=float, copy=True)
         tau[idx] = allocation.joint_torques()  # eq. (10): free - J^T F, F in world axes
         R = Rotation.from_quat(q[3:7]).as_matrix()
+        swing_time = np.zeros(4) if i is None else self.swing_times[i]
         swing = ctl.swing_torques(feet, J, qd_legs, planned_feet, qd_ref, swing_time, R @ v[:3] - base_velocity)
         tau[~stance] += swing[~stance]
         self.data.ctrl[:] = tau.ravel()

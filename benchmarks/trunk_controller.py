@@ -10,7 +10,12 @@ Each control step, from the measured state (MuJoCo's, converted to Pinocchio's b
    (``Trajectory.base_position``/``base_velocity``, level, no yaw):
    ``F += m (wp^2 e_p + 2 zeta wp e_v)``, ``M += I (wr^2 e_R + 2 zeta wr e_w)``, with m the
    robot's mass, I its locked rotational inertia about the trunk origin (world axes), e_R
-   the rotation vector of the orientation error. The gains follow from the robot:
+   the rotation vector of the orientation error, and an integral term on the horizontal
+   position error, ``F_xy += m wp^2 wi int(e_p) dt`` (``wi`` =
+   :attr:`TrunkGains.integral`; its share of the force bounded by
+   :data:`INTEGRAL_LIMIT` m g): what the swing legs and the trot's unreachable moments
+   take from the forward force otherwise leaves the trunk a constant distance behind its
+   reference (3.5 cm on A1's trot). The gains follow from the robot:
    :class:`TrunkGains` holds natural frequencies and a damping ratio only, so one default
    serves a 1.5 kg and a 50 kg robot. The reference starts from rest: its speed ramps up
    over :attr:`TrunkGains.start_ramp` (:meth:`TrunkController.reference`).
@@ -50,6 +55,8 @@ from footforce.errors import ConfigError
 
 #: the largest Raibert foothold shift, as a share of the body height
 MAX_SHIFT = 0.3
+#: the largest horizontal force of the integral term, as a share of the robot's weight
+INTEGRAL_LIMIT = 0.2
 #: harmonics of the gait cycle kept in the trunk's sway
 SWAY_HARMONICS = 4
 
@@ -63,6 +70,7 @@ class TrunkGains:
     ``raibert`` [s] the foothold's velocity gain (None: sqrt(h/g); 0: off);
     ``moment_weight`` [1/m^2] how much more a moment error counts than a force error when a
     wrench is out of the stance feet's reach (:meth:`TrunkController.reachable`);
+    ``integral`` [rad/s] wi of the horizontal position loop's integral term (0: off);
     ``start_ramp`` [s] how long the reference takes to reach the planned speed from rest
     (0: at once); ``sway`` [-] how far the trunk sways towards the centre of each coming
     support polygon (:meth:`TrunkController.sway_path`; 0: off, 1: its centroid under the
@@ -77,6 +85,7 @@ class TrunkGains:
     moment_weight: float = 1e4
     start_ramp: float = 0.5
     sway: float = 0.0
+    integral: float = 1.0
 
     def __post_init__(self):
         for name in ("position", "orientation"):
@@ -89,8 +98,10 @@ class TrunkGains:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ConfigError(f"TrunkGains.{name} must be a finite number > 0, got {value!r}")
-        if not (math.isfinite(self.start_ramp) and self.start_ramp >= 0):
-            raise ConfigError(f"TrunkGains.start_ramp must be a finite number >= 0 [s], got {self.start_ramp!r}")
+        for name in ("start_ramp", "integral"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value >= 0):
+                raise ConfigError(f"TrunkGains.{name} must be a finite number >= 0, got {value!r}")
         if self.raibert is not None and not (math.isfinite(self.raibert) and self.raibert >= 0):
             raise ConfigError(f"TrunkGains.raibert must be None or a finite number >= 0 [s], got {self.raibert!r}")
 
@@ -115,6 +126,9 @@ class TrunkController:
         wp, wr = np.asarray(gains.position, float), np.asarray(gains.orientation, float)
         self.kp_pos, self.kd_pos = self.mass * wp**2, 2 * zeta * wp * self.mass
         self.wr2, self.wr_d = wr**2, 2 * zeta * wr
+        self.ki_pos = self.kp_pos[:2] * gains.integral  # [N/(m s)], x and y
+        self.integral_limit = INTEGRAL_LIMIT * self.mass * self.g  # [N]
+        self.error_integral = np.zeros(2)  # int e_p dt over x, y [m s]
         joint_inertia = np.diag(M)[self.robot.v_index]  # (4, 3) [kg m^2]
         self.kp_swing = joint_inertia * gains.swing**2
         self.kd_swing = 2 * zeta * gains.swing * joint_inertia
@@ -182,12 +196,18 @@ class TrunkController:
 
     # ------------------------------------------------------------------ the law
     def wrench(self, q: np.ndarray, v: np.ndarray, base: np.ndarray, base_velocity: np.ndarray,
-               feedforward: np.ndarray) -> np.ndarray:
+               feedforward: np.ndarray, dt: float = 0.0) -> np.ndarray:
         """The wrench (6,) [N, N m] asked of the stance feet, world axes, about the trunk origin,
-        for the Pinocchio state (q, v) and the planned trunk position and velocity (3,)."""
+        for the Pinocchio state (q, v) and the planned trunk position and velocity (3,); ``dt``
+        [s] the time since the last call, over which the position error is integrated (0:
+        the integral as it is)."""
         R = Rotation.from_quat(q[3:7]).as_matrix()
         velocity, omega = R @ v[:3], R @ v[3:6]
-        force = feedforward[:3] + self.kp_pos * (base - q[:3]) + self.kd_pos * (base_velocity - velocity)
+        error = base - q[:3]
+        limit = self.integral_limit / np.maximum(self.ki_pos, 1e-300)  # anti-windup [m s]
+        self.error_integral = np.clip(self.error_integral + dt * error[:2], -limit, limit)
+        force = feedforward[:3] + self.kp_pos * error + self.kd_pos * (base_velocity - velocity)
+        force[:2] += self.ki_pos * self.error_integral
         inertia = R @ self.inertia @ R.T
         tilt = Rotation.from_quat(q[3:7]).as_rotvec()
         moment = feedforward[3:] + inertia @ (-self.wr2 * tilt - self.wr_d * omega)
