@@ -180,17 +180,18 @@ class ClosedFormAllocator:
         """Nothing to forget."""
 
     def allocate(self, problem: AllocationProblem) -> Allocation:
-        """The closed-form forces for ``problem``: OPTIMAL, INADMISSIBLE (the equilibrium
-        met, a constraint broken), or OUT_OF_REACH with the least-squares residual."""
+        """The closed-form forces for ``problem`` (each foot's objective terms times its
+        ``foot_weights``): OPTIMAL, INADMISSIBLE (the equilibrium met, a constraint
+        broken), or OUT_OF_REACH with the least-squares residual."""
         start = time.perf_counter()
-        require_problem(problem, self.name)
+        require_problem(problem, self.name, foot_weights=True)
         self.objective.check(problem, self.name)
         n = problem.n_feet
         if n < 2:  # zero forces: the wrench of such a problem is validated zero
             F, residual = np.zeros((n, 3)), 0.0
-        else:  # the problem is the legs' data of one instant (lead (n,))
-            F, residual = min_norm(self.objective, problem, problem.equilibrium_matrix(),
-                                   problem.wrench)
+        else:  # the problem is the legs' data of one instant (lead (n,)), its feet weighted
+            F, residual = min_norm(self.objective.weighted(problem.foot_weights), problem,
+                                   problem.equilibrium_matrix(), problem.wrench)
             residual = float(residual)
         if residual <= RESIDUAL_RTOL * problem.scale:
             reason = violation(problem, F)

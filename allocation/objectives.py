@@ -100,8 +100,41 @@ class Objective:
         """The objective's value J(F) of forces lead + (3,) [N] (summed over the feet)."""
         return self.quadratic(legs).value(forces)
 
+    def weighted(self, foot_weights: np.ndarray | None) -> Objective:
+        """This objective with each foot's terms times its weight k_i > 0 (``foot_weights``
+        (n,), an :class:`~footforce.allocation.problem.AllocationProblem`'s): H_i, g_i, c_i
+        times k_i; itself where ``foot_weights`` is None."""
+        return self if foot_weights is None else FootWeighted(self, foot_weights)
+
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
+
+
+class FootWeighted(Objective):
+    """sum_i k_i J_i(F_i): ``base``'s per-foot terms times the weights ``k`` (n,) > 0
+    (:meth:`Objective.weighted`); its root is sqrt(k_i) (K_i, h_i). Neither fixed nor
+    isotropic: the weights are one instant's data."""
+
+    def __init__(self, base: Objective, k: np.ndarray) -> None:
+        self.base, self.k = base, k
+        self.name, self.needs, self.regular = base.name, base.needs, base.regular
+
+    def quadratic(self, legs: LegData) -> Quadratic:
+        hessian, linear, constant = self.base.quadratic(legs)
+        k = self.k
+        return Quadratic(k[:, None, None] * hessian,
+                         None if linear is None else k[:, None] * linear, k * constant)
+
+    def root(self, legs: LegData) -> tuple[np.ndarray, np.ndarray | None]:
+        K, h = self.base.root(legs)
+        root_k = np.sqrt(self.k)
+        return root_k[:, None, None] * K, None if h is None else root_k[:, None] * h
+
+    def check(self, legs: LegData, who: str) -> None:
+        self.base.check(legs, who)
+
+    def __repr__(self) -> str:
+        return f"FootWeighted({self.base!r}, {self.k.tolist()})"
 
 
 class Force(Objective):

@@ -80,8 +80,9 @@ class QPStructure(NamedTuple):
     mu: float | tuple[float, ...] | None
     #: the normals' bytes, or None for the default (+z)
     normals: bytes | None
-    fz_min: float
-    fz_max: float
+    #: the normal-force bounds [N], or their per-foot values (so a change rewrites the rows)
+    fz_min: float | tuple[float, ...]
+    fz_max: float | tuple[float, ...]
     has_torque_limits: bool
 
 
@@ -96,22 +97,33 @@ class AllocationProblem(LegData):
         [N, N m], moments about the body origin.
     jacobians, rotations, joint_rates, free_torques, mu, fz_min, fz_max, torque_limits,
     joule_weights, normals, cone : keyword-only, per stance foot (lead shape ``(n,)``):
-        mu a scalar or (n,), normals (n, 3) unit vectors (default +z), cone "pyramid" |
-        "inner-pyramid" | "cone" | None; see :class:`~footforce.allocation.legs.LegData`
-        for shapes, units and defaults.
+        mu and each fz bound [N] a scalar or (n,), normals (n, 3) unit vectors (default
+        +z), cone "pyramid" | "inner-pyramid" | "cone" | None; see
+        :class:`~footforce.allocation.legs.LegData` for shapes, units and defaults.
+    foot_weights : keyword-only, (n,) > 0, each stance foot's weight k_i: the objective's
+        terms of foot i (its Hessian block and linear term) times k_i. None: all 1. An
+        allocator that cannot honour them refuses the problem (:func:`require_problem`).
+    previous_forces : keyword-only, (n, 3) [N], the forces F_prev of the stance feet at
+        the previous instant, read by a QP allocator's ``smoothing`` term beta/2
+        ||F - F_prev||^2; None: no smoothing term (e.g. a controller's first tick).
+
+    Both belong to one instant (a :class:`~footforce.allocation.batch.BatchProblem` has
+    neither).
 
     Raises
     ------
     ProblemError
         On a shape mismatch, a non-finite value, mu <= 0, a normal that is not a unit
-        vector, an unknown cone, fz_min > fz_max, a negative
-        torque limit, a Joule weight <= 0, or fewer than 2 feet with a nonzero wrench.
+        vector, an unknown cone, fz_min > fz_max (on a foot), a negative
+        torque limit, a Joule weight <= 0, a foot weight <= 0, or fewer than 2 feet with a nonzero wrench.
         The message names the value. With 0 or 1 foot and a zero wrench the problem is
         valid (zero forces).
     """
 
     feet: np.ndarray
     wrench: np.ndarray
+    foot_weights: np.ndarray | None = field(default=None, kw_only=True)
+    previous_forces: np.ndarray | None = field(default=None, kw_only=True)
     _C: np.ndarray = field(init=False, repr=False)
     _B: np.ndarray | None = field(init=False, repr=False)
     _scale: float = field(init=False, repr=False)
@@ -130,7 +142,18 @@ class AllocationProblem(LegData):
         put(self, "feet", feet)
         put(self, "wrench", wrench)
         self._validate_legs((n,))
+        self._validate_instant(n)
         self._derive()
+
+    def _validate_instant(self, n: int) -> None:
+        """``foot_weights`` (n,) > 0 and ``previous_forces`` (n, 3) [N] as read-only
+        arrays; ProblemError naming the value."""
+        if self.foot_weights is not None:
+            object.__setattr__(self, "foot_weights", as_array(
+                "foot_weights", self.foot_weights, (n,), above=0.0))
+        if self.previous_forces is not None:
+            object.__setattr__(self, "previous_forces", as_array(
+                "previous_forces", self.previous_forces, (n, 3)))
 
     @classmethod
     def _trusted(cls, **values) -> AllocationProblem:
@@ -148,11 +171,12 @@ class AllocationProblem(LegData):
         put(self, "_B", None)
         put(self, "_regular", False)
         put(self, "_scale", max(1.0, *map(abs, self.wrench.tolist())))
-        mu, normals = self.mu, self.normals
-        put(self, "_structure", QPStructure(
-            self.feet.shape[0], mu if mu is None or isinstance(mu, float) else tuple(mu.tolist()),
-            None if normals is None else normals.tobytes(), self.fz_min, self.fz_max,
-            self.torque_limits is not None))
+        mu, normals, low, high = self.mu, self.normals, self.fz_min, self.fz_max
+        put(self, "_structure", QPStructure(  # per-foot values as tuples (inline: hot path)
+            self.feet.shape[0], mu if mu is None or type(mu) is float else tuple(mu.tolist()),
+            None if normals is None else normals.tobytes(),
+            low if type(low) is float else tuple(low.tolist()),
+            high if type(high) is float else tuple(high.tolist()), self.torque_limits is not None))
 
     @property
     def n_feet(self) -> int:
@@ -193,16 +217,23 @@ class AllocationProblem(LegData):
         return float(np.abs(self._C @ forces.ravel() - self.wrench).max())
 
 
-def require_problem(value, who: str) -> None:
+def require_problem(value, who: str, *, foot_weights: bool = False) -> None:
     """:class:`ProblemError` unless ``value`` is an :class:`AllocationProblem`: the check
     at the top of every allocator's ``allocate`` (``who``: the allocator's name), so
     None, a dict of arrays or a BatchProblem is named, not an AttributeError deep inside.
-    An allocator of one's own calls it the same way (:class:`~.protocol.Allocator`)."""
+    An allocator of one's own calls it the same way (:class:`~.protocol.Allocator`).
+
+    A problem with ``foot_weights`` is refused too, naming the field, unless the caller
+    honours them (``foot_weights=True``): no allocator ignores them silently."""
     if not isinstance(value, AllocationProblem):
         hint = ("; a BatchProblem goes to allocate_batch()" if _is_batch(value) else
                 "; build one with AllocationProblem(feet, wrench, ...)")
         raise ProblemError(f"{who}.allocate() takes an AllocationProblem, got "
                            f"{_what(value)}{hint}")
+    if value.foot_weights is not None and not foot_weights:
+        raise ProblemError(f"{who} does not honour foot_weights; the problem has "
+                           f"{value.foot_weights.tolist()} (give None, or use a qp-* or "
+                           "min-* allocator)")
 
 
 def require_batch(value, who: str) -> None:

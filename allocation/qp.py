@@ -5,14 +5,19 @@ sum (qd^2 + eps) tau_c^2 and the motors' Joule loss (the objects of
 :mod:`footforce.allocation.objectives`) under the problem's contact model (per-foot mu
 and normals; its ``cone``, or the allocator's ``cone=`` option where the problem has
 none), normal-force bounds and torque limits, with the equilibrium C F = W as an
-equality ("hard") or as a weighted tracking term ("soft"). The backend's answer is
+equality ("hard") or as a weighted tracking term ("soft"), each foot's terms times the
+problem's ``foot_weights``, plus the options' regularisation alpha/2 ||F||^2 and
+smoothing beta/2 ||F - F_prev||^2 (docs/allocation.md, "Soft allocation"). The backend's answer is
 checked against the QP's own rows before it is called OPTIMAL -- fz bounds, the friction
 model and torque limits, at the backend's tolerance -- so OPTIMAL forces are admissible
 (the grade of :mod:`footforce.allocation.admissible`, without paying for it twice); an
 answer that fails is SOLVER_ERROR; one that is feasible but not certified optimal
 (stationarity, complementarity: :func:`~footforce.allocation.solvers.base.certify`) is
-INACCURATE. A failure is a status with a reason and zero forces, or -- with ``fallback``
--- the fallback's forces under a FALLBACK_* status (never ``ok``).
+INACCURATE. A certified answer that misses the wrench -- hard, a wrench out of the feet's
+reach (its reachable part met exactly); soft, a residual beyond the backend's tolerance x
+``problem.scale`` -- is OUT_OF_REACH with its forces, the reason naming the worst axis.
+A failure is a status with a reason and zero forces, or -- with ``fallback`` -- the
+fallback's forces under a FALLBACK_* status (never ``ok``).
 """
 
 from __future__ import annotations
@@ -22,7 +27,7 @@ from time import perf_counter
 import numpy as np
 
 from footforce.allocation.batch import BatchAllocation, BatchProblem, allocate_sequentially
-from footforce.allocation.arrays import as_scalar
+from footforce.allocation.arrays import as_array, as_scalar
 from footforce.allocation.closed_form import ClosedFormAllocator
 from footforce.allocation.constraints import POLYHEDRAL, check_cone, cone_matrices
 from footforce.allocation.objectives import Objective, check_eps, named_objective
@@ -36,6 +41,8 @@ from footforce.errors import NoSolution, ProblemError
 
 FALLBACKS = ("raise", "soft", "previous", "closed-form", None)
 EQUILIBRIA = ("hard", "soft")
+#: the wrench's axes and their units, for a shortfall's reason
+AXES = (("Fx", "N"), ("Fy", "N"), ("Fz", "N"), ("Mx", "N m"), ("My", "N m"), ("Mz", "N m"))
 
 
 def check_choice(name: str, value, choices: tuple) -> None:
@@ -49,9 +56,12 @@ class QPAllocator:
     :class:`~footforce.allocation.objectives.Objective`, or its name "force", "torque",
     "power" (``eps``: the power weights' floor) or "joule".
 
-    Options (keyword-only, defaults in the signature): see ``OPTION_DOCS``. With
-    ``equilibrium="soft"``, OPTIMAL means the soft QP was solved: its wrench residual is
-    the weight's trade-off.
+    Options (keyword-only, defaults in the signature): see ``OPTION_DOCS``. OPTIMAL
+    means the QP solved, certified, and the wrench met: with ``equilibrium="soft"`` its
+    residual within the backend's tolerance x ``problem.scale`` (else OUT_OF_REACH with
+    the soft forces); with ``"hard"`` and a wrench out of the feet's reach (two feet,
+    collinear feet), OUT_OF_REACH with forces meeting its reachable part exactly (its
+    projection in the metric diag(wrench_weights)).
 
     The friction model is the problem's ``cone`` where it has one (it wins over the
     ``cone=`` option, which is the default for problems without one). The exact cone is
@@ -73,12 +83,22 @@ class QPAllocator:
                  "cone wins): 'pyramid' (|fx|, |fy| <= mu fz), 'inner-pyramid' (mu / "
                  "sqrt 2) or 'cone' (exact ||(fx, fy)|| <= mu fz: an SOCP on clarabel, "
                  "tangent planes added to the pyramid on the other backends)"),
-        "equilibrium": ("", "'hard' (C F = W as equalities) or 'soft' (w/2 ||C F - W||^2 "
-                        "added to the objective)"),
+        "equilibrium": ("", "'hard' (C F = W as equalities; out of reach, its projection "
+                        "in the metric diag(wrench_weights)) or 'soft' (w/2 (C F - W)^T "
+                        "diag(S) (C F - W) added to the objective)"),
         "eps": ("rad^2/s^2", "floor of the power weights qd^2 + eps, > 0 (read by qp-power "
                 "only)"),
         "wrench_weight": ("1", "w of the soft wrench term over the objective's mean Hessian "
                           "diagonal, > 0 (equilibrium='soft' and fallback='soft')"),
+        "wrench_weights": ("1 (forces), 1/m^2 (moments)", "S, the wrench's per-axis weights (Fx, Fy, "
+                           "Fz, Mx, My, Mz), 6 numbers > 0 (a spec: separated by '/'): the "
+                           "soft term's metric, and the hard equilibrium's where the wrench "
+                           "is out of reach"),
+        "force_weight": ("1", "alpha/2 ||F||^2 added, alpha = force_weight x the objective's "
+                         "mean Hessian diagonal, >= 0 (hard and soft)"),
+        "smoothing": ("1", "beta/2 ||F - F_prev||^2 added, beta = smoothing x the "
+                      "objective's mean Hessian diagonal, >= 0, F_prev the problem's "
+                      "previous_forces (none: no term; hard and soft)"),
         "fallback": ("", "what a failed solve returns: None (zero forces, the failure "
                      "status), 'raise' (NoSolution), 'soft' (the soft-equilibrium QP, "
                      "constraints kept), 'previous' (the last OPTIMAL forces over as many "
@@ -88,11 +108,18 @@ class QPAllocator:
 
     def __init__(self, objective: str | Objective, *, solver: str | None = None,
                  cone: str = "pyramid", equilibrium: str = "hard", eps: float = 1e-8,
-                 wrench_weight: float = 1e6, fallback: str | None = None) -> None:
+                 wrench_weight: float = 1e6,
+                 wrench_weights: tuple | str = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0),
+                 force_weight: float = 0.0, smoothing: float = 0.0,
+                 fallback: str | None = None) -> None:
         check_cone(cone)
         check_choice("equilibrium", equilibrium, EQUILIBRIA)
         check_choice("fallback", fallback, FALLBACKS)
         wrench_weight = as_scalar("wrench_weight", wrench_weight, above=0.0)
+        weights = check_wrench_weights(wrench_weights)
+        self.wrench_weights = tuple(weights.tolist())
+        self.force_weight = as_scalar("force_weight", force_weight, at_least=0.0)
+        self.smoothing = as_scalar("smoothing", smoothing, at_least=0.0)
         self.eps = check_eps(eps)
         if not isinstance(objective, Objective):
             objective = named_objective(objective, eps=self.eps)
@@ -105,9 +132,10 @@ class QPAllocator:
                             else ConeRefinement(self._backend))
         self.solver = self._backend.name
         self._tolerance = self._backend.tolerance
-        self._form = QPForm(objective, cone, equilibrium == "soft", wrench_weight)
+        terms = (wrench_weight, weights, self.force_weight, self.smoothing)
+        self._form = QPForm(objective, cone, equilibrium == "soft", *terms)
         self._soft_form = self._form if equilibrium == "soft" else QPForm(
-            objective, cone, True, wrench_weight)
+            objective, cone, True, *terms)
         self._closed_form = ClosedFormAllocator(objective)
         self._previous: Allocation | None = None
 
@@ -134,8 +162,9 @@ class QPAllocator:
         ``qpsolvers.Problem`` (minimise 1/2 x^T P x + q^T x s.t. G x <= h, A x = b over x =
         F [N]) holding copies, for a polyhedral friction model ("pyramid",
         "inner-pyramid"; or a problem without mu). The hard equilibrium is ``A x = b``:
-        C F = W, or for fewer than three feet its independent combinations
-        (:class:`~footforce.allocation.qp_form.QPForm`); the soft one has no ``A``.
+        C F = W, or for fewer than three feet its independent combinations in the metric
+        diag(wrench_weights) (:class:`~footforce.allocation.qp_form.QPForm`); the soft one
+        has no ``A``.
         ``qpsolvers.solve_problem(qp, solver)`` then solves it with any qpsolvers backend.
 
         Raises :class:`ProblemError` for the exact cone (a second-order cone program is
@@ -143,7 +172,7 @@ class QPAllocator:
         """
         import qpsolvers  # here only: importing it takes a third of a second
 
-        require_problem(problem, self.name)
+        require_problem(problem, self.name, foot_weights=True)
         self.objective.check(problem, self.name)
         cone = self.friction_model(problem)
         if problem.mu is not None and cone not in POLYHEDRAL:
@@ -159,7 +188,7 @@ class QPAllocator:
     def allocate(self, problem: AllocationProblem) -> Allocation:
         """Forces for ``problem``; see the class docstring for statuses and fallbacks."""
         start = perf_counter()
-        require_problem(problem, self.name)
+        require_problem(problem, self.name, foot_weights=True)
         self.objective.check(problem, self.name)
         cone = self.friction_model(problem)
         if problem.n_feet == 0:
@@ -170,13 +199,41 @@ class QPAllocator:
         if status is not Status.OPTIMAL and qp.n_eq == 6 and _dependent_rows(problem):
             # dependent rows of C (collinear feet) stall active-set solvers: retry over
             # the independent ones
-            _, x, status, reason = self._solve(self._form, problem, refined,
-                                               independent_rows=True)
+            qp, x, status, reason = self._solve(self._form, problem, refined,
+                                                independent_rows=True)
         if status is Status.OPTIMAL:
+            shortfall = self._shortfall(problem, qp, x)
+            if shortfall:
+                return self._allocation(problem, x, Status.OUT_OF_REACH,
+                                        f"{self.name}/{self.solver}: {shortfall}", start, cone)
             allocation = self._allocation(problem, x, status, "", start, cone)
             self._previous = allocation
             return allocation
         return self._fail(problem, status, f"{self.name}/{self.solver}: {reason}", start, cone)
+
+    def _shortfall(self, problem: AllocationProblem, qp: QP, x: np.ndarray) -> str:
+        """Why the certified answer ``x`` of ``qp`` misses the wrench ("" if it meets it):
+        hard, a wrench part outside the feet's reach (``qp.wrench_gap``) beyond the
+        tolerance x ||W||_inf; soft, a residual beyond the tolerance x ``problem.scale``.
+        The reason names the worst axis of C F - W."""
+        if self._form.soft:
+            error = problem.equilibrium_matrix() @ x - problem.wrench
+            limit = self._tolerance * problem.scale
+            if not np.abs(error).max() > limit:
+                return ""
+            what = (f"wrench not met by the soft equilibrium (residual beyond "
+                    f"{limit:.1e}, the tolerance x problem.scale; a larger wrench_weight "
+                    "tracks it closer)")
+        else:  # wrench_gap is 0.0 for three or more feet (the hot path: no numpy here)
+            if not qp.wrench_gap or qp.wrench_gap <= self._tolerance * float(
+                    np.abs(problem.wrench).max()):
+                return ""
+            error = problem.equilibrium_matrix() @ x - problem.wrench
+            what = (f"wrench out of reach of {problem.n_feet} stance feet (its reachable "
+                    "part met: the projection in the metric diag(wrench_weights))")
+        worst = int(np.abs(error).argmax())
+        axis, unit = AXES[worst]
+        return f"{what}; worst axis {axis}: C F - W = {error[worst]:+.3e} {unit}"
 
     def _refines(self, problem: AllocationProblem, cone: str) -> bool:
         """True if ``problem``'s exact cone is held by tangent planes (no cones in the
@@ -190,11 +247,6 @@ class QPAllocator:
         (:func:`~.solvers.solve_certified`); ``refined``: the exact cone by tangent
         planes on the pyramid (:class:`~.solvers.refine.ConeRefinement`)."""
         qp = form.build(problem, independent_rows, "pyramid" if refined else None)
-        if qp.wrench_gap and qp.wrench_gap > self._tolerance * float(
-                np.abs(problem.wrench).max()):
-            return qp, None, Status.INFEASIBLE, (
-                f"wrench out of reach of {problem.n_feet} stance feet (its part outside "
-                f"their span is {qp.wrench_gap:.3e})")
         if refined:
             S = cone_matrices(problem)
             S = S / row_norms(S.reshape(len(S), -1))[:, None, None]
@@ -241,6 +293,18 @@ class QPAllocator:
         if self.fallback == "raise":
             raise NoSolution(reason, allocation=failed)
         return failed
+
+
+def check_wrench_weights(value) -> np.ndarray:
+    """The wrench weights S: 6 numbers > 0 (Fx, Fy, Fz, Mx, My, Mz) as a read-only array,
+    from a sequence or a spec's text "1/1/1/10/10/10"; ProblemError naming the value."""
+    if isinstance(value, str):
+        try:
+            value = [float(part) for part in value.split("/")]
+        except ValueError:
+            raise ProblemError(f"wrench_weights must be 6 numbers > 0 (in a spec separated "
+                               f"by '/', e.g. 1/1/1/10/10/10), got {value!r}") from None
+    return as_array("wrench_weights", value, (6,), above=0.0)
 
 
 def _dependent_rows(problem: AllocationProblem) -> bool:

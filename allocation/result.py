@@ -37,7 +37,13 @@ class Status(enum.Enum):
     #: AlmostSolved, OSQP's solved-inaccurate), or its answer failed the optimality
     #: check (stationarity, complementarity against the QP): not certified optimal.
     INACCURATE = "inaccurate"
-    #: The wrench is not exactly reachable (e.g. two feet): least-squares forces returned.
+    #: The wrench was not met: out of the stance feet's reach (two feet, collinear feet) or,
+    #: with a soft equilibrium, traded off beyond the allocator's tolerance x
+    #: ``problem.scale``. The forces are returned -- least-squares forces (the closed
+    #: forms; a QP's meet the reachable part exactly, in its wrench weights' metric) or
+    #: the soft QP's, which keep the constraints -- and the reason names the worst axis
+    #: and its shortfall (``Allocation.wrench_error`` gives all six). Not ``ok``, not
+    #: ``solved``.
     OUT_OF_REACH = "out_of_reach"
     FALLBACK_SOFT = "fallback_soft"
     FALLBACK_PREVIOUS = "fallback_previous"
@@ -114,6 +120,12 @@ class Allocation:
         """||C F - W||_inf [N or N m]."""
         return self.problem.wrench_residual(self.forces)
 
+    @property
+    def wrench_error(self) -> np.ndarray:
+        """C F - W (6,) [N, N m]: per axis (Fx, Fy, Fz, Mx, My, Mz) how far the forces
+        miss the wrench (computed on access)."""
+        return self.problem.equilibrium_matrix() @ self.forces.ravel() - self.problem.wrench
+
     def friction_violation(self, mu: float | None = None, cone: str | None = None) -> float:
         """Largest friction violation over the feet [N]; 0.0 without friction.
 
@@ -135,8 +147,8 @@ class Allocation:
         return float(max(0.0, excess.max()))
 
     def unilateral_violation(self) -> float:
-        """max(0, fz_min - F . n, F . n - fz_max) over the feet [N] (F . n = fz with the
-        default normals)."""
+        """max(0, fz_min - F . n, F . n - fz_max) over the feet [N], each foot against
+        its own bounds where they are per foot (F . n = fz with the default normals)."""
         if self.problem.n_feet == 0:
             return 0.0
         normal = contact_components(self.problem, self.forces)[:, 2]

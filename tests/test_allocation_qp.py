@@ -221,13 +221,17 @@ def test_feet_on_a_line_with_a_reachable_wrench_solve_like_cvxpy(make_instant, s
 @pytest.mark.parametrize("n", [2, 3])
 @pytest.mark.parametrize("solver", DIRECT)
 def test_feet_on_a_line_with_an_unreachable_wrench_say_so(make_instant, solver, n):
+    # the reachable part is met and the forces returned: OUT_OF_REACH, not ok, no fallback
     problem = line_of_feet_problem(make_instant, reachable=False, n=n)
     allocation = get_allocator("qp-force", solver=solver).allocate(problem)
-    assert allocation.status is Status.INFEASIBLE, allocation.reason
+    assert allocation.status is Status.OUT_OF_REACH, allocation.reason
+    assert not allocation.status.ok and not allocation.status.solved
     assert f"out of reach of {n} stance feet" in allocation.reason
-    soft = get_allocator("qp-force", solver=solver, fallback="soft").allocate(problem)
-    assert soft.status is Status.FALLBACK_SOFT and soft.fallback_from is Status.INFEASIBLE
-    assert 0.0 < soft.wrench_residual() < 1.0  # the least-squares compromise, reported
+    assert "worst axis" in allocation.reason
+    assert 0.0 < allocation.wrench_residual() < 1.0  # the least-squares compromise, reported
+    assert allocation.friction_violation() <= FEAS_TOL[solver] * problem.scale
+    fallback = get_allocator("qp-force", solver=solver, fallback="soft").allocate(problem)
+    assert fallback.status is Status.OUT_OF_REACH and fallback.fallback_from is None
 
 
 def test_violation_is_the_worst_row_or_cone_excess_and_nan_for_a_nonfinite_answer():

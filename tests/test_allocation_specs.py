@@ -103,7 +103,9 @@ def test_allocator_options_listing():
     assert table["min-abs-power"] == {"cone": ("pyramid", "")}
     assert table["qp-force"] == table["qp-torque"] == table["qp-power"] == table["qp-joule"] == {
         "solver": (None, ""), "cone": ("pyramid", ""), "equilibrium": ("hard", ""),
-        "eps": (1e-8, "rad^2/s^2"), "wrench_weight": (1e6, "1"), "fallback": (None, "")}
+        "eps": (1e-8, "rad^2/s^2"), "wrench_weight": (1e6, "1"),
+        "wrench_weights": ((1.0,) * 6, "1 (forces), 1/m^2 (moments)"),
+        "force_weight": (0.0, "1"), "smoothing": (0.0, "1"), "fallback": (None, "")}
     # the defaults are what an allocator built without options has
     plain = get_allocator("qp-force")
     assert (plain.cone, plain.fallback, plain.eps, plain.wrench_weight) == (
