@@ -1,11 +1,11 @@
 """Admissibility: do forces that meet the equilibrium also keep the problem's constraints?
 
 The one grade of allocators whose answer is not already checked against the constraints
-(the closed forms, which ignore them): normal forces F . n within [fz_min, fz_max],
-tangential forces within the friction model (when the problem has mu; the problem's
-``cone``, the exact cone where it has none), both in each foot's contact frame (the
-problem's normals), full joint torques within
-the torque limits (when it has them), each to ``ADMISSIBLE_RTOL`` x ``problem.scale`` --
+(the closed forms, which ignore them): normal forces F . n within each foot's [fz_min,
+fz_max], tangential forces within the friction model (when the problem has mu; the
+problem's ``cone``, the exact cone where it has none), both in each foot's contact frame
+(the problem's normals), full joint torques within the torque limits (when it has
+them), each to ``ADMISSIBLE_RTOL`` x ``problem.scale`` --
 the tolerance of :meth:`~footforce.allocation.result.Allocation.is_feasible`. An OPTIMAL
 answer that fails becomes INADMISSIBLE, with the worst violation and its foot as reason.
 The QP and LP allocators check their answer against their own rows (the same
@@ -58,11 +58,12 @@ def violations(batch: BatchProblem, forces: np.ndarray, cone: str | None = None,
 
 def _grade(problem, forces: np.ndarray, stance: np.ndarray, scale: np.ndarray,
            cone: str) -> list[tuple]:
-    """Rows (k, kind, leg, joint, count, n, excess, mu, f1, f2, fn) for the instants k of
-    forces (N, L, 3) [N] whose worst violation over their n stance legs, ``excess`` [N or
-    N m], is above ``ADMISSIBLE_RTOL`` x ``scale`` (N,), max(1, ||W_k||_inf): its kind, leg, joint, the
-    leg's mu and contact components (F . t1, F . t2, F . n), and how many legs are above
-    the tolerance. ``problem``: an AllocationProblem (forces with a leading axis of one
+    """Rows (k, kind, leg, joint, count, n, excess, mu, low, high, f1, f2, fn) for the
+    instants k of forces (N, L, 3) [N] whose worst violation over their n stance legs,
+    ``excess`` [N or N m], is above ``ADMISSIBLE_RTOL`` x ``scale`` (N,), max(1,
+    ||W_k||_inf): its kind, leg, joint, the leg's mu, its normal-force bounds [N] (fz_min,
+    fz_max: scalars or per leg) and contact components (F . t1, F . t2, F . n), and how
+    many legs are above the tolerance. ``problem``: an AllocationProblem (forces with a leading axis of one
     instant) or a BatchProblem."""
     local = contact_components(problem, forces)
     fz = local[..., 2]
@@ -86,24 +87,30 @@ def _grade(problem, forces: np.ndarray, stance: np.ndarray, scale: np.ndarray,
     cells = (bad, leg)
     kind = np.argmax([e[cells] for e in excess], axis=0)
     joint = over[cells].argmax(axis=-1) if problem.torque_limits is not None else 0 * leg
-    return [(k, kind_, leg_, joint_, count_, n, excess_, mu_, *force) for
-            k, kind_, leg_, joint_, count_, n, excess_, mu_, force in zip(
+    def at_cells(value):  # a scalar or per-leg value at the rows' legs
+        return np.broadcast_to(value, fz.shape)[cells].tolist()
+
+    return [(k, kind_, leg_, joint_, count_, n, excess_, mu_, low, high, *force) for
+            k, kind_, leg_, joint_, count_, n, excess_, mu_, low, high, force in zip(
                 bad.tolist(), kind.tolist(), leg.tolist(), joint.tolist(),
                 count[bad].tolist(), stance[bad].sum(axis=-1).tolist(),
-                worst[cells].tolist(), np.broadcast_to(mu, fz.shape)[cells].tolist(), local[cells].tolist())]
+                worst[cells].tolist(), at_cells(mu), at_cells(problem.fz_min),
+                at_cells(problem.fz_max), local[cells].tolist())]
 
 
-def _describe(problem, cone, k, kind, leg, joint, count, n, excess, mu, f1, f2, fn) -> str:
+def _describe(problem, cone, k, kind, leg, joint, count, n, excess, mu, low, high,
+              f1, f2, fn) -> str:
     """The reason of a grade's row: the worst violation ``excess``, of ``kind`` at
     ``leg`` and ``joint`` by the force of contact components (f1, f2, fn) [N] (fx, fy, fz
-    with the default normals; F . t1, F . t2, F . n with the problem's), the leg's mu,
-    and how many of the n feet break a constraint."""
+    with the default normals; F . t1, F . t2, F . n with the problem's), the leg's mu
+    and normal-force bounds ``low``, ``high`` [N], and how many of the n feet break a
+    constraint."""
     x, y, z = ("fx", "fy", "fz") if problem.normals is None else ("F.t1", "F.t2", "F.n")
     if kind == _FZ_LOW:
-        what = (f"{z} = {fn:.4g} N on foot {leg} is below fz_min = {problem.fz_min:g} N"
+        what = (f"{z} = {fn:.4g} N on foot {leg} is below fz_min = {low:g} N"
                 + (" (the foot pulls on the ground)" if fn < 0 else ""))
     elif kind == _FZ_HIGH:
-        what = f"{z} = {fn:.4g} N on foot {leg} is above fz_max = {problem.fz_max:g} N"
+        what = f"{z} = {fn:.4g} N on foot {leg} is above fz_max = {high:g} N"
     elif kind == _FRICTION and cone == "cone":
         what = (f"||({x}, {y})|| = {math.hypot(f1, f2):.4g} N on foot {leg} is above mu {z} = "
                 f"{mu * fn:.4g} N (friction cone, mu = {mu:g})")

@@ -32,9 +32,9 @@ class BatchProblem(LegData):
     jacobians, rotations, joint_rates, free_torques, mu, fz_min, fz_max, torque_limits,
     joule_weights, normals, cone : keyword-only, as in :class:`AllocationProblem` with
         lead shape ``(N, L)`` (see :class:`~footforce.allocation.legs.LegData`):
-        rotations per leg (L, 3, 3) or per instant; mu a scalar, per leg (L,) or per
-        instant and leg (N, L); normals (3,), (L, 3) or (N, L, 3) (default +z); the fz
-        bounds and the cone the same for all instants; torque limits scalar, (3,) or
+        rotations per leg (L, 3, 3) or per instant; mu and each fz bound [N] a scalar,
+        per leg (L,) or per instant and leg (N, L); normals (3,), (L, 3) or (N, L, 3)
+        (default +z); the cone the same for all instants; torque limits scalar, (3,) or
         (L, 3); Joule weights scalar, (3,), (L, 3) or (N, L, 3).
 
     Raises :class:`ProblemError` naming the value (and the instant, where one is at fault).
@@ -103,12 +103,15 @@ class BatchProblem(LegData):
         def pick(array):
             return None if array is None else read_only(array[k, s])
 
+        def per_foot(value):  # mu, the fz bounds: a scalar (or None) as it is
+            return read_only(value[k, s]) if isinstance(value, np.ndarray) else value
+
         return AllocationProblem._trusted(
             feet=pick(self.feet), wrench=self.wrench[k], jacobians=pick(self.jacobians),
             rotations=pick(self.rotations), joint_rates=pick(self.joint_rates),
-            free_torques=pick(self.free_torques),
-            mu=self.mu if self.mu is None or isinstance(self.mu, float) else pick(self.mu),
-            fz_min=self.fz_min, fz_max=self.fz_max, joule_weights=pick(self.joule_weights),
+            free_torques=pick(self.free_torques), mu=per_foot(self.mu),
+            fz_min=per_foot(self.fz_min), fz_max=per_foot(self.fz_max),
+            joule_weights=pick(self.joule_weights),
             torque_limits=None if self.torque_limits is None else read_only(self.torque_limits[s]),
             normals=pick(self.normals), cone=self.cone)
 
@@ -119,7 +122,6 @@ class BatchProblem(LegData):
         on first use -- its contact map B and, where every stance leg of the batch is
         regular, its regularity check -- computed once per group too."""
         problems: list = [None] * len(self)
-        per_instant_mu = not (self.mu is None or isinstance(self.mu, float))
         regular = False
         if self.jacobians is not None:
             try:
@@ -131,8 +133,8 @@ class BatchProblem(LegData):
         for n, instants, legs in self._groups:
             cells = (instants[:, None], legs)
 
-            def gather(array, cells=cells):
-                return None if array is None else read_only(array[cells])
+            def gather(array, cells=cells):  # None and scalars as they are
+                return read_only(array[cells]) if isinstance(array, np.ndarray) else array
 
             feet, jacobians, rotations = (gather(self.feet), gather(self.jacobians),
                                           gather(self.rotations))
@@ -141,19 +143,22 @@ class BatchProblem(LegData):
             normals = gather(self.normals)
             maps = None if jacobians is None else read_only(
                 jacobians.swapaxes(-1, -2) @ rotations.swapaxes(-1, -2))  # contact_map()
-            mu = gather(self.mu) if per_instant_mu else None
+            mu, fz_min, fz_max = gather(self.mu), gather(self.fz_min), gather(self.fz_max)
             limits = (None if self.torque_limits is None
                       else read_only(self.torque_limits[legs]))
 
             def at(array, j):
                 return None if array is None else array[j]
 
+            # scalars (or None) as they are; per-foot values per instant (no call per value)
+            each_mu, each_min, each_max = (isinstance(v, np.ndarray) for v in (mu, fz_min, fz_max))
             for j, k in enumerate(instants.tolist()):
                 problems[k] = AllocationProblem._trusted(
                     feet=feet[j], wrench=self.wrench[k], jacobians=at(jacobians, j),
                     rotations=at(rotations, j), joint_rates=at(rates, j),
-                    free_torques=at(free, j), mu=mu[j] if per_instant_mu else self.mu,
-                    fz_min=self.fz_min, fz_max=self.fz_max, joule_weights=at(weights, j),
+                    free_torques=at(free, j), mu=mu[j] if each_mu else mu,
+                    fz_min=fz_min[j] if each_min else fz_min,
+                    fz_max=fz_max[j] if each_max else fz_max, joule_weights=at(weights, j),
                     torque_limits=at(limits, j), normals=at(normals, j), cone=self.cone)
                 if maps is not None:  # the caches AllocationProblem fills on first use
                     put(problems[k], "_B", maps[j])

@@ -101,6 +101,40 @@ def check_scalars(mu, fz_min, fz_max) -> tuple[float | None, float, float]:
     return mu, fz_min, fz_max
 
 
+def check_bounds(fz_min, fz_max, lead: tuple[int, ...]
+                 ) -> tuple[float | np.ndarray, float | np.ndarray]:
+    """The normal-force bounds [N], each a scalar or one per foot (lead shape, or a
+    trailing part of it, broadcast), validated: 0 <= fz_min <= fz_max on every foot,
+    fz_max may be inf. A scalar comes back a Python float (both scalars: as
+    :func:`check_scalars`), a per-foot bound a read-only float64 array of ``lead``.
+    :class:`ProblemError` names the value, or the foot and both of its bounds."""
+    if is_scalar(fz_min) and is_scalar(fz_max):
+        return check_scalars(None, fz_min, fz_max)[1:]
+    low = (as_scalar("fz_min", fz_min, at_least=0.0) if is_scalar(fz_min) else
+           as_array("fz_min", fz_min, lead, broadcast=True, at_least=0.0))
+    high = (as_scalar("fz_max", fz_max, allow_inf=True) if is_scalar(fz_max) else
+            as_array("fz_max", fz_max, lead, broadcast=True, allow_inf=True))
+    above = np.broadcast_to(np.greater(low, high), lead)
+    if above.any():
+        where = tuple(int(i) for i in np.argwhere(above)[0])
+        low_at, high_at = np.broadcast_to(low, lead)[where], np.broadcast_to(high, lead)[where]
+        foot = f"foot {where[0]}" if len(where) == 1 else f"(instant, foot) {where}"
+        raise ProblemError(f"fz_min = {low_at:g} N is above fz_max = {high_at:g} N "
+                           f"on {foot}")
+    return low, high
+
+
+def is_scalar(value) -> bool:
+    """Whether ``value`` is given as one number (0-d), not one per foot; a ragged
+    sequence counts as per foot (its validation names it)."""
+    if type(value) is float or value is None:  # the common cases, without numpy's call
+        return True
+    try:
+        return np.ndim(value) == 0
+    except ValueError:  # an inhomogeneous sequence
+        return False
+
+
 @dataclass(frozen=True, eq=False, kw_only=True)
 class LegData:
     """The legs' data and the constraints, over a lead shape of legs (SI units).
@@ -130,7 +164,10 @@ class LegData:
         forms, which hold none, are graded against the exact cone). A problem's cone wins
         over an allocator's option.
     fz_min, fz_max : bounds on each normal force F_i . n_i [N] (fz with the default
-        normals), 0 <= fz_min <= fz_max (inf ok).
+        normals), 0 <= fz_min <= fz_max on every foot (fz_max may be inf: no bound). Each
+        a scalar (stored as a float), or one per foot like mu (lead shape: (n,) for one
+        instant; (L,) per leg or (N, L) for a trajectory; stored as a read-only array):
+        e.g. one foot's bound ramped while the others keep theirs.
         The scalars may be Python or numpy numbers or 0-d arrays (stored as floats); the
         arrays anything ``np.array`` takes (nested lists, other dtypes).
     torque_limits : |tau| bound on the full joint torque per leg, scalar, (3,) or
@@ -146,8 +183,8 @@ class LegData:
     joint_rates: np.ndarray | None = None
     free_torques: np.ndarray | None = None
     mu: float | np.ndarray | None = None
-    fz_min: float = 0.0
-    fz_max: float = math.inf
+    fz_min: float | np.ndarray = 0.0
+    fz_max: float | np.ndarray = math.inf
     torque_limits: np.ndarray | None = None
     joule_weights: np.ndarray | None = None
     normals: np.ndarray | None = None
@@ -161,12 +198,13 @@ class LegData:
         Raises :class:`ProblemError` naming the value."""
         put = object.__setattr__
         mu = self.mu
-        per_foot = np.ndim(mu) > 0
-        for name, value in zip(("mu", "fz_min", "fz_max"), check_scalars(
-                None if per_foot else mu, self.fz_min, self.fz_max)):
-            put(self, name, value)
-        if per_foot:
+        if is_scalar(mu):
+            put(self, "mu", as_scalar("mu", mu, above=0.0, allow_none=True))
+        else:
             put(self, "mu", as_array("mu", mu, lead, broadcast=True, above=0.0))
+        for name, value in zip(("fz_min", "fz_max"),
+                               check_bounds(self.fz_min, self.fz_max, lead)):
+            put(self, name, value)
         if self.normals is not None:
             put(self, "normals", _unit_normals(self.normals, lead))
         if self.cone is not None:
@@ -202,14 +240,14 @@ class LegData:
     def take(self, cells) -> LegData:
         """The legs' arrays at ``cells`` (an index into the lead axes, e.g. ``(instants[:,
         None], legs)``), the scalars and torque limits as they are, as plain LegData."""
-        def pick(array):
-            return None if array is None else array[cells]
+        def pick(array):  # None and scalars (mu, the fz bounds) as they are
+            return array[cells] if isinstance(array, np.ndarray) else array
 
         return LegData._trusted(
             jacobians=pick(self.jacobians), rotations=pick(self.rotations),
             joint_rates=pick(self.joint_rates), free_torques=pick(self.free_torques),
-            mu=self.mu if isinstance(self.mu, float) else pick(self.mu),
-            fz_min=self.fz_min, fz_max=self.fz_max, torque_limits=self.torque_limits,
+            mu=pick(self.mu), fz_min=pick(self.fz_min), fz_max=pick(self.fz_max),
+            torque_limits=self.torque_limits,
             joule_weights=pick(self.joule_weights), normals=pick(self.normals),
             cone=self.cone)
 

@@ -2,7 +2,7 @@
 
     minimise    sum_j s_j                                   [W]
     subject to  s_j >= +qd_j tau_j,  s_j >= -qd_j tau_j,     tau = free - B F (eq. 10)
-                C F = W,  fz_min <= F_i . n_i <= fz_max,
+                C F = W,  fz_min,i <= F_i . n_i <= fz_max,i,
                 |F_i . t1_i|, |F_i . t2_i| <= mu_e,i F_i . n_i   (if mu; the pyramids),
                 -lim <= tau <= lim           (if torque limits)
 
@@ -187,7 +187,8 @@ class MinAbsPowerAllocator:
     def _program(problem: AllocationProblem, qd: np.ndarray, cone: str) -> LP:
         """The LP over x = (F, s) in the problem's units: the two sides of |qd tau| <= s,
         the equilibrium, the friction pyramid ``cone`` (with mu), the normal-force bounds
-        (columns with the default normals, else rows), the finite torque limits."""
+        (scalars or per foot; columns with the default normals, else rows), the finite
+        torque limits."""
         n, m = problem.n_feet, 3 * problem.n_feet
         B = np.zeros((m, m))
         B[block_diagonal_index(n)] = problem.contact_map()

@@ -281,15 +281,27 @@ class QPForm:
                          cone: str) -> None:
         """Write the rows and bounds that depend on the contact model (mu, normals,
         ``cone``) and the fz bounds [N] (scalars or per foot), divided by their rows'
-        largest entries."""
+        largest entries. Where only the fz bounds changed (a load ramp: one foot's bound
+        moves every call), only the normal rows' bounds are written."""
         n, qp, unit, norms = problem.n_feet, template.qp, template.unit, template.norms
         normal = slice(qp.n_eq, qp.n_eq + n)
-        rows = normal_rows(problem)
-        norms[normal] = row_norms(rows)
-        qp.A[normal] = rows / norms[normal, None]
+        structure, old = problem.structure, template.structure  # n, limits: the key's
+        if (old is None or template.cone != cone
+                or (old.mu, old.normals) != (structure.mu, structure.normals)):
+            rows = normal_rows(problem)
+            norms[normal] = row_norms(rows)
+            qp.A[normal] = rows / norms[normal, None]
+            self._write_friction(template, problem, cone)
         unit[0, normal], unit[1, normal] = problem.fz_min, problem.fz_max
         unit[:, normal] /= norms[normal]
         template.constant_reach = reach(unit[:, normal])
+        template.structure, template.cone = structure, cone
+
+    @staticmethod
+    def _write_friction(template: _Template, problem: AllocationProblem, cone: str) -> None:
+        """Write the friction rows of ``cone`` (the pyramid's, divided by their largest
+        entries) or the exact cone's matrices S_i (each divided by its largest entry)."""
+        n, qp, norms = problem.n_feet, template.qp, template.norms
         if problem.mu is not None and cone == "cone":
             S = cone_matrices(problem)
             qp.soc = S / row_norms(S.reshape(n, -1))[:, None, None]
@@ -298,4 +310,3 @@ class QPForm:
             rows = pyramid_rows(problem, cone)
             norms[friction] = row_norms(rows)
             qp.A[friction] = rows / norms[friction, None]
-        template.structure, template.cone = problem.structure, cone
