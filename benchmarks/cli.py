@@ -257,10 +257,13 @@ def _cmd_simulate(args) -> int:
         check_output(args.animate)
     from footforce.benchmarks import closed_loop
 
+    from footforce.benchmarks.trunk_controller import TrunkGains
+
     gait = args.gait if args.gait is not None else closed_loop.default_gait(args.config)
+    options = closed_loop.SimOptions(bounds=bounds, load_ramp=args.load_ramp)
     result = closed_loop.simulate(args.config, args.allocator, cycles=args.cycles, mu=args.mu, seed=args.seed,
-                                  progress=_progress(args), options=closed_loop.SimOptions(bounds=bounds),
-                                  gait=gait, push=args.push)
+                                  progress=_progress(args), options=options, gait=gait, push=args.push,
+                                  trunk_gains=TrunkGains(sway=args.sway) if args.sway else None)
     files = result.write(args.out)
     if args.animate is not None:
         from footforce.benchmarks.animation import animate
@@ -362,7 +365,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sim = _command(sub, "simulate", help="walk the robot in MuJoCo on any allocator")
     sim.add_argument("--config", default="paper", help="preset name or TOML file (default: paper)")
-    sim.add_argument("--allocator", default="min-force", help=f"allocator, {spec_help} (default: min-force)")
+    sim.add_argument("--allocator", default="qp-force", help=f"allocator, {spec_help} (default: qp-force; min-force, the paper's approach 1, ignores friction)")
     sim.add_argument("--cycles", type=_positive_int, default=3, help="gait cycles to walk (default: 3)")
     sim.add_argument("--mu", type=_positive_float, default=MU, help=f"floor friction coefficient (default: {MU:g})")
     sim.add_argument("--seed", type=int, default=0, help="seed of the initial trunk perturbation (default: 0)")
@@ -372,6 +375,12 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--push", type=float, default=0.0, metavar="FORCE",
                      help="lateral push [N] (+y; negative: -y) on the trunk for 0.1 s from the middle of the run; "
                           "the summary says whether the robot recovered (default: 0, none)")
+    sim.add_argument("--load-ramp", type=_number(float, "a number", allow_zero=True), default=0.0, metavar="S",
+                     help="ramp each stance foot's normal-force bound over S seconds after touch-down and before "
+                          "lift-off (walks; default: 0, off)")
+    sim.add_argument("--sway", type=float, default=0.0, metavar="SHARE",
+                     help="a URDF robot's trunk sways this share of the way towards each coming support "
+                          "polygon's centroid (0..1; default: 0, off)")
     _bound_flags(sim)
     _out_flag(sim, "out/simulate")
     sim.add_argument("--animate", type=Path, default=None, metavar="PATH.gif",

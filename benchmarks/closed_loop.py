@@ -15,7 +15,8 @@ cycle while the body moves forward at v) and runs a controller at ``dt_control``
    (x = x0 + v t, y = y0) and orientation (roll, pitch, yaw -> 0), moments about the trunk
    origin (its centre of mass);
 4. an :class:`~allocation.AllocationProblem` (feet, W, jacobians, rotations, measured
-   joint rates, planned free torques, ``mu``) solved by the allocator;
+   joint rates, planned free torques, ``SimOptions.friction_margin`` x ``mu``, the fz
+   bounds with the optional load ramp ``SimOptions.load_ramp``) solved by the allocator;
 5. joint torques: feedforward eq. (10) with the allocated forces,
    ``tau = free_torques(planned q, qd, qdd) - J^T R^T F`` on stance legs (free torques
    only on swing legs), plus joint PD on the planned q, qd.
@@ -23,7 +24,8 @@ cycle while the body moves forward at v) and runs a controller at ``dt_control``
 Start-up: the robot is placed in the planned posture of t = 0 with the trunk at body height
 h (a small seeded perturbation of the trunk pose, ``SimOptions.init_noise``) and settles
 for ``SimOptions.settle_time`` on four feet holding that posture; the clock t = 0 of the
-gait starts after it. A run stops early when the robot falls (trunk origin below
+gait starts after it. A URDF robot runs the trunk controller of
+:mod:`footforce.benchmarks.trunk_controller` in steps 3 and 5. A run stops early when the robot falls (trunk origin below
 ``fall_height`` x h, or |roll| or |pitch| above ``fall_angle_deg``).
 
 Measurements per control step go into :attr:`SimulationResult.steps` (a DataFrame) and a
@@ -173,7 +175,8 @@ class SimulationResult:
     ``L_q1_rad, L_q2_rad, L_q3_rad`` (measured joint angles, DH θ_1..θ_3, after the step);
     ``power_W`` (sum |tau qd| over the 12 actuators), ``alloc_ok``, ``alloc_us``;
     ``shortfall_fx_N`` .. ``shortfall_mz_Nm``: |C F - W| per wrench axis of the step's
-    allocation, W its problem's wrench (how far a soft equilibrium or a fallback left it).
+    allocation, W the wrench the controller asked for (how far a trot's two feet, a soft
+    equilibrium or a fallback left it).
     ``model_report``: lines about inertias the simulation model replaced.
     """
 
@@ -238,7 +241,7 @@ def _check_push(push) -> None:
         raise ConfigError(f"push must be a finite force [N], got {push!r}")
 
 
-def _make_allocator(allocator, options: Mapping[str, Any] | None, two_feet: bool = False):
+def _make_allocator(allocator, options: Mapping[str, Any] | None):
     if not isinstance(allocator, str):
         if not hasattr(allocator, "allocate"):
             raise ConfigError(f"allocator must be a spec (a registered name, or MODULE:ATTRIBUTE) or have "
@@ -251,8 +254,6 @@ def _make_allocator(allocator, options: Mapping[str, Any] | None, two_feet: bool
     if spec.name.startswith("qp-"):
         # a friction-limited wrench may be infeasible: relax the equilibrium, keep the cone
         opts.setdefault("fallback", "soft")
-        if two_feet:  # two stance feet (a trot) cannot supply every wrench: meet it in the least-squares sense
-            opts.setdefault("equilibrium", "soft")
     return AllocatorSpec(spec.name, tuple(sorted(opts.items()))).build(), allocator
 
 
@@ -265,7 +266,7 @@ def default_gait(config: str | Path) -> str | None:
 
 def simulate(
     config: Config | str = "paper",
-    allocator: Any = "min-force",
+    allocator: Any = "qp-force",
     cycles: int = 3,
     mu: float = MU,
     seed: int = 0,
@@ -308,9 +309,12 @@ def simulate(
         (:mod:`footforce.benchmarks.trunk_controller`); ``options``: :class:`SimOptions`
         (defaults when None).
 
-    A gait with instants of fewer than three stance feet (a trot) gives QP allocators
-    ``equilibrium="soft"`` unless the spec or ``allocator_options`` set it: two feet
-    cannot supply every wrench (the moment about the line through them).
+    Two stance feet (a trot) cannot supply every wrench (the moment about the line through
+    them): a URDF robot's controller asks for the part they can
+    (:meth:`~footforce.benchmarks.trunk_controller.TrunkController.reachable`), the same
+    forces a QP allocator's hard equilibrium gives with
+    ``wrench_weights=(1, 1, 1, w, w, w)`` on the whole wrench (OUT_OF_REACH), for every
+    allocator alike.
 
     Raises :class:`~footforce.errors.ConfigError` for mu <= 0, cycles <= 0 or a bad
     setting, :class:`~footforce.errors.AllocatorNotFound` for an unknown allocator name,
@@ -326,11 +330,16 @@ def simulate(
         raise ConfigError(f"gait = {gait!r} picks a gait of a preset or file; config {config.name!r} is already built")
     plan_config = config if abs(config.gait.dt - dt_control) < 1e-15 else config.with_overrides({"gait.dt": dt_control}, config.name)
     trajectory = dynamics.walk(plan_config)
-    alloc, alloc_name = _make_allocator(allocator, allocator_options, two_feet=trajectory.stance.sum(axis=1).min() < 3)
+    alloc, alloc_name = _make_allocator(allocator, allocator_options)
     mujoco = import_mujoco()
     physics = dict(timestep=options.timestep, impratio=options.impratio, contact_timeconst=options.contact_timeconst,
                    noslip_iterations=options.noslip_iterations)
-    if isinstance(config.robot, UrdfRobot):
+    urdf = isinstance(config.robot, UrdfRobot)
+    if (gains if urdf else trunk_gains) is not None:
+        given, taken = ("gains", "trunk_gains") if urdf else ("trunk_gains", "gains")
+        raise ConfigError(f"{given} tune the other kind of robot's controller: {config.name!r} is a "
+                          f"{'URDF' if urdf else 'DH'} robot, whose controller takes {taken}")
+    if urdf:
         model, built = load_urdf_model(config, mu, foot_radius_m=options.urdf_foot_radius, **physics)
         data = mujoco.MjData(model)
         runner = _UrdfRunner(config, trajectory, model, data, mujoco, alloc, trunk_gains or TrunkGains(), options, mu,
@@ -418,6 +427,7 @@ class _Runner:
         self.stance_slips: list[float] = []  # slip of each finished stance [m]
         self.records: list[tuple] = []  # one STEP_RECORD per control step
         self.alloc_fallback = 0
+        self.asked_wrench = np.zeros(6)  # the controller's wrench of the step [N, N m]
         limited = model.actuator_ctrllimited.astype(bool)
         self.ctrl_low = np.where(limited, model.actuator_ctrlrange[:, 0], -np.inf)  # [N m]
         self.ctrl_high = np.where(limited, model.actuator_ctrlrange[:, 1], np.inf)
@@ -550,7 +560,7 @@ class _Runner:
         moment = -self.kp_rot * tilt - self.kd_rot * omega
         if self.options.frame == "body":
             force, moment = R.T @ force, R.T @ moment
-        W = np.concatenate([force, moment])
+        W = self.asked_wrench = np.concatenate([force, moment])
         idx = np.flatnonzero(stance)
         problem = AllocationProblem(
             feet[idx], W, jacobians=J[idx], rotations=rotations[idx], joint_rates=qd[idx],
@@ -571,7 +581,7 @@ class _Runner:
         stance = traj.stance[i]
         allocation = self._command(t, i)
         status, problem = allocation.status, allocation.problem
-        shortfall = np.abs(problem.equilibrium_matrix() @ allocation.forces.ravel() - problem.wrench)
+        shortfall = np.abs(problem.equilibrium_matrix() @ allocation.forces.ravel() - self.asked_wrench)
         self.alloc_fallback += bool(status.is_fallback)
         ctrl = self.data.ctrl
         self.torque_hits += bool(np.any((ctrl >= self.ctrl_high) | (ctrl <= self.ctrl_low)))
@@ -772,6 +782,7 @@ class _UrdfRunner(_Runner):
         qd_legs = v[robot.v_index]
         idx = np.flatnonzero(stance)
         bounds = self._problem_bounds(i, idx)
+        self.asked_wrench = W
         W = ctl.reachable(feet[idx], W)
         problem = AllocationProblem(feet[idx], W, jacobians=J[idx], rotations=np.broadcast_to(np.eye(3), (len(idx), 3, 3)),
                                     joint_rates=qd_legs[idx], free_torques=free[idx], mu=self.mu_allocation,

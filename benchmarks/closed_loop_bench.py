@@ -8,9 +8,8 @@ already in the report are skipped by key unless ``rerun`` (and returned marked
 ``cached``); every write is atomic, one per run. A run that cannot start (a
 :class:`~footforce.errors.FootforceError`, e.g. a body height the legs cannot reach) is a
 row with its ``error``, ``fell`` true and the metrics empty. Allocators are specs
-(:mod:`footforce.benchmarks.specs`); :func:`simulate`'s defaults for the ``qp-*`` ones
-(``fallback="soft"``, ``equilibrium="soft"`` on a gait with two-foot instants) apply
-unless the spec sets them.
+(:mod:`footforce.benchmarks.specs`); :func:`simulate`'s default for the ``qp-*`` ones
+(``fallback="soft"``) applies unless the spec sets it.
 """
 
 from __future__ import annotations

@@ -206,12 +206,17 @@ def urdf_run(tmp_path_factory):
     return run_urdf
 
 
-@pytest.mark.parametrize("robot, gait", [("go1", "trot"), ("go1", "wave"), ("anymal_c", "trot")])
-def test_urdf_robot_walks(urdf_run, robot, gait):
-    """qp-force on the trunk controller: go1 (13 kg) trots and walks, ANYmal C (52 kg, no
-    preset) trots, with the default gains: >= 90 % of the planned distance, no fall, the
-    trunk within 10 degrees of level."""
-    result = urdf_run(robot, gait)
+@pytest.mark.parametrize("gait, allocator", [(gait, allocator) for gait in ("trot", "wave") for allocator in (
+    "qp-force", "qp-torque", "qp-power", "qp-joule")] + [("trot", "min-force")])
+@pytest.mark.parametrize("robot", ["go1", "a1", "solo12", "anymal_c"])
+def test_urdf_robot_walks(urdf_run, robot, gait, allocator):
+    """Every shipped URDF robot (go1 13 kg, a1 12 kg, solo12 2.5 kg) and ANYmal C (52 kg, no
+    preset) trots and walks on the trunk controller with the default gains and settings, on
+    every QP allocator (qp-force is simulate's default), and trots on min-force: >= 90 % of
+    the planned distance, no fall, the trunk within 10 degrees of level. (min-force ignores
+    friction and pulls where the wave walk's wrench leaves the support triangle: on Go1's
+    walk it falls.)"""
+    result = urdf_run(robot, gait, allocator)
     s = result.summary
     assert not s["fell"], s["failure"]
     assert s["distance_m"] >= 0.9 * s["planned_distance_m"], s
@@ -338,3 +343,70 @@ def test_bench_closed_loop_refuses_a_missing_gait_before_work(tmp_path):
     assert main(["bench", "closed-loop", "--configs", "go1", "paper", "--gaits", "trot", "--out",
                  str(tmp_path / "out"), "-q"]) == EXIT_INPUT
     assert not (tmp_path / "out" / "closed_loop.csv").exists()
+
+
+def test_problems_get_the_friction_margin():
+    """The allocation problems' mu is ``SimOptions.friction_margin`` times the floor's, the
+    summary records both; a margin outside (0, 1] is a ConfigError naming it."""
+    recorder = Recorder(get_allocator("qp-force", fallback="soft"))
+    result = simulate("go1", recorder, cycles=1, mu=0.8, gait="trot", progress=False,
+                      options=SimOptions(friction_margin=0.5))
+    assert {a.problem.mu for a in recorder.allocations} == {0.4}
+    assert (result.summary["mu"], result.summary["mu_allocation"]) == (0.8, 0.4)
+    for margin in (0.0, 1.5, True, math.nan):
+        with pytest.raises(ConfigError, match="friction_margin"):
+            simulate("go1", "qp-force", cycles=1, progress=False, options=SimOptions(friction_margin=margin))
+
+
+def test_load_ramp_unloads_a_foot_before_it_lifts():
+    """``SimOptions.load_ramp``: each stance foot's fz_max ramps from 0 to the weight over
+    0.2 s after touch-down and before lift-off (per foot: the other feet keep no bound), so
+    MuJoCo's measured normal force on a foot in its last 20 ms before lift-off is a fraction
+    of what it is without the ramp (go1's wave walk, qp-force, 1 cycle)."""
+    def last_loads(load_ramp: float):
+        recorder = Recorder(get_allocator("qp-force", fallback="soft"))
+        result = simulate("go1", recorder, cycles=1, gait="wave", progress=False,
+                          options=SimOptions(load_ramp=load_ramp))
+        assert not result.summary["fell"], result.summary["failure"]
+        steps = result.steps
+        stance = steps[[f"{n}_stance" for n in LEG_NAMES]].to_numpy(bool)
+        fz = steps[[f"{n}_fz_N" for n in LEG_NAMES]].to_numpy()
+        lifts = stance[:-1] & ~stance[1:]  # the last stance step before each lift-off
+        loads = [fz[k - 19:k + 1, leg].mean() for k, leg in zip(*np.nonzero(lifts)) if k >= 19]
+        return np.array(loads), recorder, result
+
+    ramped, recorder, result = last_loads(0.2)
+    plain, _, _ = last_loads(0.0)
+    weight = result.config.robot.total_mass * result.config.wrench.gravity
+    assert len(ramped) >= 3 and len(ramped) == len(plain)
+    assert ramped.max() < 0.5 * plain.min(), (ramped, plain)
+    bounded = [a for a in recorder.allocations if np.ndim(a.problem.fz_max)]
+    assert bounded, "no problem with a ramped bound"
+    for a in bounded:  # ramped feet between 0 and the weight, the others unbounded
+        fz_max = np.asarray(a.problem.fz_max)
+        assert np.all((fz_max <= weight + 1e-9) | np.isinf(fz_max)) and np.isfinite(fz_max).any()
+        if a.status.ok:
+            assert np.all(a.forces[:, 2] <= fz_max + 1e-6 * weight)
+
+
+def test_reachable_wrench_is_the_allocators_weighted_projection():
+    """Two trot feet: the wrench the trunk controller asks of the allocator
+    (TrunkController.reachable, metric diag(1, 1, 1, w, w, w)) is the wrench a hard QP
+    allocator meets on the whole wrench with ``wrench_weights=(1, 1, 1, w, w, w)``
+    (OUT_OF_REACH): qp-force's forces agree to 1e-9 N, and on the reachable wrench the QP
+    is OPTIMAL."""
+    from footforce import dynamics
+    from footforce.allocation import AllocationProblem, Status
+    from footforce.benchmarks.trunk_controller import TrunkController
+
+    controller = TrunkController(dynamics.walk(dynamics.load_config("go1", gait="trot")), TrunkGains())
+    w = controller.gains.moment_weight
+    feet = np.array([[0.19, 0.13, -0.28], [-0.19, -0.12, -0.27]])
+    wrench = np.array([3.0, -2.0, 120.0, 1.5, 2.0, 0.3])
+    reachable = controller.reachable(feet, wrench)
+    weighted = get_allocator("qp-force", wrench_weights=(1, 1, 1, w, w, w)).allocate(
+        AllocationProblem(feet, wrench))
+    asked = get_allocator("qp-force").allocate(AllocationProblem(feet, reachable))
+    assert weighted.status is Status.OUT_OF_REACH and asked.status is Status.OPTIMAL, (weighted.reason, asked.reason)
+    np.testing.assert_allclose(weighted.forces, asked.forces, atol=1e-9)
+    np.testing.assert_allclose(weighted.wrench_error, reachable - wrench, atol=1e-9)
