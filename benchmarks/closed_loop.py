@@ -226,14 +226,17 @@ def _check_inputs(mu, cycles, dt_control, options: SimOptions) -> None:
         raise ConfigError(f"SimOptions.frame must be one of {FRAMES}, got {options.frame!r}")
     if options.settle_time < 0:
         raise ConfigError(f"SimOptions.settle_time must be >= 0 [s], got {options.settle_time!r}")
-    margin = options.friction_margin
-    if isinstance(margin, bool) or not isinstance(margin, (int, float)) or not 0.0 < margin <= 1.0:
-        raise ConfigError(f"SimOptions.friction_margin must be a number in (0, 1], got {margin!r}")
-    ramp = options.load_ramp
-    if isinstance(ramp, bool) or not isinstance(ramp, (int, float)) or not (math.isfinite(ramp) and ramp >= 0.0):
-        raise ConfigError(f"SimOptions.load_ramp must be a finite number >= 0 [s], got {ramp!r}")
+    _check_option("friction_margin", options.friction_margin, lambda x: 0.0 < x <= 1.0, "a number in (0, 1]")
+    _check_option("load_ramp", options.load_ramp, lambda x: math.isfinite(x) and x >= 0.0, "a finite number >= 0 [s]")
     if not isinstance(options.bounds, Bounds):
         raise ConfigError(f"SimOptions.bounds must be a footforce.benchmarks.defaults.Bounds, got {options.bounds!r}")
+
+
+def _check_option(name: str, value, holds, what: str) -> None:
+    """ConfigError naming ``SimOptions.<name>`` unless ``value`` is a real number (not a
+    bool) for which ``holds(value)``; ``what`` says what it must be."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not holds(value):
+        raise ConfigError(f"SimOptions.{name} must be {what}, got {value!r}")
 
 
 def _check_push(push) -> None:

@@ -98,10 +98,10 @@ class TrunkGains:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ConfigError(f"TrunkGains.{name} must be a finite number > 0, got {value!r}")
-        for name in ("start_ramp", "integral"):
+        for name, unit in (("start_ramp", "s"), ("integral", "rad/s")):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value >= 0):
-                raise ConfigError(f"TrunkGains.{name} must be a finite number >= 0, got {value!r}")
+                raise ConfigError(f"TrunkGains.{name} must be a finite number >= 0 [{unit}], got {value!r}")
         if self.raibert is not None and not (math.isfinite(self.raibert) and self.raibert >= 0):
             raise ConfigError(f"TrunkGains.raibert must be None or a finite number >= 0 [s], got {self.raibert!r}")
 
@@ -127,7 +127,8 @@ class TrunkController:
         self.kp_pos, self.kd_pos = self.mass * wp**2, 2 * zeta * wp * self.mass
         self.wr2, self.wr_d = wr**2, 2 * zeta * wr
         self.ki_pos = self.kp_pos[:2] * gains.integral  # [N/(m s)], x and y
-        self.integral_limit = INTEGRAL_LIMIT * self.mass * self.g  # [N]
+        # anti-windup: the integral [m s] whose force is INTEGRAL_LIMIT m g (inf where off)
+        self.integral_limit = INTEGRAL_LIMIT * self.mass * self.g / np.maximum(self.ki_pos, 1e-300)
         self.error_integral = np.zeros(2)  # int e_p dt over x, y [m s]
         joint_inertia = np.diag(M)[self.robot.v_index]  # (4, 3) [kg m^2]
         self.kp_swing = joint_inertia * gains.swing**2
@@ -204,7 +205,7 @@ class TrunkController:
         R = Rotation.from_quat(q[3:7]).as_matrix()
         velocity, omega = R @ v[:3], R @ v[3:6]
         error = base - q[:3]
-        limit = self.integral_limit / np.maximum(self.ki_pos, 1e-300)  # anti-windup [m s]
+        limit = self.integral_limit
         self.error_integral = np.clip(self.error_integral + dt * error[:2], -limit, limit)
         force = feedforward[:3] + self.kp_pos * error + self.kd_pos * (base_velocity - velocity)
         force[:2] += self.ki_pos * self.error_integral

@@ -312,8 +312,9 @@ def test_cli_gait_and_push(tmp_path):
 def test_bench_closed_loop_rows_are_the_summaries_and_resume(tmp_path):
     """`bench closed-loop` on solo12, qp-force, trot and wave, 1 cycle: each row holds the
     summary simulate() gives for the same settings; a second call computes nothing (every
-    row cached, the file unchanged). The shortfall: positive on the trot (soft equilibrium
-    on two feet), and on the wave walk (hard equilibrium, soft fallback) zero at round-off
+    row cached, the file unchanged). The shortfall (against the controller's wrench):
+    positive on the trot (two feet cannot supply its moment about their line), and on the
+    wave walk (hard equilibrium, soft fallback) zero at round-off
     on every step whose allocation is OPTIMAL, so only fallbacks contribute."""
     from footforce.benchmarks.closed_loop_bench import CLOSED_LOOP, SUMMARY_COLUMNS, run_closed_loop
     from footforce.benchmarks.reports import CACHED
