@@ -189,10 +189,16 @@ def _cmd_energy(args) -> int:
     if not args.quiet:
         _print_table(table, ["config", "allocator", "solver", "settings", "mu", "found", "power_W", "ok_share",
                              "outside_pyramid_share", CACHED])
-        cached = int(table[CACHED].sum())
-        print(f"wrote {args.out / 'energy.csv'}: {len(table) - cached} rows computed, {cached} cached "
-              f"(--rerun recomputes them), {int((~table.found).sum())} not found")
+        _print_written(table, args.out / "energy.csv", f", {int((~table.found).sum())} not found")
     return EXIT_OK
+
+
+def _print_written(table, path: Path, extra: str = "") -> None:
+    """The line after a resumable report is written: rows computed and cached, ``extra``."""
+    from footforce.benchmarks.reports import CACHED
+
+    cached = int(table[CACHED].sum())
+    print(f"wrote {path}: {len(table) - cached} rows computed, {cached} cached (--rerun recomputes them){extra}")
 
 
 def _cmd_timing(args) -> int:
@@ -211,9 +217,7 @@ def _cmd_timing(args) -> int:
             line = timing_headline(table, scenario)
             if line:
                 print(line)
-        cached = int(table[CACHED].sum())
-        print(f"wrote {args.out / 'timing.csv'}: {len(table) - cached} rows computed, {cached} cached "
-              "(--rerun recomputes them)")
+        _print_written(table, args.out / "timing.csv")
     return EXIT_OK
 
 
@@ -229,9 +233,7 @@ def _cmd_closed_loop(args) -> int:
         _print_table(table, ["config", "gait", "allocator", "solver", "settings", "push_N", "distance_ratio", "fell",
                              "slip_total_m", "alloc_fallbacks", "shortfall_max_fz_N", "energy_joule_J",
                              "cost_of_transport", CACHED])
-        cached = int(table[CACHED].sum())
-        print(f"wrote {args.out / 'closed_loop.csv'}: {len(table) - cached} rows computed, {cached} cached "
-              f"(--rerun recomputes them), {int(table.fell.sum())} fell or did not run")
+        _print_written(table, args.out / "closed_loop.csv", f", {int(table.fell.sum())} fell or did not run")
     return EXIT_OK
 
 
