@@ -23,11 +23,16 @@ OPTIMAL; a violated row is SOLVER_ERROR, a failed optimality check INACCURATE, e
 its reason. OPTIMAL forces are thus admissible to 1e-7 of the force scale and their power
 within 1e-7 of the power scale (|B| |F| |qd|) of the minimum.
 
-Each instant is solved from scratch (passing a model drops HiGHS' previous basis), so an
-answer does not depend on the instants before it; an allocator keeps one HiGHS instance
-only to save its construction (about 80 us). Bounded like the QP backends: at most
-``MAX_ITER`` simplex iterations and :data:`~footforce.allocation.solvers.base.TIME_LIMIT`
-seconds, past either MAX_ITER naming the limit.
+Warm-started like the QP allocators: an allocator keeps one HiGHS instance and the
+optimal basis of its last certified answer, and starts the next LP of the same size from
+that basis (a trajectory's next instant is a few simplex pivots away: about 25 us of
+HiGHS against 200 us from scratch). A warm solve that fails or is not certified is
+retried once from scratch, so a warm start only saves time; where the minimiser is not
+unique the vertex found may depend on the instants before (the power does not, to the
+certificate's tolerance). :meth:`MinAbsPowerAllocator.reset` forgets the basis. Bounded
+like the QP backends: at most ``MAX_ITER`` simplex iterations and
+:data:`~footforce.allocation.solvers.base.TIME_LIMIT` seconds, past either MAX_ITER
+naming the limit.
 """
 
 from __future__ import annotations
@@ -137,7 +142,8 @@ def certify(lp: LP, x: np.ndarray, duals: np.ndarray) -> tuple[Status, str]:
 class MinAbsPowerAllocator:
     """Exact per-instant minimum of sum_j |tau_j qd_j| (needs jacobians, joint rates).
 
-    Options: see ``OPTION_DOCS``. Not thread-safe (one HiGHS instance per allocator).
+    Options: see ``OPTION_DOCS``. Not thread-safe (one HiGHS instance and its last
+    basis per allocator).
     """
 
     name = "min-abs-power"
@@ -152,15 +158,18 @@ class MinAbsPowerAllocator:
     def __init__(self, *, cone: str = "pyramid") -> None:
         self.cone = check_cone(cone, POLYHEDRAL)
         self._highs: highspy.Highs | None = None
+        #: ((rows, columns) of the LP, its optimal basis) of the last certified answer
+        self._basis: tuple[tuple[int, int], highspy.HighsBasis] | None = None
 
     def __repr__(self) -> str:
         return f"MinAbsPowerAllocator(cone={self.cone!r})"
 
     def reset(self) -> None:
-        """Nothing to forget: every instant is solved from scratch."""
+        """Forget the warm start (the last optimal basis)."""
+        self._basis = None
 
     def allocate_batch(self, batch: BatchProblem) -> BatchAllocation:
-        """Solve the instants one by one."""
+        """Solve the instants in order, each warm-started from the previous one."""
         return allocate_sequentially(self, batch)
 
     def allocate(self, problem: AllocationProblem) -> Allocation:
@@ -223,7 +232,9 @@ class MinAbsPowerAllocator:
 
     def _solve(self, lp: LP) -> tuple[np.ndarray | None, Status, str]:
         """HiGHS on ``lp`` (normalised), its answer certified (:func:`certify`):
-        (x, OPTIMAL, "") or (None, the failure, its reason)."""
+        (x, OPTIMAL, "") or (None, the failure, its reason). Warm-started from the last
+        optimal basis of an LP of the same size; a warm solve that fails is retried from
+        scratch."""
         k, columns = lp.A.shape
         col, row = np.nonzero(lp.A.T)  # column-wise nonzeros, rows ascending in each
         model = highspy.HighsLp()
@@ -236,8 +247,21 @@ class MinAbsPowerAllocator:
         matrix.num_col_, matrix.num_row_ = columns, k
         matrix.start_ = np.searchsorted(col, np.arange(columns + 1))
         matrix.index_, matrix.value_ = row, lp.A.T[col, row]
+        warm = self._basis[1] if self._basis is not None and self._basis[0] == lp.A.shape else None
+        x, status, reason = self._run(model, lp, warm)
+        if status is not Status.OPTIMAL and warm is not None:  # a basis led HiGHS astray
+            x, status, reason = self._run(model, lp, None)
+        self._basis = (lp.A.shape, self._highs.getBasis()) if status is Status.OPTIMAL else None
+        return x, status, reason
+
+    def _run(self, model: highspy.HighsLp, lp: LP, basis: highspy.HighsBasis | None
+             ) -> tuple[np.ndarray | None, Status, str]:
+        """One HiGHS solve of ``model`` (``lp`` as HiGHS holds it) from ``basis`` (None:
+        from scratch), certified."""
         highs = self._instance()
-        highs.passModel(model)
+        highs.passModel(model)  # drops the previous basis
+        if basis is not None:
+            highs.setBasis(basis)
         # HiGHS' clock runs on over an instance's solves: the limit is from now
         highs.setOptionValue("time_limit", highs.getRunTime() + TIME_LIMIT)
         highs.run()

@@ -2,12 +2,15 @@
 cycle, one figure per approach) and sweep plots. Every function writes a PNG and returns
 its path. The backend is the caller's choice (the CLI sets Agg; a notebook keeps its
 inline backend). The per-leg figures have fixed margins (no layout engine: one draw per
-figure); pyplot is imported by the first figure (half a second that ``reproduce`` spends
-in its drawing process, not before its allocations)."""
+figure), and several drawn together share one canvas (:func:`plot_legs`); pyplot is
+imported by the first figure (a quarter of a second that ``reproduce`` spends in its
+drawing process, not before its allocations)."""
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -21,30 +24,68 @@ def _shade_stance(ax, t: np.ndarray, stance: np.ndarray) -> None:
         ax.axvspan(t[start], t[stop - 1], color="0.92", zorder=0, lw=0)
 
 
-def _per_leg_figure(trajectory, values: np.ndarray, labels: tuple[str, ...], ylabel: str, title: str, path: Path) -> Path:
+class LegPlot(NamedTuple):
+    """One per-leg figure: ``values`` (N, 4, 3) over the cycle, one line per component
+    (``labels``), the y axis' ``ylabel`` with its unit, the ``title``, the PNG's ``path``."""
+
+    values: np.ndarray
+    labels: tuple[str, ...]
+    ylabel: str
+    title: str
+    path: Path
+
+
+def foot_forces(forces: np.ndarray, title: str, path: str | Path) -> LegPlot:
+    """The figure of body-frame ground reaction forces (N, 4, 3) [N] per leg."""
+    return LegPlot(forces, ("$f_x$", "$f_y$", "$f_z$"), "force [N]", title, Path(path))
+
+
+def joint_torques(torques: np.ndarray, title: str, path: str | Path) -> LegPlot:
+    """The figure of eq. (10) joint torques (N, 4, 3) [N m] per leg."""
+    return LegPlot(torques, (r"$\tau_1$", r"$\tau_2$", r"$\tau_3$"), "torque [N m]", title,
+                   Path(path))
+
+
+def plot_legs(trajectory, plots: Iterable[LegPlot]) -> list[Path]:
+    """Write each of ``plots`` over ``trajectory``'s cycle (one panel per leg, its stance
+    shaded) and return their paths. The figures share one canvas: its axes, ticks and
+    shading are made once, and each figure's lines, labels and legend replace the last
+    one's (the same pixels as a figure of its own, at a fraction of the work)."""
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
     fig.subplots_adjust(left=0.11, right=0.985, bottom=0.055, top=0.965, hspace=0.08)
     for leg, ax in enumerate(axes):
         _shade_stance(ax, trajectory.t, trajectory.stance[:, leg])
-        for c, label in enumerate(labels):
-            ax.plot(trajectory.t, values[:, leg, c], label=label, lw=1.2)
-        ax.set_ylabel(f"{LEG_NAMES[leg]}\n{ylabel}")
         ax.grid(alpha=0.3)
-    axes[0].legend(ncol=len(labels), loc="upper right", fontsize=8)
-    axes[0].set_title(f"{title}  (grey: stance)")
     axes[-1].set_xlabel("time [s]")
-    write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
-    plt.close(fig)
-    return Path(path)
+    paths = []
+    try:
+        for plot in plots:
+            lines = []
+            for leg, ax in enumerate(axes):
+                ax.set_prop_cycle(None)  # each figure's lines in the first colours
+                for c, label in enumerate(plot.labels):
+                    lines += ax.plot(trajectory.t, plot.values[:, leg, c], label=label, lw=1.2)
+                ax.set_ylabel(f"{LEG_NAMES[leg]}\n{plot.ylabel}")
+            legend = axes[0].legend(ncol=len(plot.labels), loc="upper right", fontsize=8)
+            axes[0].set_title(f"{plot.title}  (grey: stance)")
+            write_atomic(plot.path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+            paths.append(plot.path)
+            for artist in [*lines, legend]:
+                artist.remove()
+            for ax in axes:  # the data limits of the shading alone, for the next lines
+                ax.relim()
+    finally:
+        plt.close(fig)
+    return paths
 
 
 def plot_foot_forces(trajectory, forces: np.ndarray, title: str, path: str | Path) -> Path:
     """Body-frame ground reaction forces (N, 4, 3) [N] per leg over one cycle."""
-    return _per_leg_figure(trajectory, forces, ("$f_x$", "$f_y$", "$f_z$"), "force [N]", title, Path(path))
+    return plot_legs(trajectory, [foot_forces(forces, title, path)])[0]
 
 
 def plot_joint_torques(trajectory, torques: np.ndarray, title: str, path: str | Path) -> Path:
     """Eq. (10) joint torques (N, 4, 3) [N m] per leg over one cycle."""
-    return _per_leg_figure(trajectory, torques, (r"$\tau_1$", r"$\tau_2$", r"$\tau_3$"), "torque [N m]", title, Path(path))
+    return plot_legs(trajectory, [joint_torques(torques, title, path)])[0]

@@ -141,26 +141,49 @@ def write_report(table: pd.DataFrame, path: str | Path, schema: Schema) -> Path:
 
 def csv_text(table: pd.DataFrame) -> str:
     """The text ``table.to_csv(index=False)`` writes, for the schemas' dtypes (float64,
-    int64, bool, string), about twice as fast on large tables: each column's cells made at
-    once (floats by their shortest repr, as pandas; NaN and missing text as empty cells),
-    the rows joined by the csv module with pandas' quoting (minimal, double quotes)."""
+    int64, bool, string), several times faster on large tables: each column's distinct
+    values formatted once (floats by their shortest repr, as pandas, told apart by their
+    bits so that -0.0 stays -0.0; NaN and missing text as empty cells; text quoted as the
+    csv module quotes it, pandas' writer: minimal, double quotes) and gathered per row,
+    the rows joined as text."""
+    columns = [_cells(table[c]) for c in table.columns]
+    if len(columns) == 1:  # the csv module writes a row's only empty cell as ""
+        columns[0] = ['""' if cell == "" else cell for cell in columns[0]]
+    header = ",".join(_quoted([str(c) for c in table.columns]))
+    return "\n".join([header, *map(",".join, zip(*columns))]) + "\n"
+
+
+def _cells(column: pd.Series) -> list[str]:
+    """A column's cells as text: its distinct values (by bits for floats) formatted
+    once, then gathered; "" for NaN and missing values (pandas' ``na_rep``)."""
+    if column.dtype.kind == "f":
+        values = column.to_numpy(dtype=np.float64)
+        bits, codes = np.unique(values.view(np.int64), return_inverse=True)
+        distinct = bits.view(np.float64)
+        texts = [repr(v) for v in distinct.tolist()]
+        for k in np.flatnonzero(np.isnan(distinct)).tolist():
+            texts[k] = ""
+    else:
+        codes, distinct = pd.factorize(column)  # missing values: code -1
+        texts = [str(v) for v in distinct.tolist()]
+        if column.dtype.kind not in "biu":  # text: quoted where the csv module quotes
+            texts = _quoted(texts)
+        texts.append("")
+    return np.array(texts, dtype=object)[codes].tolist()
+
+
+def _quoted(texts: list[str]) -> list[str]:
+    """Each text as the csv module writes it in a row of several cells (quoted where it
+    holds a comma, a quote or a line break)."""
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(table.columns)
-    writer.writerows(zip(*(_cells(table[c]) for c in table.columns)))
-    return buffer.getvalue()
-
-
-def _cells(column: pd.Series) -> list:
-    """A column's values as the csv module writes them: None for NaN and missing values
-    (an empty cell, pandas' ``na_rep``), Python floats, ints, bools and strings else."""
-    if column.dtype.kind == "f":
-        values = column.to_numpy()
-        cells = values.tolist()
-        for k in np.flatnonzero(np.isnan(values)).tolist():
-            cells[k] = None
-        return cells
-    return column.to_numpy(dtype=object, na_value=None).tolist()
+    cells = []
+    for text in texts:
+        writer.writerow((text, ""))
+        cells.append(buffer.getvalue()[:-2])  # without the empty cell's "," and "\n"
+        buffer.seek(0)
+        buffer.truncate()
+    return cells
 
 
 def read_report(path: str | Path, schema: Schema) -> pd.DataFrame:

@@ -26,7 +26,7 @@ from footforce.dynamics.config import DH_KEYS
 from footforce.benchmarks.energy_bench import result_row
 from footforce.benchmarks.defaults import BOUND_COLUMNS, MU, Bounds
 from footforce.benchmarks.energy import joint_torques
-from footforce.benchmarks.figures import plot_foot_forces, plot_joint_torques
+from footforce.benchmarks import figures
 from footforce.benchmarks.problems import allocate_trajectory
 from footforce.benchmarks.reports import Schema, ensure_folder, write_report
 from footforce.errors import ConfigError, ProblemError
@@ -196,15 +196,15 @@ def reproduce(
     paper_robot = is_paper_robot(config)
     forces, torques, rows = {}, {}, []
     with _side_process(folder is not None) as side:
-        figures = None  # drawn in the side process while the LP and the QPs run
+        drawn = None  # figures drawn in the side process while the LP and the QPs run
         for name in tqdm(names, desc="allocators", disable=not progress, leave=False):
             result = allocate_trajectory(trajectory, allocators[name], mu=mu, bounds=bounds)  # closed forms ignore both
             forces[name] = np.asarray(result.forces)
             torques[name] = joint_torques(trajectory, forces[name])
             rows.append(_comparison_row(trajectory, result, name, mu, bounds, paper_robot))
             if side is not None and name == APPROACHES[3]:  # approaches 1-3 done: draw them
-                figures = side(draw_figures, trajectory, *({n: d[n] for n in APPROACHES.values()}
-                                                           for d in (forces, torques)), folder)
+                drawn = side(draw_figures, trajectory, *({n: d[n] for n in APPROACHES.values()}
+                                                         for d in (forces, torques)), folder)
         comparison, table3 = _tables(rows, names, bounds)
         result = Reproduction(trajectory, table3, comparison, forces, torques, paper_robot=paper_robot)
         if folder is not None:
@@ -213,7 +213,7 @@ def reproduce(
                 write_report(comparison, folder / "comparison.csv", COMPARISON),
                 write_report(pd.concat([_tidy_forces(trajectory, n, f) for n, f in forces.items()]), folder / "forces.csv", FORCES),
                 write_report(pd.concat([_tidy_torques(trajectory, n, t) for n, t in torques.items()]), folder / "torques.csv", TORQUES),
-                *figures.result(),
+                *drawn.result(),
             ]
     return result
 
@@ -254,15 +254,16 @@ def _tables(rows: list[dict], names: list[str], bounds: Bounds) -> tuple[pd.Data
 
 def draw_figures(trajectory, forces: dict, torques: dict, folder: Path) -> list[Path]:
     """Figures 5-10 in ``folder``: each approach's foot forces and joint torques (N, 4, 3)
-    [N, N m] (from ``forces`` and ``torques`` by allocator name) over the cycle."""
-    files = []
+    [N, N m] (from ``forces`` and ``torques`` by allocator name) over the cycle, drawn
+    on one canvas (:func:`~footforce.benchmarks.figures.plot_legs`)."""
+    plots = []
     for approach, name in APPROACHES.items():
         label = f"approach {approach} ({name})"
-        files.append(plot_foot_forces(trajectory, forces[name], f"Feet forces, {label}",
-                                      folder / f"fig{4 + approach:02d}_forces_approach{approach}.png"))
-        files.append(plot_joint_torques(trajectory, torques[name], f"Joint torques, {label}",
-                                        folder / f"fig{7 + approach:02d}_torques_approach{approach}.png"))
-    return files
+        plots += [figures.foot_forces(forces[name], f"Feet forces, {label}",
+                                      folder / f"fig{4 + approach:02d}_forces_approach{approach}.png"),
+                  figures.joint_torques(torques[name], f"Joint torques, {label}",
+                                        folder / f"fig{7 + approach:02d}_torques_approach{approach}.png")]
+    return figures.plot_legs(trajectory, plots)
 
 
 @contextmanager

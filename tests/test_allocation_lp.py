@@ -145,3 +145,27 @@ def test_certificate_rejects_suboptimal_and_infeasible_answers(make_instant):
     off[2] += 1e-3  # fz of foot 0: the equilibrium breaks
     status, reason = certify(lp, off, duals)
     assert status is Status.SOLVER_ERROR and "violates a constraint by 1." in reason
+
+
+def test_warm_starts_give_the_answers_of_fresh_allocators(make_instant):
+    """One allocator over a sequence (each LP warm-started from the previous optimal basis
+    of its size, a failed warm solve retried from scratch) answers as a fresh allocator
+    per problem: the same statuses and reasons, the same power and forces; reset()
+    forgets the basis."""
+    rng = np.random.default_rng(12)
+    problems = [AllocationProblem(**make_instant(rng, 3 + k // 4 % 2, zero_rate_joints=k % 3),
+                                  mu=0.5) for k in range(16)]
+    down = make_instant(rng, 4)
+    problems.insert(5, AllocationProblem(**dict(down, wrench=np.array([0, 0, -5.0, 0, 0, 0]))))
+    allocator = MinAbsPowerAllocator()
+    for problem in problems:
+        warm = allocator.allocate(problem)
+        fresh = MinAbsPowerAllocator().allocate(problem)
+        assert (warm.status, warm.reason) == (fresh.status, fresh.reason)
+        if fresh.status is Status.OPTIMAL:
+            assert warm.power() == pytest.approx(fresh.power(), rel=1e-9, abs=1e-12)
+            np.testing.assert_allclose(warm.forces, fresh.forces, rtol=0,
+                                       atol=1e-7 * problem.scale)
+    assert allocator._basis is not None
+    allocator.reset()
+    assert allocator._basis is None
