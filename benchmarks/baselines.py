@@ -1,15 +1,18 @@
 """The baselines ``footforce bench timing`` times beside the allocators, on the same
 problems: what a user would otherwise write.
 
-- ``raw-daqp``: :func:`friction_pyramid_qp` (``qp-force`` with the friction pyramid,
-  written out independently of :mod:`footforce.allocation`) solved by a bare
-  ``daqp.solve``; the matrices are built before timing, only the vendor call is timed;
-- ``cvxpy-clarabel``: the same QP as a parametrised cvxpy Problem (C and W its
-  parameters, compiled once per (n, mu, fz bounds)) solved by Clarabel.
+- ``raw-daqp``: ``qp-force``'s own QP -- its
+  :meth:`~footforce.allocation.qp.QPAllocator.build_qp`: the equilibrium, the fz bounds,
+  the friction pyramid and the torque limits -- solved by a bare ``daqp.solve``;
+  :func:`raw_daqp` does the same for any allocator with a ``build_qp`` (the reference a
+  QP row is timed against, alternately). The matrices are built before timing, only
+  the vendor call is timed;
+- ``cvxpy-clarabel``: the same QP written out apart from :mod:`footforce.allocation`, as
+  a parametrised cvxpy Problem (C, W, the contact map and the free torques its
+  parameters, compiled once per (n, mu, fz bounds, torque limits)) solved by Clarabel.
 
-Neither has torque limits. Each factory returns ``(call, prepare)``: ``prepare(problems)``
-before timing, then ``call(problem) -> Allocation`` whose ``solve_time`` is the vendor
-call's alone.
+Each factory returns ``(call, prepare)``: ``prepare(problems)`` before timing, then
+``call(problem) -> Allocation`` whose ``solve_time`` is the vendor call's alone.
 """
 
 from __future__ import annotations
@@ -18,46 +21,44 @@ import math
 import time
 
 import numpy as np
+from scipy.linalg import block_diag
 
-from footforce.allocation import AllocationProblem, Status
+from footforce.allocation import AllocationProblem, Status, get_allocator
 from footforce.allocation.result import Allocation
+from footforce.errors import ProblemError
+
+#: DAQP's ``sense`` code of an equality row
+_EQUALITY = 5
 
 
-def friction_pyramid_qp(problem: AllocationProblem):
-    """``qp-force`` with the friction pyramid as plain matrices, written out independently
-    of :mod:`footforce.allocation`: min 1/2 ||F||^2 s.t. C F = W, fz_min <= fz <= fz_max,
-    |fx|, |fy| <= mu fz. Returns (H, f, A, upper, lower, sense) in DAQP's form."""
-    n = problem.n_feet
-    m = 3 * n
-    normal = np.zeros((n, m))
-    normal[np.arange(n), 3 * np.arange(n) + 2] = 1.0
-    rows = [problem.equilibrium_matrix(), normal]
-    upper = [problem.wrench, np.full(n, problem.fz_max)]
-    lower = [problem.wrench, np.full(n, problem.fz_min)]
-    if problem.mu is not None:
-        pyramid = np.zeros((4 * n, m))
-        for i in range(n):
-            for j, (axis, sign) in enumerate(((0, 1), (0, -1), (1, 1), (1, -1))):
-                pyramid[4 * i + j, 3 * i + axis] = sign
-                pyramid[4 * i + j, 3 * i + 2] = -problem.mu
-        rows.append(pyramid)
-        upper.append(np.zeros(4 * n))
-        lower.append(np.full(4 * n, -np.inf))
-    A = np.vstack(rows)
-    sense = np.zeros(len(A), dtype=np.int32)
-    sense[:6] = 5  # equality rows
-    return np.eye(m), np.zeros(m), A, np.concatenate(upper), np.concatenate(lower), sense
+def daqp_form(qp) -> tuple:
+    """A ``qpsolvers.Problem`` (min 1/2 x^T P x + q^T x s.t. G x <= h, A x = b) as the
+    arguments (H, f, A, upper, lower, sense) of ``daqp.solve``: the equalities first."""
+    m = qp.P.shape[0]
+    G = np.zeros((0, m)) if qp.G is None else qp.G
+    h = np.zeros(0) if qp.h is None else qp.h
+    A = np.zeros((0, m)) if qp.A is None else qp.A
+    b = np.zeros(0) if qp.b is None else qp.b
+    sense = np.zeros(len(b) + len(h), dtype=np.int32)
+    sense[:len(b)] = _EQUALITY
+    return (qp.P, qp.q, np.vstack([A, G]), np.concatenate([b, h]),
+            np.concatenate([b, np.full(len(h), -np.inf)]), sense)
 
 
-def _raw_daqp_call():
+def raw_daqp(builder):
+    """``(call, prepare)`` of a bare ``daqp.solve`` on ``builder.build_qp(problem)`` (an
+    allocator's own QP, in DAQP's two-sided form; :meth:`allocate` solves it row-scaled).
+    A problem ``build_qp`` refuses (ProblemError) has that error raised by ``call``."""
     import daqp
 
-    prepared: dict[int, tuple] = {}
+    prepared: dict[int, tuple | ProblemError] = {}
 
     def call(problem: AllocationProblem) -> Allocation:
         data = prepared.get(id(problem))
-        if data is None:  # matrices built outside the timed call, on the first pass
+        if data is None:  # matrices built outside the timed call, by prepare
             raise RuntimeError("problem not prepared")
+        if isinstance(data, ProblemError):
+            raise data
         start = time.perf_counter()
         x, _, exitflag, _ = daqp.solve(*data)
         elapsed = time.perf_counter() - start
@@ -68,9 +69,16 @@ def _raw_daqp_call():
 
     def prepare(problems):
         for p in problems:
-            prepared[id(p)] = friction_pyramid_qp(p)
+            try:
+                prepared[id(p)] = daqp_form(builder.build_qp(p))
+            except ProblemError as exc:
+                prepared[id(p)] = exc
 
     return call, prepare
+
+
+def _raw_daqp_call():
+    return raw_daqp(get_allocator("qp-force", solver="daqp"))
 
 
 def _cvxpy_call():
@@ -79,8 +87,11 @@ def _cvxpy_call():
     models: dict[tuple, tuple] = {}
 
     def constants(problem: AllocationProblem) -> tuple:
-        """What a model bakes in (C and W are its parameters)."""
-        return problem.n_feet, problem.mu, problem.fz_min, problem.fz_max
+        """What a model bakes in (C, W, the contact map and the free torques are its
+        parameters)."""
+        limits = problem.torque_limits
+        return (problem.n_feet, problem.mu, problem.fz_min, problem.fz_max,
+                None if limits is None else tuple(np.ravel(limits).tolist()))
 
     def model(problem: AllocationProblem):
         key = constants(problem)
@@ -88,6 +99,7 @@ def _cvxpy_call():
             n = problem.n_feet
             x = cp.Variable(3 * n)
             C, W = cp.Parameter((6, 3 * n)), cp.Parameter(6)
+            B, free = cp.Parameter((3 * n, 3 * n)), cp.Parameter(3 * n)
             fx, fy, fz = x[0::3], x[1::3], x[2::3]
             constraints = [C @ x == W, fz >= problem.fz_min]
             if math.isfinite(problem.fz_max):
@@ -95,12 +107,18 @@ def _cvxpy_call():
             if problem.mu is not None:
                 mu = problem.mu
                 constraints += [fx <= mu * fz, -fx <= mu * fz, fy <= mu * fz, -fy <= mu * fz]
-            models[key] = (cp.Problem(cp.Minimize(0.5 * cp.sum_squares(x)), constraints), x, C, W)
+            if key[4] is not None:  # |free - J^T R^T F| <= limit on each joint with a finite one
+                limits = np.array(key[4])
+                bounded = np.flatnonzero(np.isfinite(limits))
+                constraints.append(cp.abs((free - B @ x)[bounded]) <= limits[bounded])
+            models[key] = (cp.Problem(cp.Minimize(0.5 * cp.sum_squares(x)), constraints), x, (C, W, B, free))
         return models[key]
 
     def call(problem: AllocationProblem) -> Allocation:
-        qp, x, C, W = model(problem)
+        qp, x, (C, W, B, free) = model(problem)
         C.value, W.value = problem.equilibrium_matrix(), problem.wrench
+        if problem.torque_limits is not None:
+            B.value, free.value = block_diag(*problem.contact_map()), np.ravel(problem.free_torques)
         start = time.perf_counter()
         try:
             qp.solve(solver=cp.CLARABEL)
@@ -123,5 +141,3 @@ def _cvxpy_call():
 
 #: the baselines of ``bench timing``: name -> (solver label, factory of (call, prepare))
 BASELINES = {"raw-daqp": ("daqp", _raw_daqp_call), "cvxpy-clarabel": ("clarabel", _cvxpy_call)}
-
-

@@ -205,18 +205,21 @@ def _cmd_timing(args) -> int:
     bounds = _bounds(args)
     _check_out(args.out)
     from footforce.benchmarks.reports import CACHED
-    from footforce.benchmarks.timing import run_timing, timing_headline
+    from footforce.benchmarks.timing import run_timing, target_lines, timing_headline
 
     table = run_timing(args.allocators, args.solvers, args.out, scenarios=args.scenarios, instants=args.instants,
                        mu=args.mu, seed=args.seed, repeats=args.repeats, baselines=not args.no_baselines,
                        rerun=args.rerun, progress=_progress(args), bounds=bounds)
     if not args.quiet:
         _print_table(table, ["scenario", "allocator", "solver", "settings", "path", "runtime_median_us",
-                             "runtime_p95_us", "found_share", "median_vs_raw_daqp", "median_vs_cvxpy", CACHED])
+                             "runtime_p95_us", "found_share", "median_vs_raw_daqp", "median_vs_cvxpy", "reference",
+                             "median_vs_reference", CACHED])
         for scenario in args.scenarios:
             line = timing_headline(table, scenario)
             if line:
                 print(line)
+        for line in target_lines(table):
+            print(line)
         _print_written(table, args.out / "timing.csv")
     return EXIT_OK
 
@@ -321,19 +324,21 @@ def build_parser() -> argparse.ArgumentParser:
     energy.add_argument("--rerun", action="store_true", help="recompute rows already in energy.csv")
     energy.set_defaults(func=_cmd_energy)
 
-    timing = _command(bench_sub, "timing", help="runtimes of allocators x solvers, with raw-daqp and cvxpy baselines")
+    timing = _command(bench_sub, "timing", help="runtimes of allocators x solvers against raw-daqp, cvxpy and each "
+                                                "row's own reference (its QP on raw daqp, clarabel, one by one)")
     timing.add_argument("--allocators", nargs="+", default=None, metavar="ALLOCATOR",
                         help=f"allocators, each {spec_help} (default: all registered)")
     timing.add_argument("--solvers", nargs="+", default=None, metavar="SOLVER", help=solvers_help.format("all installed"))
-    timing.add_argument("--scenarios", nargs="+", choices=SCENARIOS, default=list(TIMING_SCENARIOS),
-                        help=f"problem sets (default: {' '.join(TIMING_SCENARIOS)})")
+    timing.add_argument("--scenarios", nargs="+", default=list(TIMING_SCENARIOS), metavar="SCENARIO",
+                        help=f"problem sets: {' '.join(SCENARIOS)}, or any config (a preset, e.g. go1, or a TOML "
+                             f"file): instants of its walk (default: {' '.join(TIMING_SCENARIOS)})")
     timing.add_argument("--instants", type=_positive_int, default=100, help="problems per scenario (default: 100)")
     timing.add_argument("--repeats", type=_positive_int, default=3, help="passes; each problem keeps its fastest (default: 3)")
     timing.add_argument("--mu", type=_positive_float, default=MU, help=f"friction coefficient (default: {MU:g})")
     timing.add_argument("--seed", type=int, default=0, help="seed of the random problems (default: 0)")
-    _bound_flags(timing)
+    _bound_flags(timing, robot_limits=True)
     timing.add_argument("--no-baselines", action="store_true",
-                        help="skip raw-daqp and cvxpy-clarabel (needed with --torque-limit: they have none)")
+                        help="skip the raw-daqp and cvxpy-clarabel rows (each row's own reference is still timed)")
     _out_flag(timing, "out/bench")
     timing.add_argument("--rerun", action="store_true", help="recompute rows already in timing.csv")
     timing.set_defaults(func=_cmd_timing)

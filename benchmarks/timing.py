@@ -1,12 +1,15 @@
 """Runtimes of allocators on a scenario's problems, for ``footforce bench timing``.
 
-- :func:`make_scenario`: the problem sets (the paper trajectory's instants, random 4-foot
-  problems, an infeasible set), one by one and as one :class:`BatchProblem`;
+- :func:`make_scenario`: the problem sets (instants of a robot's walk -- the paper
+  preset's, Go1's, any config's --, random 4-foot problems, an infeasible set), one by
+  one and as one :class:`BatchProblem`;
 - :func:`run_timing`: allocators x installed solvers on them -> ``timing.csv``, runtime
   median / p95 [us], found share, residual, violations; in the same run the
   :mod:`~footforce.benchmarks.baselines` a user would compare against (a raw
-  ``daqp.solve`` on the same matrices as ``qp-force``, and the same QP as a parametrised
-  cvxpy Problem solved by Clarabel) and each row's median relative to both.
+  ``daqp.solve`` on ``qp-force``'s own QP, and the same QP as a parametrised cvxpy
+  Problem solved by Clarabel) and each row's median relative to both; and each row
+  against its own reference, sampled alternately with it (:data:`REFERENCES`);
+- :func:`target_lines`: the issue's speed targets, one line per row that has one.
 
 Every problem gets the run's :class:`~footforce.benchmarks.defaults.Bounds`, recorded in
 each row (key columns). Failures are rows (``found`` false, ``error`` says why); rows
@@ -18,7 +21,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,17 +33,28 @@ from footforce import dynamics
 from footforce.allocation import AllocationProblem, BatchProblem, available_allocators, available_solvers
 from footforce.allocation.problem import check_scalars
 from footforce.allocation.result import Allocation
-from footforce.benchmarks.baselines import BASELINES
-from footforce.benchmarks.defaults import BOUND_COLUMNS, MU, SCENARIOS, TIMING_SCENARIOS, Bounds
-from footforce.benchmarks.problems import batch_problem
+from footforce.benchmarks.baselines import BASELINES, raw_daqp
+from footforce.benchmarks.defaults import BOUND_COLUMNS, MU, TIMING_SCENARIOS, Bounds
+from footforce.benchmarks.problems import batch_problem, problem_options
 from footforce.benchmarks.reports import (Schema, describe_failures, ensure_folder, merge_rows, read_existing,
                                           this_call, write_report)
 from footforce.benchmarks.specs import DEFAULT_SETTINGS, NO_SOLVER, expand_allocators
 from footforce.errors import FootforceError, ProblemError
 
+#: the scenarios drawn at random from the paper cycle's postures (any other name: a config's walk)
+RANDOM_SCENARIOS = ("random", "infeasible")
+
+#: what a row is timed against, alternately, in the same passes (the ``reference``
+#: column): -> (the issue's target for median_vs_reference, what the reference is)
+REFERENCES = {
+    "raw-daqp-same-qp": (2.0, "a raw daqp.solve of the same QP"),  # single rows with a build_qp
+    "solver=clarabel": (0.1, "the same allocator on clarabel"),  # exact-cone rows on another backend
+    "path=single": (1.5, "allocate() one by one"),  # batched rows, per instant
+}
+
 TIMING = Schema(
     {
-        "scenario": "string",  # paper | random | infeasible
+        "scenario": "string",  # a config's walk (paper, go1, ...) | random | infeasible
         "allocator": "string",  # or a baseline: raw-daqp | cvxpy-clarabel
         "solver": "string",
         "settings": "string",
@@ -58,6 +72,9 @@ TIMING = Schema(
         "max_cone_violation_N": "float64",  # of the exact cone ||(fx, fy)|| <= mu fz
         "median_vs_raw_daqp": "float64",  # runtime_median_us / raw-daqp's, same scenario
         "median_vs_cvxpy": "float64",  # runtime_median_us / cvxpy-clarabel's, same scenario
+        "reference": "string",  # a key of REFERENCES, or "" (none)
+        "reference_median_us": "float64",  # the reference's median, sampled alternately with the row's
+        "median_vs_reference": "float64",  # runtime_median_us / reference_median_us
         "error": "string",
     },
     keys=("scenario", "allocator", "solver", "settings", "path", *BOUND_COLUMNS),
@@ -76,17 +93,23 @@ class Scenario:
     batch: BatchProblem
 
 
-def _paper_trajectory():
-    return dynamics.walk(dynamics.load_config("paper", warn_unphysical=False))
+def scenario_trajectory(name: str):
+    """The walk a scenario's problems come from: the config ``name`` (a preset or a TOML
+    file)'s, the paper preset's for the :data:`RANDOM_SCENARIOS` (ConfigError naming a
+    bad one)."""
+    config = "paper" if name in RANDOM_SCENARIOS else name
+    return dynamics.walk(dynamics.load_config(config, warn_unphysical=False))
 
 
 def make_scenario(name: str, n: int = 100, *, mu: float = MU, seed: int = 0, trajectory=None,
                   bounds: Bounds = Bounds()) -> Scenario:
-    """The problems of a timing scenario, with friction coefficient ``mu`` and ``bounds``.
+    """The problems of a timing scenario, with friction coefficient ``mu`` and ``bounds``
+    (a torque limit ``"robot"``: the walking robot's own, none on the paper's robot).
 
-    - ``paper``: ``n`` instants evenly spread over the paper preset's gait cycle (three
-      stance feet each, in cycle order so that warm starts act as in a controller); the
-      batched path is timed on the whole cycle (2000 samples at the preset's dt);
+    - a config name (``paper``, ``go1``, ... or a TOML file): ``n`` instants evenly spread
+      over its gait cycle (the paper's: three stance feet each), in cycle order so that
+      warm starts act as in a controller; the batched path is timed on the whole cycle
+      (e.g. 2000 samples at the paper preset's dt);
     - ``random``: ``n`` seeded 4-foot problems: each leg in a posture drawn from its
       stance phase of the paper cycle (Jacobians, rates and free torques with it), the
       weight scaled by U(0.8, 1.2), a horizontal force up to 0.3 mu of it and the
@@ -94,15 +117,16 @@ def make_scenario(name: str, n: int = 100, *, mu: float = MU, seed: int = 0, tra
     - ``infeasible``: the ``random`` problems with a horizontal force of 2 mu times the
       normal force: no allocation respects friction (a forced failure of every
       friction-constrained allocator; the closed forms, which ignore friction, solve it).
+
+    ``trajectory``: :func:`scenario_trajectory` (name)'s, if already walked.
     """
-    if name not in SCENARIOS:
-        raise ProblemError(f"scenario must be one of {SCENARIOS}, got {name!r}")
     if n < 1:
         raise ProblemError(f"a scenario needs at least one problem, got n = {n}")
-    trajectory = trajectory if trajectory is not None else _paper_trajectory()
-    if name == "paper":
+    trajectory = trajectory if trajectory is not None else scenario_trajectory(name)
+    options = problem_options(trajectory, bounds)
+    if name not in RANDOM_SCENARIOS:
         idx = np.unique(np.linspace(0, len(trajectory.t) - 1, n).round().astype(int))
-        batch = batch_problem(trajectory, mu=mu, **bounds.problem_options())  # the batched path: the whole cycle
+        batch = batch_problem(trajectory, mu=mu, **options)  # the batched path: the whole cycle
         return Scenario(name, [batch.instant(int(k)) for k in idx], batch)
     rng = np.random.default_rng(seed)
     legs = np.arange(4)
@@ -117,11 +141,15 @@ def make_scenario(name: str, n: int = 100, *, mu: float = MU, seed: int = 0, tra
     wrench = np.concatenate([force, np.cross(point, force)], axis=1)
     batch = BatchProblem(feet, np.ones((n, 4), dtype=bool), wrench, jacobians=trajectory.jacobians[picks, legs],
                          rotations=trajectory.rotations, joint_rates=trajectory.qd[picks, legs],
-                         free_torques=trajectory.free_torques[picks, legs], mu=mu, **bounds.problem_options())
+                         free_torques=trajectory.free_torques[picks, legs], mu=mu, fz_min=options["fz_min"],
+                         fz_max=options["fz_max"], torque_limits=options["torque_limits"])
     return Scenario(name, [batch.instant(k) for k in range(len(batch))], batch)
 
 
 # --------------------------------------------------------------------------- the harness
+
+#: a batched row's passes stop after this much timing [s] (at least one pass)
+BATCH_BUDGET_S = 1.0
 
 
 @dataclass
@@ -131,6 +159,17 @@ class _Outcome:
     times_us: np.ndarray
     allocations: list  # Allocation, or None where the call raised
     reasons: list[str]
+
+
+@dataclass
+class _Arm:
+    """One callable timed in a row's passes: the row's own, or its reference's.
+    ``own_clock``: its time is the one the call measured around the solve itself
+    (``Allocation.solve_time``): for the baselines, so that only the vendor call counts,
+    not our grading wrapper."""
+
+    call: Callable
+    own_clock: bool = False
 
 
 def _warm_up(allocator, problem: AllocationProblem) -> None:
@@ -143,31 +182,32 @@ def _warm_up(allocator, problem: AllocationProblem) -> None:
     allocator.reset()
 
 
-def _time_calls(call, problems, repeats: int, *, own_clock: bool = False) -> _Outcome:
-    """Time ``call(problem)`` on each problem in order, ``repeats`` passes; a problem's
-    time [us] is its fastest pass (noise on shared cores only ever adds time). With
-    ``own_clock`` the time is the one the call measured around the solve itself
-    (``Allocation.solve_time``): for the baselines, so that only the vendor call counts,
-    not our grading wrapper."""
-    times = np.empty((repeats, len(problems)))
-    allocations, reasons = [None] * len(problems), [""] * len(problems)
+def _time_calls(arms: Sequence[_Arm], problems, repeats: int) -> list[_Outcome]:
+    """Time each arm's ``call(problem)`` on each problem in order, ``repeats`` passes,
+    alternately (problem k by every arm, then problem k + 1), so that a change of the
+    machine's load weighs on every arm alike; a problem's time [us] is its fastest pass
+    (noise on shared cores only ever adds time)."""
+    times = np.empty((len(arms), repeats, len(problems)))
+    allocations = [[None] * len(problems) for _ in arms]
+    reasons = [[""] * len(problems) for _ in arms]
     clock = time.perf_counter_ns
     for r in range(repeats):
         for k, problem in enumerate(problems):
-            start = clock()
-            try:
-                result = call(problem)
-            except FootforceError as exc:  # bad input for this allocator (e.g. singular J)
-                result = exc
-            elapsed_ns = clock() - start
-            failed = isinstance(result, FootforceError)
-            times[r, k] = result.solve_time * 1e6 if own_clock and not failed else elapsed_ns / 1e3
-            if r == 0:
-                if failed:
-                    reasons[k] = f"{type(result).__name__}: {result}"
-                else:
-                    allocations[k], reasons[k] = result, result.reason
-    return _Outcome(times.min(axis=0), allocations, reasons)
+            for a, arm in enumerate(arms):
+                start = clock()
+                try:
+                    result = arm.call(problem)
+                except FootforceError as exc:  # bad input for this allocator (e.g. singular J)
+                    result = exc
+                elapsed_ns = clock() - start
+                failed = isinstance(result, FootforceError)
+                times[a, r, k] = result.solve_time * 1e6 if arm.own_clock and not failed else elapsed_ns / 1e3
+                if r == 0:
+                    if failed:
+                        reasons[a][k] = f"{type(result).__name__}: {result}"
+                    else:
+                        allocations[a][k], reasons[a][k] = result, result.reason
+    return [_Outcome(times[a].min(axis=0), allocations[a], reasons[a]) for a in range(len(arms))]
 
 
 def _grade(outcome: _Outcome, cone: str) -> dict:
@@ -191,20 +231,73 @@ def _grade(outcome: _Outcome, cone: str) -> dict:
     }
 
 
-def _time_batched(allocator, batch: BatchProblem, repeats: int) -> _Outcome:
-    """The batched path: ``repeats`` calls of ``allocate_batch``, each's time / N [us],
-    after one untimed call (first-call work: templates, lazy imports); the
-    last call's forces as one :class:`Allocation` per instant, for :func:`_grade`."""
+def _time_batched(allocator, single, batch: BatchProblem, passes: int) -> tuple[_Outcome, np.ndarray]:
+    """The batched path: up to ``passes`` calls of ``allocate_batch`` (no new one after
+    :data:`BATCH_BUDGET_S` of timing), each's time / N [us], after one untimed call
+    (first-call work: templates, lazy imports); each alternated with a pass of
+    ``single.allocate()`` over the same instants one by one (built beforehand), its time /
+    N [us] the second value. The last call's forces as one :class:`Allocation` per
+    instant, for :func:`_grade`."""
     n = len(batch)
+    instants = batch.instants()
     allocator.allocate_batch(batch)
-    per_instant = np.empty(repeats)
-    for r in range(repeats):
-        start = time.perf_counter_ns()
+    _warm_up(single, instants[0])
+    batched, one_by_one = [], []
+    clock, spent_ns = time.perf_counter_ns, 0
+    while len(batched) < passes and (not batched or spent_ns < BATCH_BUDGET_S * 1e9):
+        start = clock()
         result = allocator.allocate_batch(batch)
-        per_instant[r] = (time.perf_counter_ns() - start) / 1e3 / n
+        middle = clock()
+        for problem in instants:
+            try:
+                single.allocate(problem)
+            except FootforceError:  # the batched call's statuses are graded, not these
+                pass
+        end = clock()
+        batched.append((middle - start) / 1e3 / n)
+        one_by_one.append((end - middle) / 1e3 / n)
+        spent_ns += end - start
     allocations = [Allocation(batch.instant(k), result.forces[k, batch.stance[k]], result.status[k], result.solver,
                               result.solve_time[k], result.reason[k]) for k in range(n)]
-    return _Outcome(per_instant, allocations, list(result.reason))
+    return _Outcome(np.array(batched), allocations, list(result.reason)), np.array(one_by_one)
+
+
+def _own_qp(allocator, problem: AllocationProblem) -> bool:
+    """Whether ``allocator`` builds its QP for ``problem`` as plain matrices (a
+    ``build_qp``, and a polyhedral friction model)."""
+    build_qp = getattr(allocator, "build_qp", None)
+    if build_qp is None:
+        return False
+    try:
+        build_qp(problem)
+    except FootforceError:
+        return False
+    return True
+
+
+def _time_single(entry, problems, repeats: int) -> tuple[dict, str, float]:
+    """A single-path row: ``entry``'s allocator, one ``allocate()`` per problem, sampled
+    alternately with its reference: the same allocator on clarabel for the exact cone on
+    another backend (when clarabel is installed), else a raw ``daqp.solve`` of its own QP
+    where it builds one (``build_qp``). Returns the graded columns, the reference's name
+    ("" for none) and its median [us]."""
+    allocator = entry.build()
+    _warm_up(allocator, problems[0])
+    arms, reference = [_Arm(allocator.allocate)], ""
+    if (entry.spec.cone == "cone" and entry.spec.takes_solver and entry.solver_label != "clarabel"
+            and "clarabel" in available_solvers()):
+        clarabel = entry.spec.build("clarabel")
+        _warm_up(clarabel, problems[0])
+        arms.append(_Arm(clarabel.allocate))
+        reference = "solver=clarabel"
+    elif _own_qp(allocator, problems[0]):
+        call, prepare = raw_daqp(allocator)
+        prepare(problems)
+        arms.append(_Arm(call, own_clock=True))
+        reference = "raw-daqp-same-qp"
+    outcomes = _time_calls(arms, problems, repeats)
+    graded = _grade(outcomes[0], entry.spec.cone)
+    return graded, reference, float(np.median(outcomes[1].times_us)) if reference else math.nan
 
 
 def _add_ratios(table: pd.DataFrame) -> pd.DataFrame:
@@ -235,31 +328,31 @@ def run_timing(
     bounds: Bounds = Bounds(),
 ) -> pd.DataFrame:
     """Time every (allocator, solver, settings) on each scenario's problems (see
-    :func:`make_scenario`; each with ``bounds``); with ``out`` merged into
-    ``out/timing.csv``. Returns the rows this call asked for as the :data:`TIMING` table
-    plus the column :data:`CACHED`, as :func:`run_energy` does.
+    :func:`make_scenario`: a config's walk, ``random`` or ``infeasible``; each problem
+    with ``bounds``); with ``out`` merged into ``out/timing.csv``. Returns the rows this
+    call asked for as the :data:`TIMING` table plus the column :data:`CACHED`, as
+    :func:`run_energy` does.
 
     ``allocators`` default to every registered one, ``solvers`` (for ``qp-*``) to every
     installed backend. Each problem is timed as one ``allocate`` call, in order (warm
     starts act as in a controller), the fastest of ``repeats`` passes, after one untimed
-    call (first-call work out of the timings); closed forms get a second row with ``path = batched``
-    (one ``allocate_batch`` over the scenario, per instant). ``baselines`` adds ``raw-daqp`` (only the ``daqp.solve`` call is timed;
-    the matrices are built beforehand) and ``cvxpy-clarabel`` (``Problem.solve`` with the
-    parameters set; compiled once before timing) on the same problems, and the ratio
-    columns divide each row's median by theirs. The baselines model the fz bounds but no
-    torque limit: ``bounds`` with one needs ``baselines=False`` (else ProblemError).
+    call (first-call work out of the timings), alternately with the row's reference
+    (:data:`REFERENCES`: a raw ``daqp.solve`` of the allocator's own QP, or for the exact
+    cone the same allocator on clarabel). Each allocator also gets a row with ``path =
+    batched``: ``allocate_batch`` over the scenario's batch, per instant, up to ``max(10,
+    3 repeats)`` calls (fewer past :data:`BATCH_BUDGET_S`), each alternated with the
+    same instants through ``allocate()`` one by one. ``baselines`` adds ``raw-daqp``
+    (only the ``daqp.solve`` call is timed; the matrices are built beforehand) and
+    ``cvxpy-clarabel`` (``Problem.solve`` with the parameters set; compiled once before
+    timing) on the same problems, torque limits included, and the ratio columns divide
+    each row's median by theirs. A bad scenario (an unknown config) raises ConfigError
+    before anything runs.
     """
     if repeats < 1 or instants < 1:
         raise ProblemError(f"repeats and instants must be >= 1, got {repeats} and {instants}")
     check_scalars(float(mu), 0.0, math.inf)  # mu > 0, finite
-    for name in scenarios:
-        if name not in SCENARIOS:
-            raise ProblemError(f"scenario must be one of {SCENARIOS}, got {name!r}")
     if not isinstance(bounds, Bounds):
         raise ProblemError(f"bounds must be a footforce.benchmarks.defaults.Bounds, got {bounds!r}")
-    if baselines and bounds.torque_limit is not None:
-        raise ProblemError(f"the timing baselines ({', '.join(BASELINES)}) have no torque limits: time a torque "
-                           f"limit of {bounds.torque_limit:g} N m without them (baselines=False, --no-baselines)")
     entries = expand_allocators(allocators or available_allocators(), solvers, default_solvers=available_solvers())
     path = ensure_folder(out) / "timing.csv" if out is not None else None
     existing, done = read_existing(path, TIMING, rerun)
@@ -268,36 +361,44 @@ def run_timing(
     for scenario in scenarios:
         mine = []
         for entry in entries:
-            paths = ("single", "batched") if entry.solver_label == NO_SOLVER else ("single",)
-            mine += [({"scenario": scenario, **entry.keys, "path": kind, **bounds.columns()}, entry) for kind in paths]
+            mine += [({"scenario": scenario, **entry.keys, "path": kind, **bounds.columns()}, entry)
+                     for kind in ("single", "batched")]
         if baselines:
             mine += [({"scenario": scenario, "allocator": name, "solver": solver, "settings": "cone=pyramid",
                        "path": "single", **bounds.columns()}, name) for name, (solver, _) in BASELINES.items()]
         asked += [TIMING.key_of(keys) for keys, _ in mine]
         jobs[scenario] = [(keys, what) for keys, what in mine if TIMING.key_of(keys) not in done]
 
-    trajectory = _paper_trajectory() if any(jobs.values()) else None
+    walks = {}  # config -> its walk, each once; every scenario's config checked before any timing
+    for name in scenarios:
+        config = "paper" if name in RANDOM_SCENARIOS else name
+        if jobs[name] and config not in walks:
+            walks[config] = scenario_trajectory(name)
     bar = tqdm(total=sum(map(len, jobs.values())), desc="bench timing", disable=not progress, leave=False)
     for scenario_name, mine in jobs.items():
         if not mine:
             continue
+        trajectory = walks["paper" if scenario_name in RANDOM_SCENARIOS else scenario_name]
         scenario = make_scenario(scenario_name, instants, mu=mu, seed=seed, trajectory=trajectory, bounds=bounds)
         stance_feet = max(p.n_feet for p in scenario.problems)
         rows = []
         for keys, what in mine:
             bar.set_postfix_str(" ".join(str(keys[k]) for k in ("scenario", "allocator", "solver", "settings", "path")))
+            reference, reference_us = "", math.nan
             if what in BASELINES:
                 call, prepare = BASELINES[what][1]()
                 prepare(scenario.problems)
-                graded = _grade(_time_calls(call, scenario.problems, repeats, own_clock=True), "pyramid")
+                graded = _grade(_time_calls([_Arm(call, own_clock=True)], scenario.problems, repeats)[0], "pyramid")
             elif keys["path"] == "batched":
-                graded = _grade(_time_batched(what.build(), scenario.batch, max(10, 3 * repeats)), what.spec.cone)
+                outcome, single_us = _time_batched(what.build(), what.build(), scenario.batch, max(10, 3 * repeats))
+                graded = _grade(outcome, what.spec.cone)
+                reference, reference_us = "path=single", float(np.median(single_us))
             else:
-                allocator = what.build()
-                _warm_up(allocator, scenario.problems[0])
-                graded = _grade(_time_calls(allocator.allocate, scenario.problems, repeats), what.spec.cone)
+                graded, reference, reference_us = _time_single(what, scenario.problems, repeats)
             rows.append({**keys, "stance_feet": stance_feet, "median_vs_raw_daqp": math.nan,
-                         "median_vs_cvxpy": math.nan, **graded})  # ratios: _add_ratios, over the whole table
+                         "median_vs_cvxpy": math.nan, "reference": reference, "reference_median_us": reference_us,
+                         "median_vs_reference": graded["runtime_median_us"] / reference_us,
+                         **graded})  # the baselines' ratios: _add_ratios, over the whole table
             bar.update()
         existing = _add_ratios(merge_rows(existing, pd.DataFrame(rows), TIMING))
         if path is not None:  # one atomic write per scenario
@@ -321,3 +422,31 @@ def timing_headline(table: pd.DataFrame, scenario: str = "random") -> str:
     return (f"{scenario}: qp-force/daqp median {r.runtime_median_us:.1f} us = {r.median_vs_raw_daqp:.2f} x raw daqp.solve, "
             f"1/{1 / r.median_vs_cvxpy:.0f} of cvxpy+clarabel")
 
+
+def _bounds_label(row) -> str:
+    """The row's torque limit in words ("" for none)."""
+    limit = row.torque_limit_Nm
+    if limit == math.inf:
+        return ""
+    return ", torque limits: the robot's own" if math.isnan(limit) else f", |tau| <= {limit:g} N m"
+
+
+def target_lines(table: pd.DataFrame) -> list[str]:
+    """One line per row against its reference where the issue sets a target
+    (:data:`REFERENCES`): the single and batched rows of the QP allocators on daqp (its
+    single rows against a raw daqp.solve of the same QP), every exact-cone row against
+    clarabel; e.g. "go1: qp-force/daqp, torque limits: the robot's own: 5.99x a raw
+    daqp.solve of the same QP (35.1 us against 5.9 us; target <= 2)"."""
+    lines = []
+    for r in table.itertuples(index=False):
+        if not r.reference or not math.isfinite(r.median_vs_reference):
+            continue
+        if r.reference != "solver=clarabel" and r.solver != "daqp":
+            continue
+        target, what = REFERENCES[r.reference]
+        settings = "" if r.settings == DEFAULT_SETTINGS else f":{r.settings}"
+        path = " allocate_batch per instant" if r.path == "batched" else ""
+        lines.append(f"{r.scenario}: {r.allocator}{settings}/{r.solver}{path}{_bounds_label(r)}: "
+                     f"{r.median_vs_reference:.2f}x {what} ({r.runtime_median_us:.1f} us against "
+                     f"{r.reference_median_us:.1f} us; target <= {target:g})")
+    return lines

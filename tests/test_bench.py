@@ -10,6 +10,7 @@ from scipy.linalg import block_diag
 
 from footforce.benchmarks.energy_bench import ENERGY, METRIC_COLUMNS, run_energy
 from footforce.benchmarks.cli import EXIT_INPUT, main
+from footforce.benchmarks.defaults import Bounds
 from footforce.benchmarks.energy import energy_report
 from footforce.benchmarks.reports import read_report
 from footforce.benchmarks.timing import TIMING, run_timing
@@ -71,7 +72,7 @@ def test_timing_report_with_baselines_and_forced_failure(tmp_path):
     assert len(returned) == len(table) and not returned.cached.any()
     rows = {(r.scenario, r.allocator, r.path): r for r in table.itertuples()}
     expected = {(s, a, p) for s in ("random", "infeasible") for a, p in
-                [("min-force", "single"), ("min-force", "batched"), ("qp-force", "single"),
+                [("min-force", "single"), ("min-force", "batched"), ("qp-force", "single"), ("qp-force", "batched"),
                  ("raw-daqp", "single"), ("cvxpy-clarabel", "single")]}
     assert set(rows) == expected
     for key in [k for k in expected if k[0] == "random"]:
@@ -86,6 +87,16 @@ def test_timing_report_with_baselines_and_forced_failure(tmp_path):
             assert getattr(r, column) == pytest.approx(r.runtime_median_us / base, rel=1e-12)
     assert rows[("random", "raw-daqp", "single")].median_vs_raw_daqp == 1.0
     assert rows[("random", "qp-force", "single")].median_vs_cvxpy < 1.0  # cvxpy is slower
+    # each row's own reference, timed alternately with it: the same QP on raw daqp, one by one for batches
+    for (scenario, allocator, path), r in rows.items():
+        reference = {("qp-force", "single"): "raw-daqp-same-qp", ("qp-force", "batched"): "path=single",
+                     ("min-force", "batched"): "path=single"}.get((allocator, path), "")
+        assert r.reference == reference, (scenario, allocator, path)
+        if reference:
+            assert r.reference_median_us > 0
+            assert r.median_vs_reference == pytest.approx(r.runtime_median_us / r.reference_median_us, rel=1e-12)
+        else:
+            assert math.isnan(r.reference_median_us) and math.isnan(r.median_vs_reference)
     # the forced failure: friction cannot hold a horizontal force of 2 mu fz
     for allocator in ("qp-force", "raw-daqp", "cvxpy-clarabel"):
         r = rows[("infeasible", allocator, "single")]
@@ -104,34 +115,136 @@ def test_cli_bench_timing_and_bad_allocator(tmp_path, capsys):
     assert len(err.splitlines()) == 1 and "qp-forse" in err and "Traceback" not in err
 
 
-def test_baselines_and_qp_force_solve_the_same_qp():
-    """The raw-daqp matrices (written out apart from :mod:`footforce.allocation`), the cvxpy model
-    and ``qp-force`` are three formulations of one strictly convex QP: the same forces,
-    with friction binding (mu just below what the unconstrained min-force forces need)."""
+def _pyramid_qp_by_hand(problem):
+    """``qp-force`` with the friction pyramid as plain matrices in DAQP's form, written out
+    apart from :mod:`footforce.allocation`: min 1/2 ||F||^2 s.t. C F = W, fz >= fz_min,
+    |fx|, |fy| <= mu fz (no fz_max, no torque limits)."""
+    n = problem.n_feet
+    normal = np.zeros((n, 3 * n))
+    normal[np.arange(n), 3 * np.arange(n) + 2] = 1.0
+    pyramid = np.zeros((4 * n, 3 * n))
+    for i in range(n):
+        for j, (axis, sign) in enumerate(((0, 1), (0, -1), (1, 1), (1, -1))):
+            pyramid[4 * i + j, 3 * i + axis], pyramid[4 * i + j, 3 * i + 2] = sign, -problem.mu
+    A = np.vstack([problem.equilibrium_matrix(), -normal, pyramid])
+    upper = np.concatenate([problem.wrench, np.full(n, -problem.fz_min), np.zeros(4 * n)])
+    lower = np.concatenate([problem.wrench, np.full(5 * n, -np.inf)])
+    sense = np.zeros(len(A), dtype=np.int32)
+    sense[:6] = 5  # equality rows
+    return np.eye(3 * n), np.zeros(3 * n), A, upper, lower, sense
+
+
+def _binding(problems, allocator, key: str, share: float, unbounded=None):
+    """``problems`` with the bound ``key`` (mu, or torque_limits on the most loaded joint)
+    at ``share`` of what the answers of ``unbounded`` (default ``allocator``) need
+    without it, each checked to move ``allocator``'s answer by > 1e-3 N."""
     import dataclasses
 
-    import numpy as np
+    unbounded = unbounded or allocator
+    bound = []
+    for problem in problems:
+        free = unbounded.allocate(dataclasses.replace(problem, **{key: None})).forces
+        if key == "mu":
+            value = share * (np.abs(free[:, :2]).max(axis=1) / free[:, 2]).max()  # max(|fx|, |fy|) / fz
+        else:
+            tau = np.abs(problem.free_torques - np.einsum("nij,nj->ni", problem.contact_map(), free))
+            value = 2 * tau + 1.0  # [N m]: the most loaded joint alone at share of its torque
+            value[np.unravel_index(tau.argmax(), tau.shape)] = share * tau.max()
+        problem = dataclasses.replace(problem, **{key: value})
+        allocation = allocator.allocate(problem)
+        assert allocation.status.ok and np.abs(allocation.forces - free).max() > 1e-3, key  # the bound binds
+        bound.append(problem)
+    return bound
+
+
+def test_baselines_and_qp_force_solve_the_same_qp():
+    """The raw-daqp baseline (qp-force's build_qp on a bare daqp.solve), the cvxpy model
+    (written out apart from :mod:`footforce.allocation`) and ``qp-force`` solve one
+    strictly convex QP: the same forces, with friction binding on random problems (mu
+    just below what the unbounded forces need) and the torque limit binding on Go1's
+    walk; and on the first, the same as the QP written out by hand on daqp."""
+    import daqp
 
     from footforce.allocation import get_allocator
     from footforce.benchmarks.baselines import BASELINES
     from footforce.benchmarks.timing import make_scenario
 
-    closed_form, allocator = get_allocator("min-force"), get_allocator("qp-force", solver="daqp")
-    problems, expected = [], []
-    for problem in make_scenario("random", 6, mu=0.6, seed=1).problems:
-        free = closed_form.allocate(problem).forces
-        needed = (np.abs(free[:, :2]).max(axis=1) / free[:, 2]).max()  # max(|fx|, |fy|) / fz
-        problem = dataclasses.replace(problem, mu=0.99 * needed)
-        allocation = allocator.allocate(problem)
-        assert allocation.status.ok and np.abs(allocation.forces - free).max() > 1e-3  # friction binds
-        problems.append(problem)
-        expected.append(allocation.forces)
+    allocator = get_allocator("qp-force", solver="daqp")
+    slipping = _binding(make_scenario("random", 6, mu=0.6, seed=1).problems, allocator, "mu", 0.99,
+                        get_allocator("min-force"))
+    for problem in slipping:
+        x, _, exitflag, _ = daqp.solve(*_pyramid_qp_by_hand(problem))
+        assert exitflag == 1
+        np.testing.assert_allclose(x.reshape(-1, 3), allocator.allocate(problem).forces, rtol=0, atol=1e-9)
+    go1 = make_scenario("go1", 6, mu=0.6).problems
+    limited = _binding(go1, allocator, "torque_limits", 0.95)
+    problems = slipping + limited
+    expected = [allocator.allocate(problem).forces for problem in problems]
     tolerance_N = {"raw-daqp": 1e-9, "cvxpy-clarabel": 1e-3}  # Clarabel's default accuracy: ~1e-4 N here
     for name, (_, factory) in BASELINES.items():
         call, prepare = factory()
         prepare(problems)
         for problem, forces in zip(problems, expected):
             np.testing.assert_allclose(call(problem).forces, forces, rtol=0, atol=tolerance_N[name], err_msg=name)
+
+
+@pytest.mark.parametrize("name", ["qp-torque", "qp-joule"])
+def test_raw_daqp_of_an_allocators_own_qp_gives_its_forces(name):
+    """A row's reference: a bare daqp.solve of the allocator's own build_qp gives the
+    forces allocate() gives, within 1e-9 N, with Go1's torque limit binding."""
+    from footforce.allocation import get_allocator
+    from footforce.benchmarks.baselines import raw_daqp
+    from footforce.benchmarks.timing import make_scenario
+
+    allocator = get_allocator(name, solver="daqp")
+    problems = _binding(make_scenario("go1", 6, mu=0.6).problems, allocator, "torque_limits", 0.95)
+    call, prepare = raw_daqp(allocator)
+    prepare(problems)
+    for problem in problems:
+        np.testing.assert_allclose(call(problem).forces, allocator.allocate(problem).forces, rtol=0, atol=1e-9)
+
+
+def test_timing_go1_torque_limited_against_every_reference(tmp_path):
+    """The issue's targets in one report: on Go1's walk with its own torque limits, each
+    QP row on daqp against a raw daqp.solve of its own QP, each batched row against the
+    same allocator one by one, the exact cone on daqp against clarabel; the baselines
+    carry the torque limits (their forces: above)."""
+    from footforce import dynamics
+    from footforce.benchmarks.timing import make_scenario, target_lines
+
+    limits = dynamics.load_config("go1").robot.torque_limits
+    problem = make_scenario("go1", 3, bounds=Bounds(torque_limit="robot")).problems[0]
+    np.testing.assert_array_equal(problem.torque_limits, limits[:problem.n_feet])  # 3 or 4 stance legs, same limits
+    table = run_timing(["qp-force", "qp-torque", "qp-force:cone=cone"], ["daqp", "clarabel"], tmp_path,
+                       scenarios=["go1"], instants=6, repeats=1, progress=False,
+                       bounds=Bounds(torque_limit="robot"))
+    assert table.torque_limit_Nm.isna().all() and table.found.all(), table.error.tolist()
+    rows = {(r.allocator, r.solver, r.settings, r.path): r for r in table.itertuples()}
+    expected = {("qp-force", "daqp", "default", "single"): "raw-daqp-same-qp",
+                ("qp-torque", "daqp", "default", "single"): "raw-daqp-same-qp",
+                ("qp-force", "clarabel", "default", "single"): "raw-daqp-same-qp",
+                ("qp-torque", "clarabel", "default", "single"): "raw-daqp-same-qp",
+                ("qp-force", "daqp", "cone=cone", "single"): "solver=clarabel",
+                ("qp-force", "clarabel", "cone=cone", "single"): "",
+                ("raw-daqp", "daqp", "cone=pyramid", "single"): "",
+                ("cvxpy-clarabel", "clarabel", "cone=pyramid", "single"): ""}
+    expected |= {(a, s, c, "batched"): "path=single" for a, s, c, p in expected if p == "single" and a.startswith("qp")}
+    assert {k: r.reference for k, r in rows.items()} == expected
+    for r in rows.values():
+        assert math.isfinite(r.median_vs_raw_daqp) and math.isfinite(r.median_vs_cvxpy)
+        assert r.max_cone_violation_N < 1e-6 if r.settings == "cone=cone" else r.max_friction_violation_N < 1e-6
+        if r.reference:
+            assert r.median_vs_reference == pytest.approx(r.runtime_median_us / r.reference_median_us, rel=1e-12)
+    lines = target_lines(table)
+    assert len(lines) == 6  # the 3 rows on daqp (pyramid, pyramid, exact cone) and their batched rows; none on clarabel
+    single = rows[("qp-force", "daqp", "default", "single")]
+    assert (f"go1: qp-force/daqp, torque limits: the robot's own: {single.median_vs_reference:.2f}x a raw "
+            f"daqp.solve of the same QP ({single.runtime_median_us:.1f} us against "
+            f"{single.reference_median_us:.1f} us; target <= 2)") in lines
+    assert any(line.startswith("go1: qp-force:cone=cone/daqp, torque limits: the robot's own: ")
+               and "x the same allocator on clarabel" in line for line in lines)
+    assert any(line.startswith("go1: qp-torque/daqp allocate_batch per instant, ") and "x allocate() one by one" in line
+               for line in lines)
 
 
 def _printed_rows(out: str) -> list[list[str]]:
@@ -187,14 +300,21 @@ def test_a_spec_solver_with_solvers_is_an_error_naming_both(tmp_path, capsys):
     assert not (tmp_path / "energy.csv").exists()  # refused before anything ran
 
 
-def test_timing_torque_limit_needs_no_baselines(tmp_path, capsys):
-    args = ["-q", "bench", "timing", "--allocators", "qp-force", "--solvers", "daqp", "--scenarios", "random",
-            "--instants", "4", "--repeats", "1", "--torque-limit", "0.5", "--out", str(tmp_path)]
-    assert main(args) == EXIT_INPUT
-    assert "raw-daqp" in _input_error(capsys)
+def test_cli_bench_timing_torque_limited_prints_the_targets(tmp_path, capsys):
+    args = ["bench", "timing", "--allocators", "qp-force", "--solvers", "daqp", "--scenarios", "go1",
+            "--instants", "4", "--repeats", "1", "--torque-limit", "10", "--out", str(tmp_path)]
     assert main([*args, "--no-baselines"]) == 0
     table = read_report(tmp_path / "timing.csv", TIMING)
-    assert list(table.torque_limit_Nm) == [0.5] and list(table.fz_max_N) == [math.inf]
+    assert list(table.allocator) == ["qp-force"] * 2 and list(table.reference) == ["path=single", "raw-daqp-same-qp"]
+    assert list(table.torque_limit_Nm) == [10.0] * 2 and list(table.fz_max_N) == [math.inf] * 2
+    out = capsys.readouterr().out
+    assert "go1: qp-force/daqp, |tau| <= 10 N m: " in out and "x a raw daqp.solve of the same QP" in out
+    assert main([*args, "-q"]) == 0  # the baselines take the torque limit too
+    table = read_report(tmp_path / "timing.csv", TIMING).set_index("allocator")
+    assert table.loc[["raw-daqp", "cvxpy-clarabel"], "found"].all()
+    assert math.isfinite(table.loc["raw-daqp", "median_vs_cvxpy"])
+    assert main(["-q", "bench", "timing", "--scenarios", "go2", "--out", str(tmp_path)]) == EXIT_INPUT
+    assert "go2" in _input_error(capsys)
 
 
 def test_a_default_option_is_the_default_row():
@@ -313,7 +433,7 @@ def test_robot_torque_limits_bind(tmp_path):
 @pytest.mark.parametrize("command, value, words", [
     (["bench", "energy"], "0", "none or robot, got '0'"),
     (["bench", "energy"], "urdf", "none or robot, got 'urdf'"),
-    (["bench", "timing"], "robot", "a number > 0 [N m] or none, got 'robot'"),  # random scenarios have no robot
+    (["bench", "timing"], "0", "none or robot, got '0'"),  # a config's walk takes its robot's limits
     (["simulate"], "robot", "a number > 0 [N m] or none, got 'robot'"),
 ])
 def test_torque_limit_values(capsys, command, value, words):
