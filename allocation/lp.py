@@ -29,7 +29,10 @@ that basis (a trajectory's next instant is a few simplex pivots away: about 25 u
 HiGHS against 200 us from scratch). A warm solve that fails or is not certified is
 retried once from scratch, so a warm start only saves time; where the minimiser is not
 unique the vertex found may depend on the instants before (the power does not, to the
-certificate's tolerance). :meth:`MinAbsPowerAllocator.reset` forgets the basis. Bounded
+certificate's tolerance). :meth:`MinAbsPowerAllocator.reset` forgets the basis.
+``allocate_batch`` builds and normalises the LPs of each stance group at once (one array
+operation per part, not one per instant) and solves them in instant order, handing each
+to HiGHS as arrays: the allocations ``allocate`` gives one by one, bitwise. Bounded
 like the QP backends: at most ``MAX_ITER`` simplex iterations and
 :data:`~footforce.allocation.solvers.base.TIME_LIMIT` seconds, past either MAX_ITER
 naming the limit.
@@ -43,12 +46,12 @@ from typing import NamedTuple
 import highspy
 import numpy as np
 
-from footforce.allocation.batch import BatchAllocation, BatchProblem, allocate_sequentially
+from footforce.allocation.batch import BatchAllocation, BatchProblem
 from footforce.allocation.constraints import (POLYHEDRAL, block_diagonal_index, check_cone,
                                               normal_rows, pyramid_rows, torque_bounds)
-from footforce.allocation.problem import AllocationProblem, require_problem
+from footforce.allocation.problem import AllocationProblem, require_batch, require_problem
 from footforce.allocation.result import REPLAY_HINT, Allocation, Status
-from footforce.allocation.solvers.base import TIME_LIMIT, reach, unit_of_x
+from footforce.allocation.solvers.base import TIME_LIMIT
 
 #: the certificate's tolerance (:func:`certify`): primal and dual feasibility and the
 #: duality gap of the normalised LP (relative to the force, power scales)
@@ -59,6 +62,7 @@ SOLVER_TOLERANCE = 1e-9
 #: simplex iteration limit of one instant's LP (its 6n + 2 to 4 times 3n rows take tens)
 MAX_ITER = 10000
 _M = highspy.HighsModelStatus
+_COLWISE, _MINIMISE = int(highspy.MatrixFormat.kColwise), int(highspy.ObjSense.kMinimize)
 _INF = highspy.kHighsInf
 #: a row's largest entry below this counts as this (an all-zero row keeps its sides)
 _TINY = 1e-300
@@ -66,7 +70,9 @@ _TINY = 1e-300
 
 class LP(NamedTuple):
     """min cost . x s.t. lower <= (A x, x) <= upper: the k rows' sides, then the
-    columns' bounds (dense; sides may be infinite); ``unit``: x_problem = unit * x."""
+    columns' bounds (dense; sides may be infinite); ``unit``: x_problem = unit * x. A
+    stack of G LPs of one size has a lead axis (G, ...) on every array
+    (:meth:`MinAbsPowerAllocator._programs`); ``lp[g]`` ... is then :func:`one_of`."""
 
     A: np.ndarray  # (k, c)
     lower: np.ndarray  # (k + c,)
@@ -75,10 +81,16 @@ class LP(NamedTuple):
     unit: np.ndarray  # (c,)
 
 
+def one_of(lps: LP, g: int) -> LP:
+    """LP ``g`` of a stack of LPs (lead axis G)."""
+    return LP(lps.A[g], lps.lower[g], lps.upper[g], lps.cost[g], lps.unit[g])
+
+
 def normalise(lp: LP, m: int) -> LP:
     """``lp`` over x = (F, s) (F its first ``m`` columns) in units where its data are
     about 1: F = f F' and s = p s', the cost divided by p, each row (with its sides)
-    divided by its largest entry.
+    divided by its largest entry. A stack of LPs (lead axis G) is normalised LP by LP,
+    with the same numbers as one at a time.
 
     f [N] is the force the rows ask for: the largest distance from F = 0 that the F
     part's row-normalised sides and the F columns' bounds impose (the wrench, fz_min,
@@ -87,23 +99,35 @@ def normalise(lp: LP, m: int) -> LP:
     size, max_j max(|qd_j B_j| f, |qd_j free_j|), read off the rows that hold s (its
     coefficient there is -1). Either is 1 where it is 0.
     """
-    k = len(lp.A)
+    k = lp.A.shape[-2]
     magnitude = np.abs(lp.A)
-    force_norms, power_norms = magnitude[:, :m].max(axis=1), magnitude[:, m:].max(axis=1)
+    force_norms, power_norms = magnitude[..., :m].max(axis=-1), magnitude[..., m:].max(axis=-1)
     sides = np.array((lp.lower, lp.upper))
-    reached = np.divide(sides[:, :k], force_norms, out=np.zeros((2, k)),
+    reached = np.divide(sides[..., :k], force_norms, out=np.zeros(sides[..., :k].shape),
                         where=force_norms > 0.0)  # rows of s alone (qd_j = 0): none
-    f = unit_of_x(max(reach(reached), reach(sides[:, k:k + m])))
+    f = _unit_of_x(np.maximum(_reach(reached), _reach(sides[..., k:k + m])))
     powered = power_norms > 0.0
-    rates = np.abs(sides[:, :k][:, powered])
-    rates[rates == np.inf] = 0.0
-    p = unit_of_x(max(f * force_norms.max(initial=0.0, where=powered),
-                      rates.max(initial=0.0)))
-    unit = np.repeat([f, p], m)
-    inverse = 1.0 / np.maximum(np.maximum(f * force_norms, p * power_norms), _TINY)
-    divisor = np.concatenate((inverse, 1.0 / unit))
-    return LP(lp.A * np.outer(inverse, unit), lp.lower * divisor, lp.upper * divisor,
-              lp.cost * unit / p, unit * lp.unit)
+    rates = np.abs(sides[..., :k])
+    rates[(rates == np.inf) | ~powered] = 0.0
+    p = _unit_of_x(np.maximum(f * force_norms.max(axis=-1, initial=0.0, where=powered),
+                              rates.max(axis=(0, -1))))
+    unit = np.concatenate((np.repeat(f[..., None], m, axis=-1),
+                           np.repeat(p[..., None], m, axis=-1)), axis=-1)
+    inverse = 1.0 / np.maximum(np.maximum(f[..., None] * force_norms,
+                                          p[..., None] * power_norms), _TINY)
+    divisor = np.concatenate((inverse, 1.0 / unit), axis=-1)
+    return LP(lp.A * (inverse[..., :, None] * unit[..., None, :]), lp.lower * divisor,
+              lp.upper * divisor, lp.cost * unit / p[..., None], unit * lp.unit)
+
+
+def _reach(sides: np.ndarray) -> np.ndarray:
+    """:func:`~footforce.allocation.solvers.base.reach` of sides (2, ..., k), per LP."""
+    return np.maximum(np.maximum(sides[0].max(axis=-1), (-sides[1]).max(axis=-1)), 0.0)
+
+
+def _unit_of_x(s: np.ndarray) -> np.ndarray:
+    """:func:`~footforce.allocation.solvers.base.unit_of_x` of each of ``s``."""
+    return np.where((0.0 < s) & (s < np.inf), s, 1.0)
 
 
 def certify(lp: LP, x: np.ndarray, duals: np.ndarray) -> tuple[Status, str]:
@@ -169,84 +193,138 @@ class MinAbsPowerAllocator:
         self._basis = None
 
     def allocate_batch(self, batch: BatchProblem) -> BatchAllocation:
-        """Solve the instants in order, each warm-started from the previous one."""
-        return allocate_sequentially(self, batch)
+        """Solve the instants in order, each warm-started from the previous one: the
+        allocations of ``allocate(batch.instant(k))`` for k in order, with the LPs of
+        each stance group (and torque-limit pattern) built and normalised at once."""
+        start = time.perf_counter()
+        require_batch(batch, self.name)
+        batch.require_joint_rates()
+        cone = self._cone(batch)
+        problems = batch.instants()
+        lps: list = [None] * len(problems)  # (the instant's LP, the share of build time)
+        for n, instants, _ in batch.stance_groups():
+            if n == 0:
+                continue
+            for group in self._torque_patterns(instants, problems):
+                stack = normalise(self._programs([problems[k] for k in group], cone), 3 * n)
+                share = (time.perf_counter() - start) / len(group)
+                for g, k in enumerate(group.tolist()):
+                    lps[k] = (one_of(stack, g), share)
+                start = time.perf_counter()
+        allocations = []
+        for problem, built in zip(problems, lps):
+            begin = time.perf_counter()
+            if built is None:  # no stance feet
+                allocations.append(Allocation.zeros(problem, Status.OPTIMAL, self.solver, 0.0))
+            else:
+                allocations.append(self._allocation(problem, built[0], cone, begin - built[1]))
+        return BatchAllocation.from_allocations(batch, allocations)
 
     def allocate(self, problem: AllocationProblem) -> Allocation:
         """The power-minimal forces of ``problem`` (or a failure status, zero forces)."""
         start = time.perf_counter()
         require_problem(problem, self.name)
-        n, m = problem.n_feet, 3 * problem.n_feet
-        qd = problem.require_joint_rates().ravel()
-        cone = problem.cone or self.cone  # the problem's wins
-        if problem.mu is not None:  # the exact cone is not linear: refused
-            check_cone(cone, POLYHEDRAL)
-        if n == 0:
+        problem.require_joint_rates()
+        cone = self._cone(problem)
+        if problem.n_feet == 0:
             return Allocation.zeros(problem, Status.OPTIMAL, self.solver,
                                     time.perf_counter() - start)
-        lp = normalise(self._program(problem, qd, cone), m)
+        lp = one_of(normalise(self._programs([problem], cone), 3 * problem.n_feet), 0)
+        return self._allocation(problem, lp, cone, start)
+
+    def _cone(self, legs) -> str:
+        """The friction model of ``legs`` (a problem or batch): its own, else this
+        allocator's; ProblemError for the exact cone where there is friction."""
+        cone = legs.cone or self.cone  # the problem's wins
+        if legs.mu is not None:  # the exact cone is not linear: refused
+            check_cone(cone, POLYHEDRAL)
+        return cone
+
+    def _allocation(self, problem: AllocationProblem, lp: LP, cone: str, start: float
+                    ) -> Allocation:
+        """``problem``'s allocation from its normalised ``lp``, timed from ``start``."""
         x, status, reason = self._solve(lp)
         if status is not Status.OPTIMAL:
             return Allocation.zeros(problem, status, self.solver, time.perf_counter() - start,
                                     f"{self.name}/{reason}; {REPLAY_HINT}")
-        return Allocation(problem, (x[:m] * lp.unit[:m]).reshape(n, 3), status, self.solver,
+        m = 3 * problem.n_feet
+        return Allocation(problem, (x[:m] * lp.unit[:m]).reshape(-1, 3), status, self.solver,
                           time.perf_counter() - start, cone=cone)
 
     @staticmethod
-    def _program(problem: AllocationProblem, qd: np.ndarray, cone: str) -> LP:
-        """The LP over x = (F, s) in the problem's units: the two sides of |qd tau| <= s,
-        the equilibrium, the friction pyramid ``cone`` (with mu), the normal-force bounds
-        (scalars or per foot; columns with the default normals, else rows), the finite
-        torque limits."""
-        n, m = problem.n_feet, 3 * problem.n_feet
-        B = np.zeros((m, m))
-        B[block_diagonal_index(n)] = problem.contact_map()
-        free = problem.free_torques.ravel()
-        eye, zeros = np.eye(m), np.zeros((m, m))
-        qB = qd[:, None] * B
-        rows = [np.hstack([-qB, -eye]), np.hstack([qB, -eye]),
-                np.hstack([problem.equilibrium_matrix(), np.zeros((6, m))])]
-        upper = [-qd * free, qd * free, problem.wrench]
-        lower = [np.full(2 * m, -_INF), problem.wrench]
-        if problem.mu is not None:
-            rows.append(np.hstack([pyramid_rows(problem, cone), np.zeros((4 * n, m))]))
-            upper.append(np.zeros(4 * n))
-            lower.append(np.full(4 * n, -_INF))
-        if problem.normals is not None:  # fz_min <= F . n <= fz_max
-            rows.append(np.hstack([normal_rows(problem), np.zeros((n, m))]))
-            upper.append(np.full(n, problem.fz_max))
-            lower.append(np.full(n, problem.fz_min))
-        if problem.torque_limits is not None:  # free - lim <= B F <= free + lim
-            low, high = torque_bounds(problem)
-            finite = np.isfinite(high)
-            rows.append(np.hstack([B, zeros])[finite])
-            upper.append(high[finite])
-            lower.append(low[finite])
-        col_lower, col_upper = np.full((2, 2 * m), [[-_INF], [_INF]])  # F free, s >= 0
-        col_lower[m:] = 0.0
-        if problem.normals is None:  # HiGHS' infinity is inf
-            col_lower[2:m:3], col_upper[2:m:3] = problem.fz_min, problem.fz_max
-        return LP(np.vstack(rows), np.concatenate(lower + [col_lower]),
-                  np.concatenate(upper + [col_upper]), np.repeat([0.0, 1.0], m),
-                  np.ones(2 * m))
+    def _torque_patterns(instants: np.ndarray, problems: list) -> list[np.ndarray]:
+        """``instants`` (of one stance count) split by which of their joints have a
+        finite torque limit (the LP's torque rows), in order; all of them where the
+        problems have no torque limits."""
+        if problems[instants[0]].torque_limits is None:
+            return [instants]
+        finite = np.array([np.isfinite(problems[k].torque_limits).ravel() for k in instants])
+        _, pattern = np.unique(finite, axis=0, return_inverse=True)
+        return [instants[pattern.ravel() == p] for p in np.unique(pattern)]
+
+    @staticmethod
+    def _programs(problems: list[AllocationProblem], cone: str) -> LP:
+        """The LPs (lead axis G) over x = (F, s) in the problems' units, of G problems
+        with the same number of feet (and the same joints with finite torque limits):
+        the two sides of |qd tau| <= s, the equilibrium, the friction pyramid ``cone``
+        (with mu), the normal-force bounds (scalars or per foot; columns with the
+        default normals, else rows), the finite torque limits."""
+        first = problems[0]
+        G, n, m = len(problems), first.n_feet, 3 * first.n_feet
+
+        def stacked(part):
+            return np.array([part(problem) for problem in problems])
+
+        qd = stacked(lambda p: p.joint_rates).reshape(G, m)
+        free = stacked(lambda p: p.free_torques).reshape(G, m)
+        wrench = stacked(lambda p: p.wrench)
+        B = np.zeros((G, m, m))
+        rows_, cols_ = block_diagonal_index(n)
+        B[:, rows_, cols_] = stacked(AllocationProblem.contact_map)
+        eye, zeros = np.broadcast_to(np.eye(m), (G, m, m)), np.zeros((G, m, m))
+        qB = qd[:, :, None] * B
+        rows = [np.concatenate([-qB, -eye], axis=2), np.concatenate([qB, -eye], axis=2),
+                np.concatenate([stacked(AllocationProblem.equilibrium_matrix),
+                                np.zeros((G, 6, m))], axis=2)]
+        upper = [-qd * free, qd * free, wrench]
+        lower = [np.full((G, 2 * m), -_INF), wrench]
+        if first.mu is not None:
+            rows.append(np.concatenate([stacked(lambda p: pyramid_rows(p, cone)),
+                                        np.zeros((G, 4 * n, m))], axis=2))
+            upper.append(np.zeros((G, 4 * n)))
+            lower.append(np.full((G, 4 * n), -_INF))
+        fz_min = stacked(lambda p: np.broadcast_to(p.fz_min, (n,)))
+        fz_max = stacked(lambda p: np.broadcast_to(p.fz_max, (n,)))
+        if first.normals is not None:  # fz_min <= F . n <= fz_max
+            rows.append(np.concatenate([stacked(normal_rows), np.zeros((G, n, m))], axis=2))
+            upper.append(fz_max)
+            lower.append(fz_min)
+        if first.torque_limits is not None:  # free - lim <= B F <= free + lim
+            low, high = stacked(torque_bounds).transpose(1, 0, 2)
+            finite = np.isfinite(high[0])  # the same joints in every problem
+            rows.append(np.concatenate([B, zeros], axis=2)[:, finite])
+            upper.append(high[:, finite])
+            lower.append(low[:, finite])
+        col_lower = np.full((G, 2 * m), -_INF)  # F free, s >= 0
+        col_upper = np.full((G, 2 * m), _INF)
+        col_lower[:, m:] = 0.0
+        if first.normals is None:  # HiGHS' infinity is inf
+            col_lower[:, 2:m:3], col_upper[:, 2:m:3] = fz_min, fz_max
+        return LP(np.concatenate(rows, axis=1), np.concatenate(lower + [col_lower], axis=1),
+                  np.concatenate(upper + [col_upper], axis=1),
+                  np.broadcast_to(np.repeat([0.0, 1.0], m), (G, 2 * m)), np.ones((G, 2 * m)))
 
     def _solve(self, lp: LP) -> tuple[np.ndarray | None, Status, str]:
-        """HiGHS on ``lp`` (normalised), its answer certified (:func:`certify`):
+        """HiGHS on ``lp`` (normalised, one LP), its answer certified (:func:`certify`):
         (x, OPTIMAL, "") or (None, the failure, its reason). Warm-started from the last
         optimal basis of an LP of the same size; a warm solve that fails is retried from
         scratch."""
         k, columns = lp.A.shape
         col, row = np.nonzero(lp.A.T)  # column-wise nonzeros, rows ascending in each
-        model = highspy.HighsLp()
-        model.num_col_, model.num_row_ = columns, k
-        model.col_cost_ = lp.cost
-        model.row_lower_, model.col_lower_ = lp.lower[:k], lp.lower[k:]
-        model.row_upper_, model.col_upper_ = lp.upper[:k], lp.upper[k:]
-        matrix = model.a_matrix_
-        matrix.format_ = highspy.MatrixFormat.kColwise
-        matrix.num_col_, matrix.num_row_ = columns, k
-        matrix.start_ = np.searchsorted(col, np.arange(columns + 1))
-        matrix.index_, matrix.value_ = row, lp.A.T[col, row]
+        model = (columns, k, len(col), _COLWISE, _MINIMISE, 0.0, lp.cost, lp.lower[k:],
+                 lp.upper[k:], lp.lower[:k], lp.upper[:k],
+                 np.searchsorted(col, np.arange(columns + 1)).astype(np.int32),
+                 row.astype(np.int32), lp.A.T[col, row], np.zeros(columns, np.int32))
         warm = self._basis[1] if self._basis is not None and self._basis[0] == lp.A.shape else None
         x, status, reason = self._run(model, lp, warm)
         if status is not Status.OPTIMAL and warm is not None:  # a basis led HiGHS astray
@@ -254,12 +332,13 @@ class MinAbsPowerAllocator:
         self._basis = (lp.A.shape, self._highs.getBasis()) if status is Status.OPTIMAL else None
         return x, status, reason
 
-    def _run(self, model: highspy.HighsLp, lp: LP, basis: highspy.HighsBasis | None
+    def _run(self, model: tuple, lp: LP, basis: highspy.HighsBasis | None
              ) -> tuple[np.ndarray | None, Status, str]:
-        """One HiGHS solve of ``model`` (``lp`` as HiGHS holds it) from ``basis`` (None:
-        from scratch), certified."""
+        """One HiGHS solve of ``model`` (``lp`` as HiGHS' passModel takes it: sizes,
+        column-wise matrix, all columns continuous) from ``basis`` (None: from scratch),
+        certified."""
         highs = self._instance()
-        highs.passModel(model)  # drops the previous basis
+        highs.passModel(*model)  # drops the previous basis
         if basis is not None:
             highs.setBasis(basis)
         # HiGHS' clock runs on over an instance's solves: the limit is from now

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from footforce.allocation import AllocationProblem, Status, get_allocator
-from footforce.allocation.lp import MinAbsPowerAllocator, certify, normalise
+from footforce.allocation.lp import MinAbsPowerAllocator, certify, normalise, one_of
 from footforce_testing.statics import C_of
 
 OTHERS = ["min-force", "min-torque", "min-power", "qp-force", "qp-torque", "qp-power"]
@@ -129,7 +129,7 @@ def test_certificate_rejects_suboptimal_and_infeasible_answers(make_instant):
     problem = AllocationProblem(**make_instant(np.random.default_rng(3), 4), mu=0.5)
     allocator = MinAbsPowerAllocator()
     m = 3 * problem.n_feet
-    lp = normalise(allocator._program(problem, problem.joint_rates.ravel(), "pyramid"), m)
+    lp = one_of(normalise(allocator._programs([problem], "pyramid"), m), 0)
     assert allocator._solve(lp)[1] is Status.OPTIMAL
     solution = allocator._highs.getSolution()
     x = np.array(solution.col_value)
@@ -169,3 +169,38 @@ def test_warm_starts_give_the_answers_of_fresh_allocators(make_instant):
     assert allocator._basis is not None
     allocator.reset()
     assert allocator._basis is None
+
+
+def test_a_batch_is_its_instants_one_by_one():
+    """allocate_batch (the LPs of each stance group and torque-limit pattern built at
+    once) gives what allocate() gives instant by instant, bitwise, statuses and reasons
+    too: the paper's walk with tilted normals, mu per leg and torque limits on three legs
+    only (leg 1's inf), tight enough that some instants are infeasible."""
+    from footforce import dynamics
+    from footforce.allocation import BatchProblem
+
+    walk = dynamics.walk(dynamics.load_config("paper", warn_unphysical=False))
+    picked = slice(0, None, 7)
+    free = get_allocator("min-force").allocate_batch(BatchProblem(
+        walk.feet, walk.stance, walk.wrench, jacobians=walk.jacobians,
+        rotations=walk.rotations, joint_rates=walk.qd, free_torques=walk.free_torques))
+    limits = np.full((4, 3), 0.65 * np.abs(free.joint_torques()).max())
+    limits[1] = np.inf
+    tilt = np.array([[0.1, 0.0, 1.0], [0.0, -0.1, 1.0], [0.0, 0.0, 1.0], [-0.05, 0.05, 1.0]])
+    batch = BatchProblem(
+        walk.feet[picked], walk.stance[picked], walk.wrench[picked],
+        jacobians=walk.jacobians[picked], rotations=walk.rotations,
+        joint_rates=walk.qd[picked], free_torques=walk.free_torques[picked],
+        mu=[0.6, 0.5, 0.7, 0.6], torque_limits=limits,
+        normals=tilt / np.linalg.norm(tilt, axis=1, keepdims=True))
+    result = MinAbsPowerAllocator().allocate_batch(batch)
+    single = MinAbsPowerAllocator()
+    allocations = [single.allocate(batch.instant(k)) for k in range(len(batch))]
+    assert list(result.status) == [a.status for a in allocations]
+    assert result.reason == [a.reason for a in allocations]
+    for k, allocation in enumerate(allocations):
+        np.testing.assert_array_equal(result.forces[k, batch.stance[k]], allocation.forces)
+    assert {Status.OPTIMAL, Status.INFEASIBLE} <= set(result.status)
+    for k in np.flatnonzero(result.ok_mask)[::10]:  # the minimum, as a fresh allocator's
+        fresh = MinAbsPowerAllocator().allocate(batch.instant(k))
+        assert allocations[k].power() == pytest.approx(fresh.power(), rel=1e-9)
