@@ -264,15 +264,17 @@ def _time_batched(allocator, single, batch: BatchProblem, passes: int) -> tuple[
 
 def _own_qp(allocator, problem: AllocationProblem) -> bool:
     """Whether ``allocator`` builds its QP for ``problem`` as plain matrices (a
-    ``build_qp``, and a polyhedral friction model)."""
+    ``build_qp`` giving a ``qpsolvers.Problem``: a polyhedral friction model)."""
     build_qp = getattr(allocator, "build_qp", None)
     if build_qp is None:
         return False
     try:
-        build_qp(problem)
+        qp = build_qp(problem)
     except FootforceError:
         return False
-    return True
+    import qpsolvers  # imported by build_qp already
+
+    return isinstance(qp, qpsolvers.Problem)
 
 
 def _time_single(entry, problems, repeats: int) -> tuple[dict, str, float]:
