@@ -438,7 +438,8 @@ def target_lines(table: pd.DataFrame) -> list[str]:
     (:data:`REFERENCES`): the single and batched rows of the QP allocators on daqp (its
     single rows against a raw daqp.solve of the same QP), every exact-cone row against
     clarabel; e.g. "go1: qp-force/daqp, torque limits: the robot's own: 5.99x a raw
-    daqp.solve of the same QP (35.1 us against 5.9 us; target <= 2)"."""
+    daqp.solve of the same QP (35.1 us against 5.9 us; target <= 2)", and how many
+    problems were solved where not all were."""
     lines = []
     for r in table.itertuples(index=False):
         if not r.reference or not math.isfinite(r.median_vs_reference):
@@ -448,7 +449,8 @@ def target_lines(table: pd.DataFrame) -> list[str]:
         target, what = REFERENCES[r.reference]
         settings = "" if r.settings == DEFAULT_SETTINGS else f":{r.settings}"
         path = " allocate_batch per instant" if r.path == "batched" else ""
+        found = "" if r.found else f"; only {r.found_share:.0%} of the problems solved"
         lines.append(f"{r.scenario}: {r.allocator}{settings}/{r.solver}{path}{_bounds_label(r)}: "
                      f"{r.median_vs_reference:.2f}x {what} ({r.runtime_median_us:.1f} us against "
-                     f"{r.reference_median_us:.1f} us; target <= {target:g})")
+                     f"{r.reference_median_us:.1f} us; target <= {target:g}{found})")
     return lines

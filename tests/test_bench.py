@@ -13,7 +13,7 @@ from footforce.benchmarks.cli import EXIT_INPUT, main
 from footforce.benchmarks.defaults import Bounds
 from footforce.benchmarks.energy import energy_report
 from footforce.benchmarks.reports import read_report
-from footforce.benchmarks.timing import TIMING, run_timing
+from footforce.benchmarks.timing import TIMING, run_timing, target_lines
 from footforce.errors import ProblemError
 
 
@@ -87,6 +87,8 @@ def test_timing_report_with_baselines_and_forced_failure(tmp_path):
             assert getattr(r, column) == pytest.approx(r.runtime_median_us / base, rel=1e-12)
     assert rows[("random", "raw-daqp", "single")].median_vs_raw_daqp == 1.0
     assert rows[("random", "qp-force", "single")].median_vs_cvxpy < 1.0  # cvxpy is slower
+    lines = target_lines(table)  # qp-force on daqp, single and batched, in both scenarios
+    assert len(lines) == 4 and sum(line.endswith("only 0% of the problems solved)") for line in lines) == 2
     # each row's own reference, timed alternately with it: the same QP on raw daqp, one by one for batches
     for (scenario, allocator, path), r in rows.items():
         reference = {("qp-force", "single"): "raw-daqp-same-qp", ("qp-force", "batched"): "path=single",
@@ -210,7 +212,7 @@ def test_timing_go1_torque_limited_against_every_reference(tmp_path):
     same allocator one by one, the exact cone on daqp against clarabel; the baselines
     carry the torque limits (their forces: above)."""
     from footforce import dynamics
-    from footforce.benchmarks.timing import make_scenario, target_lines
+    from footforce.benchmarks.timing import make_scenario
 
     limits = dynamics.load_config("go1").robot.torque_limits
     problem = make_scenario("go1", 3, bounds=Bounds(torque_limit="robot")).problems[0]
