@@ -3,8 +3,8 @@ cycle, one figure per approach) and sweep plots. Every function writes a PNG and
 its path. The backend is the caller's choice (the CLI sets Agg; a notebook keeps its
 inline backend). The per-leg figures have fixed margins (no layout engine: one draw per
 figure), and several drawn together share one canvas (:func:`plot_legs`); pyplot is
-imported by the first figure (a quarter of a second that ``reproduce`` spends in its
-drawing process, not before its allocations)."""
+imported by the first figure, or by :func:`prepare` (a quarter of a second that
+``reproduce`` spends in its drawing process while it walks the cycle)."""
 
 from __future__ import annotations
 
@@ -16,6 +16,12 @@ import numpy as np
 
 from footforce.benchmarks.reports import write_atomic
 from footforce.dynamics import LEG_NAMES
+
+
+def prepare() -> None:
+    """Import pyplot (a quarter of a second): a drawing process's first work, done while
+    what it will draw is still being computed."""
+    import matplotlib.pyplot  # noqa: F401
 
 
 def _shade_stance(ax, t: np.ndarray, stance: np.ndarray) -> None:

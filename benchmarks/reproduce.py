@@ -140,9 +140,10 @@ class Reproduction:
 
 
 def _tidy_forces(trajectory, name: str, forces: np.ndarray) -> pd.DataFrame:
-    """Forces (N, 4, 3) [N] as :data:`FORCES` rows, sample-major."""
+    """Forces (N, 4, 3) [N] as :data:`FORCES`' columns, sample-major (write_report
+    conforms and sorts them)."""
     n, legs = forces.shape[:2]
-    return FORCES.conform(pd.DataFrame(
+    return pd.DataFrame(
         {
             "t_s": np.repeat(trajectory.t, legs),
             "allocator": name,
@@ -152,13 +153,14 @@ def _tidy_forces(trajectory, name: str, forces: np.ndarray) -> pd.DataFrame:
             "fy_N": forces[..., 1].ravel(),
             "fz_N": forces[..., 2].ravel(),
         }
-    ))
+    )
 
 
 def _tidy_torques(trajectory, name: str, tau: np.ndarray) -> pd.DataFrame:
-    """Joint torques (N, 4, 3) [N m] as :data:`TORQUES` rows, sample-major."""
+    """Joint torques (N, 4, 3) [N m] as :data:`TORQUES`' columns, sample-major
+    (write_report conforms and sorts them)."""
     n = len(trajectory.t)
-    return TORQUES.conform(pd.DataFrame(
+    return pd.DataFrame(
         {
             "t_s": np.repeat(trajectory.t, 12),
             "allocator": name,
@@ -168,7 +170,7 @@ def _tidy_torques(trajectory, name: str, tau: np.ndarray) -> pd.DataFrame:
             "tau_Nm": tau.ravel(),
             "thetadot_rad_s": trajectory.qd.ravel(),
         }
-    ))
+    )
 
 
 def reproduce(
@@ -192,10 +194,12 @@ def reproduce(
     names = [*APPROACHES.values(), *EXTRA_ALLOCATORS]
     allocators = {n: get_allocator(n, **({"solver": qp_solver} if n.startswith("qp-") else {})) for n in names}
     config = config if isinstance(config, dynamics.Config) else dynamics.load_config(config)
-    trajectory = dynamics.walk(config)
-    paper_robot = is_paper_robot(config)
     forces, torques, rows = {}, {}, []
     with _side_process(folder is not None) as side:
+        if side is not None:  # pyplot imported there while the cycle is walked
+            side(figures.prepare)
+        trajectory = dynamics.walk(config)
+        paper_robot = is_paper_robot(config)
         drawn = None  # figures drawn in the side process while the LP and the QPs run
         for name in tqdm(names, desc="allocators", disable=not progress, leave=False):
             result = allocate_trajectory(trajectory, allocators[name], mu=mu, bounds=bounds)  # closed forms ignore both
