@@ -209,7 +209,7 @@ def _cmd_timing(args) -> int:
 
     table = run_timing(args.allocators, args.solvers, args.out, scenarios=args.scenarios, instants=args.instants,
                        mu=args.mu, seed=args.seed, repeats=args.repeats, baselines=not args.no_baselines,
-                       rerun=args.rerun, progress=_progress(args), bounds=bounds)
+                       paths=args.paths, rerun=args.rerun, progress=_progress(args), bounds=bounds)
     if not args.quiet:
         _print_table(table, ["scenario", "allocator", "solver", "settings", "path", "runtime_median_us",
                              "runtime_p95_us", "found_share", "median_vs_raw_daqp", "median_vs_cvxpy", "reference",
@@ -337,6 +337,9 @@ def build_parser() -> argparse.ArgumentParser:
     timing.add_argument("--mu", type=_positive_float, default=MU, help=f"friction coefficient (default: {MU:g})")
     timing.add_argument("--seed", type=int, default=0, help="seed of the random problems (default: 0)")
     _bound_flags(timing, robot_limits=True)
+    timing.add_argument("--paths", nargs="+", choices=("single", "batched"), default=["single", "batched"],
+                        help="single: one allocate() per problem; batched: allocate_batch() per instant, against "
+                             "allocate() one by one (most of a run's time) (default: single batched)")
     timing.add_argument("--no-baselines", action="store_true",
                         help="skip the raw-daqp and cvxpy-clarabel rows (each row's own reference is still timed)")
     _out_flag(timing, "out/bench")

@@ -150,6 +150,8 @@ def make_scenario(name: str, n: int = 100, *, mu: float = MU, seed: int = 0, tra
 
 #: a batched row's passes stop after this much timing [s] (at least one pass)
 BATCH_BUDGET_S = 1.0
+#: the ``path`` of a row: one ``allocate()`` per problem, or ``allocate_batch()`` per instant
+PATHS = ("single", "batched")
 
 
 @dataclass
@@ -325,6 +327,7 @@ def run_timing(
     seed: int = 0,
     repeats: int = 3,
     baselines: bool = True,
+    paths: Sequence[str] = PATHS,
     rerun: bool = False,
     progress: bool = True,
     bounds: Bounds = Bounds(),
@@ -343,7 +346,8 @@ def run_timing(
     cone the same allocator on clarabel). Each allocator also gets a row with ``path =
     batched``: ``allocate_batch`` over the scenario's batch, per instant, up to ``max(10,
     3 repeats)`` calls (fewer past :data:`BATCH_BUDGET_S`), each alternated with the
-    same instants through ``allocate()`` one by one. ``baselines`` adds ``raw-daqp``
+    same instants through ``allocate()`` one by one (``paths``: which of the two rows
+    to time; the batched ones take most of a run's time). ``baselines`` adds ``raw-daqp``
     (only the ``daqp.solve`` call is timed; the matrices are built beforehand) and
     ``cvxpy-clarabel`` (``Problem.solve`` with the parameters set; compiled once before
     timing) on the same problems, torque limits included, and the ratio columns divide
@@ -352,6 +356,8 @@ def run_timing(
     """
     if repeats < 1 or instants < 1:
         raise ProblemError(f"repeats and instants must be >= 1, got {repeats} and {instants}")
+    if not paths or any(kind not in PATHS for kind in paths):
+        raise ProblemError(f"paths must be some of {PATHS}, got {list(paths)}")
     check_scalars(float(mu), 0.0, math.inf)  # mu > 0, finite
     if not isinstance(bounds, Bounds):
         raise ProblemError(f"bounds must be a footforce.benchmarks.defaults.Bounds, got {bounds!r}")
@@ -364,7 +370,7 @@ def run_timing(
         mine = []
         for entry in entries:
             mine += [({"scenario": scenario, **entry.keys, "path": kind, **bounds.columns()}, entry)
-                     for kind in ("single", "batched")]
+                     for kind in PATHS if kind in paths]
         if baselines:
             mine += [({"scenario": scenario, "allocator": name, "solver": solver, "settings": "cone=pyramid",
                        "path": "single", **bounds.columns()}, name) for name, (solver, _) in BASELINES.items()]

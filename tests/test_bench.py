@@ -112,6 +112,12 @@ def test_cli_bench_timing_and_bad_allocator(tmp_path, capsys):
     assert main(["--quiet", "bench", "timing", "--allocators", "min-power", "--scenarios", "paper",
                  "--instants", "5", "--repeats", "1", "--no-baselines", "--out", str(tmp_path)]) == 0
     assert len(read_report(tmp_path / "timing.csv", TIMING)) == 2  # single + batched
+    assert main(["--quiet", "bench", "timing", "--allocators", "min-torque", "--scenarios", "random", "--paths", "single",
+                 "--instants", "5", "--repeats", "1", "--no-baselines", "--out", str(tmp_path)]) == 0
+    table = read_report(tmp_path / "timing.csv", TIMING)
+    assert list(table[table.allocator == "min-torque"].path) == ["single"]
+    with pytest.raises(ProblemError, match="sideways"):
+        run_timing(["min-force"], paths=["sideways"], out=None, progress=False)
     assert main(["--quiet", "bench", "energy", "--allocators", "qp-forse", "--out", str(tmp_path)]) == EXIT_INPUT
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "qp-forse" in err and "Traceback" not in err
