@@ -65,7 +65,7 @@ class QPAllocator:
 
     The friction model is the problem's ``cone`` where it has one (it wins over the
     ``cone=`` option, which is the default for problems without one). The exact cone is
-    a second-order cone on a backend with cones (clarabel) and, on the others, the
+    a second-order cone on a backend with cones (clarabel, qoco) and, on the others, the
     pyramid refined by the cone's tangent planes until the answer is inside the cone
     (:mod:`~footforce.allocation.solvers.refine`). :meth:`build_qp` returns the QP
     itself, for a replay with any qpsolvers backend.
@@ -81,8 +81,8 @@ class QPAllocator:
                    "or clarabel for cone='cone'"),
         "cone": ("", "friction model of the problems whose own cone is None (a problem's "
                  "cone wins): 'pyramid' (|fx|, |fy| <= mu fz), 'inner-pyramid' (mu / "
-                 "sqrt 2) or 'cone' (exact ||(fx, fy)|| <= mu fz: an SOCP on clarabel, "
-                 "tangent planes added to the pyramid on the other backends)"),
+                 "sqrt 2) or 'cone' (exact ||(fx, fy)|| <= mu fz: an SOCP on clarabel and "
+                 "qoco, tangent planes added to the pyramid on the other backends)"),
         "equilibrium": ("", "'hard' (C F = W as equalities; out of reach, its projection "
                         "in the metric diag(wrench_weights)) or 'soft' (w/2 (C F - W)^T "
                         "diag(S) (C F - W) added to the objective)"),

@@ -53,12 +53,13 @@ COLUMNS = ("problem", "allocator", "solver", "cone", "n_feet", "kind", "referenc
 
 def combinations(solvers: list[str] | None = None) -> list[tuple[str, str, str]]:
     """(allocator, solver, cone) triples: the qp-* allocators on every backend under
-    both pyramids, the exact cone on clarabel, min-abs-power under both pyramids."""
+    both pyramids, the exact cone on the backends with cones (clarabel, qoco),
+    min-abs-power under both pyramids."""
     solvers = solvers or available_solvers()
     out = [(f"qp-{o}", s, c) for o in ("force", "torque", "power", "joule")
            for s in solvers for c in ("pyramid", "inner-pyramid")]
-    if "clarabel" in solvers:
-        out += [(f"qp-{o}", "clarabel", "cone") for o in ("force", "torque", "power", "joule")]
+    out += [(f"qp-{o}", s, "cone") for s in ("clarabel", "qoco") if s in solvers
+            for o in ("force", "torque", "power", "joule")]
     return out + [("min-abs-power", "highs", c) for c in ("pyramid", "inner-pyramid")]
 
 

@@ -5,13 +5,13 @@ Not collected by default (the name is not test_*.py). Run either
     pytest tests/bench_allocation.py --benchmark-only
     python tests/bench_allocation.py            # medians and ratios, one run
 
-Targets: the exact cone (``cone="cone"``) on daqp (tangent planes) >= 10x faster than on
-clarabel (the SOCP); qp-force / pyramid / 4 feet / daqp ``allocate()`` within 2x of a raw
-``daqp.solve`` on the same matrices and >= 100x faster than the same problem as a
-parametrised cvxpy problem solved by Clarabel; closed forms batched over a 2000-sample
-4-leg trajectory with 3 stance feet <= 5 us per instant (numpy, graded included); one
-closed-form ``allocate()`` <= 25 us (each allocator's time printed with its ratio to the
-raw daqp.solve sampled alternately with it).
+Targets: the exact cone (``cone="cone"``) on qoco (the SOCP) or daqp (tangent planes)
+>= 10x faster than on clarabel (the SOCP); qp-force / pyramid / 4 feet / daqp
+``allocate()`` within 2x of a raw ``daqp.solve`` on the same matrices and >= 100x faster
+than the same problem as a parametrised cvxpy problem solved by Clarabel; closed forms
+batched over a 2000-sample 4-leg trajectory with 3 stance feet <= 5 us per instant
+(numpy, graded included); one closed-form ``allocate()`` <= 25 us (each allocator's time
+printed with its ratio to the raw daqp.solve sampled alternately with it).
 """
 
 from __future__ import annotations
@@ -211,18 +211,24 @@ def main() -> None:
         target = "   (target <= 25 us)" if name.startswith("min-") and name != "min-abs-power" else ""
         print(f"  {name + (':cone=cone' if options else ''):18s} {t * 1e6:8.1f}   "
               f"raw daqp {t_raw * 1e6:5.1f}   ratio {t / t_raw:6.2f}{target}")
-    print("\nexact cone (cone='cone'): tangent planes on daqp / the SOCP on clarabel, same "
-          "problems, sampled alternately (target <= 0.1)")
+    print("\nexact cone (cone='cone'): the SOCP on qoco and the tangent planes on daqp, "
+          "each sampled alternately with the SOCP on clarabel, same problems (target <= "
+          "0.1); dF = |F - F_clarabel|_inf / |F_clarabel|_inf")
     slipping = slipping_problem()
     for name in names:
         for label, case in [("4-foot problem", problem),
                             ("friction binding", slipping)]:
-            refined = get_allocator(name, solver="daqp", cone="cone")
             socp = get_allocator(name, solver="clarabel", cone="cone")
-            t, t_socp = paired_median_times(lambda: refined.allocate(case),
-                                            lambda: socp.allocate(case), 300, 10)
-            print(f"  {name:9s} {label:18s} daqp {t * 1e6:7.1f} us   clarabel "
-                  f"{t_socp * 1e6:7.1f} us   ratio {t / t_socp:5.3f}")
+            reference = socp.allocate(case).forces
+            cells = []
+            for solver in ("qoco", "daqp"):
+                exact = get_allocator(name, solver=solver, cone="cone")
+                t, t_socp = paired_median_times(lambda: exact.allocate(case),
+                                                lambda: socp.allocate(case), 300, 10)
+                gap = np.abs(exact.allocate(case).forces - reference).max()
+                cells.append(f"{solver} {t * 1e6:6.1f} us / {t_socp * 1e6:6.1f} us = "
+                             f"{t / t_socp:5.3f} (dF {gap / np.abs(reference).max():.0e})")
+            print(f"  {name:9s} {label:16s} " + "   ".join(cells))
     print("\nQP allocate() / raw daqp.solve on the same matrices, sampled alternately "
           "(target <= 2)")
     go1 = go1_walk()

@@ -12,10 +12,10 @@ from footforce.errors import NoSolution
 from footforce_testing.statics import C_of
 
 #: |F - F_cvxpy|_inf tolerance [N] per backend (problems of ~15 N)
-FORCE_TOL = {"daqp": 1e-6, "quadprog": 1e-6, "proxqp": 1e-5, "clarabel": 1e-5,
+FORCE_TOL = {"daqp": 1e-6, "quadprog": 1e-6, "proxqp": 1e-5, "clarabel": 1e-5, "qoco": 1e-6,
              "osqp": 1e-4, "highs": 1e-4, "scs": 5e-2}
 #: constraint tolerance [N or N m] per backend
-FEAS_TOL = {"daqp": 1e-5, "quadprog": 1e-7, "proxqp": 1e-5, "clarabel": 1e-5,
+FEAS_TOL = {"daqp": 1e-5, "quadprog": 1e-7, "proxqp": 1e-5, "clarabel": 1e-5, "qoco": 1e-5,
             "osqp": 1e-4, "highs": 1e-4, "scs": 5e-2}
 SOLVERS = available_solvers()
 DIRECT = [s for s in ["daqp", "osqp", "proxqp", "quadprog", "clarabel"] if s in SOLVERS]

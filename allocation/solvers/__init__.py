@@ -1,10 +1,10 @@
 """QP backends: one small module per vendor, one :class:`Backend` signature.
 
-The six backends footforce depends on (``pip install .`` from the clone installs them) are
-called through their own APIs -- DAQP, OSQP, ProxQP, quadprog, Clarabel, HiGHS (highspy,
-for its model status) -- because qpsolvers' generic wrapper costs more than these small
-solves. Other qpsolvers backends are offered only where
-footforce knows their iteration and time limits (:data:`~.qpsolvers_.LIMITS`: scs):
+The seven backends footforce depends on (``pip install .`` from the clone installs them)
+are called through their own APIs -- DAQP, OSQP, ProxQP, quadprog, Clarabel, QOCO, HiGHS
+(highspy, for its model status) -- because qpsolvers' generic wrapper costs more than
+these small solves. Other qpsolvers backends are offered only where footforce knows
+their iteration and time limits (:data:`~.qpsolvers_.LIMITS`: scs):
 every backend runs bounded (see :mod:`~.base`), and one that could not be bounded is not
 offered.
 """
@@ -25,6 +25,7 @@ _DIRECT = {
     "highs": ("footforce.allocation.solvers.highs_", "HighsBackend"),
     "osqp": ("footforce.allocation.solvers.osqp_", "OsqpBackend"),
     "proxqp": ("footforce.allocation.solvers.proxsuite_", "ProxsuiteBackend"),
+    "qoco": ("footforce.allocation.solvers.qoco_", "QocoBackend"),
     "quadprog": ("footforce.allocation.solvers.quadprog_", "QuadprogBackend"),
 }
 ALIASES = {"proxsuite": "proxqp"}
