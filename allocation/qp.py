@@ -78,7 +78,7 @@ class QPAllocator:
     #: option -> (unit, description), for :func:`footforce.allocation.allocator_options`
     OPTION_DOCS = {
         "solver": ("", "QP backend (footforce.allocation.available_solvers()); None: daqp, "
-                   "or clarabel for cone='cone'"),
+                   "or qoco for cone='cone'"),
         "cone": ("", "friction model of the problems whose own cone is None (a problem's "
                  "cone wins): 'pyramid' (|fx|, |fy| <= mu fz), 'inner-pyramid' (mu / "
                  "sqrt 2) or 'cone' (exact ||(fx, fy)|| <= mu fz: an SOCP on clarabel and "
@@ -126,7 +126,7 @@ class QPAllocator:
         self.objective, self.cone, self.fallback = objective, cone, fallback
         self.equilibrium, self.wrench_weight = equilibrium, wrench_weight
         self.name = f"qp-{objective.name}"
-        solver = ("clarabel" if cone == "cone" else "daqp") if solver is None else solver
+        solver = ("qoco" if cone == "cone" else "daqp") if solver is None else solver
         self._backend = make_backend(solver)
         self._refinement = (None if self._backend.supports_soc
                             else ConeRefinement(self._backend))

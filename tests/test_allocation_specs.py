@@ -47,7 +47,7 @@ def test_parse_spec_refuses_bad_items_by_name(text, message):
 
 def test_get_allocator_takes_a_spec():
     exact = get_allocator("qp-force:cone=cone")
-    assert (exact.cone, exact.solver) == ("cone", "clarabel")
+    assert (exact.cone, exact.solver) == ("cone", "qoco")  # the exact cone's default backend
     soft = get_allocator("qp-torque:equilibrium=soft,wrench_weight=100", solver="osqp")
     assert soft.solver == "osqp" and soft.equilibrium == "soft" and soft.wrench_weight == 100.0
     assert get_allocator("min-power:eps=1e-6").eps == 1e-6
