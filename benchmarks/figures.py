@@ -59,11 +59,14 @@ def plot_legs(trajectory, plots: Iterable[LegPlot]) -> list[Path]:
     one's (the same pixels as a figure of its own, at a fraction of the work)."""
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    # not sharex: every panel spans the same t anyway, and shared axes would measure
+    # each other's tick labels on every draw; the upper panels' x labels hidden instead
+    fig, axes = plt.subplots(4, 1, figsize=(8, 9))
     fig.subplots_adjust(left=0.11, right=0.985, bottom=0.055, top=0.965, hspace=0.08)
     for leg, ax in enumerate(axes):
         _shade_stance(ax, trajectory.t, trajectory.stance[:, leg])
         ax.grid(alpha=0.3)
+        ax.tick_params(labelbottom=leg == len(axes) - 1)
     axes[-1].set_xlabel("time [s]")
     paths = []
     try:
