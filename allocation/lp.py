@@ -72,7 +72,7 @@ class LP(NamedTuple):
     """min cost . x s.t. lower <= (A x, x) <= upper: the k rows' sides, then the
     columns' bounds (dense; sides may be infinite); ``unit``: x_problem = unit * x. A
     stack of G LPs of one size has a lead axis (G, ...) on every array
-    (:meth:`MinAbsPowerAllocator._programs`); ``lp[g]`` ... is then :func:`one_of`."""
+    (:meth:`MinAbsPowerAllocator._programs`); :func:`one_of` takes one of them."""
 
     A: np.ndarray  # (k, c)
     lower: np.ndarray  # (k + c,)
