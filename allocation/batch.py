@@ -15,7 +15,8 @@ import numpy as np
 
 from footforce.allocation.arrays import as_array, read_only
 from footforce.allocation.legs import LegData, check_regular
-from footforce.allocation.problem import AllocationProblem, require_batch, wrench_residuals
+from footforce.allocation.problem import (AllocationProblem, equilibrium_matrices, require_batch,
+                                         wrench_residuals)
 from footforce.allocation.result import Allocation
 from footforce.errors import ProblemError
 
@@ -118,9 +119,10 @@ class BatchProblem(LegData):
     def instants(self) -> list[AllocationProblem]:
         """The problems of every instant in order, equal to ``[instant(k) for k in
         range(len(batch))]`` (the same values), gathered once per stance group (one
-        fancy index per array instead of one per instant), with what a problem computes
-        on first use -- its contact map B and, where every stance leg of the batch is
-        regular, its regularity check -- computed once per group too."""
+        fancy index per array instead of one per instant), with their equilibrium matrices C
+        and what a problem computes on first use -- its contact map B and, where every
+        stance leg of the batch is regular, its regularity check -- computed once per
+        group too."""
         problems: list = [None] * len(self)
         regular = False
         if self.jacobians is not None:
@@ -141,6 +143,7 @@ class BatchProblem(LegData):
             rates, free, weights = (gather(self.joint_rates), gather(self.free_torques),
                                     gather(self.joule_weights))
             normals = gather(self.normals)
+            C = read_only(equilibrium_matrices(feet))
             maps = None if jacobians is None else read_only(
                 jacobians.swapaxes(-1, -2) @ rotations.swapaxes(-1, -2))  # contact_map()
             mu, fz_min, fz_max = gather(self.mu), gather(self.fz_min), gather(self.fz_max)
@@ -154,7 +157,7 @@ class BatchProblem(LegData):
             each_mu, each_min, each_max = (isinstance(v, np.ndarray) for v in (mu, fz_min, fz_max))
             for j, k in enumerate(instants.tolist()):
                 problems[k] = AllocationProblem._trusted(
-                    feet=feet[j], wrench=self.wrench[k], jacobians=at(jacobians, j),
+                    C[j], feet=feet[j], wrench=self.wrench[k], jacobians=at(jacobians, j),
                     rotations=at(rotations, j), joint_rates=at(rates, j),
                     free_torques=at(free, j), mu=mu[j] if each_mu else mu,
                     fz_min=fz_min[j] if each_min else fz_min,

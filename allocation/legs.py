@@ -233,8 +233,9 @@ class LegData:
         """An instance of ``cls`` from values already validated (read-only float64 arrays
         of the right shapes): no second check. Fields not given are None."""
         data = object.__new__(cls)
-        for name in _init_fields(cls):
-            object.__setattr__(data, name, values.get(name))
+        attributes = data.__dict__  # frozen: written past __setattr__, all at once
+        attributes.update(_unset_fields(cls))
+        attributes.update(values)
         return data
 
     def take(self, cells) -> LegData:
@@ -296,6 +297,6 @@ class LegData:
 
 
 @functools.cache
-def _init_fields(cls: type) -> tuple[str, ...]:
-    """The names of the dataclass ``cls``'s constructor fields (once per class)."""
-    return tuple(f.name for f in fields(cls) if f.init)
+def _unset_fields(cls: type) -> dict[str, None]:
+    """The dataclass ``cls``'s constructor fields, each None (once per class)."""
+    return dict.fromkeys(f.name for f in fields(cls) if f.init)

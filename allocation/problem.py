@@ -156,18 +156,21 @@ class AllocationProblem(LegData):
                 "previous_forces", self.previous_forces, (n, 3)))
 
     @classmethod
-    def _trusted(cls, **values) -> AllocationProblem:
+    def _trusted(cls, equilibrium: np.ndarray | None = None, **values) -> AllocationProblem:
         """An instance from arrays a :class:`~allocation.BatchProblem` has already
-        validated (read-only float64 slices of the right shapes): no second check."""
+        validated (read-only float64 slices of the right shapes): no second check;
+        ``equilibrium``: its C, read-only, if already built (a batch builds them per
+        stance group)."""
         problem = super()._trusted(**values)
-        problem._derive()
+        problem._derive(equilibrium)
         return problem
 
-    def _derive(self) -> None:
-        """C, the tolerance scale and the structure key, built once (B on first use:
-        force objectives never need it)."""
+    def _derive(self, equilibrium: np.ndarray | None = None) -> None:
+        """C (``equilibrium`` if given), the tolerance scale and the structure key, built
+        once (B on first use: force objectives never need it)."""
         put = object.__setattr__
-        put(self, "_C", read_only(equilibrium_matrices(self.feet)))
+        put(self, "_C", read_only(equilibrium_matrices(self.feet)) if equilibrium is None
+            else equilibrium)
         put(self, "_B", None)
         put(self, "_regular", False)
         put(self, "_scale", max(1.0, *map(abs, self.wrench.tolist())))

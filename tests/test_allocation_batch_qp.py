@@ -29,8 +29,10 @@ def test_instants_are_the_problems_of_instant(trajectories):
                      "free_torques", "torque_limits", "joule_weights", "normals"]:
             a, b = getattr(problem, name), getattr(single, name)
             assert (a is None) == (b is None) and (a is None or np.array_equal(a, b)), name
-        assert problem.structure == single.structure
+        assert problem.structure == single.structure and problem.scale == single.scale
         np.testing.assert_array_equal(problem.contact_map(), single.contact_map())
+        np.testing.assert_array_equal(problem.equilibrium_matrix(), single.equilibrium_matrix())
+        assert not problem.equilibrium_matrix().flags.writeable
 
 
 @pytest.mark.parametrize("trajectory", ["paper", "go1"])
