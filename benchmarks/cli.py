@@ -164,8 +164,14 @@ def _cmd_list(args) -> int:
     print("solvers:    " + " ".join(available_solvers()))
     print("allocators (NAME:KEY=VALUE,...; each option with its default [unit]; "
           "your own as MODULE:ATTRIBUTE:KEY=VALUE,...):")
+    listed: list[tuple[list, str]] = []  # (options, the first allocator listed with them)
     for name in available_allocators():
         options = allocator_options(name)
+        same = next((first for shown, first in listed if options and shown == options), None)
+        if same:
+            print(f"  {name}  (the options of {same})")
+            continue
+        listed.append((options, name))
         print(f"  {name}" + ("" if options else "  (no options)"))
         for o in options:
             unit = f" [{o.unit}]" if o.unit else ""

@@ -196,10 +196,18 @@ def test_list_shows_options_with_defaults_and_units_and_the_shipped_grids(capsys
 
     assert main(["list"]) == 0
     lines = capsys.readouterr().out.splitlines()
+    first_with: dict[str, str] = {}  # each set of options is written out once
     for name in available_allocators():
-        at = lines.index(f"  {name}" + ("" if allocator_options(name) else "  (no options)"))
-        shown = [line.strip() for line in lines[at + 1:at + 1 + len(allocator_options(name))]]
-        assert [line.split("=")[0] for line in shown] == [o.name for o in allocator_options(name)]
+        options = allocator_options(name)
+        key = repr(options)
+        if options and key in first_with:  # e.g. qp-torque: the options of qp-force
+            assert f"  {name}  (the options of {first_with[key]})" in lines
+            continue
+        first_with[key] = name
+        at = lines.index(f"  {name}" + ("" if options else "  (no options)"))
+        shown = [line.strip() for line in lines[at + 1:at + 1 + len(options)]]
+        assert [line.split("=")[0] for line in shown] == [o.name for o in options]
+    assert "  qp-torque  (the options of qp-force)" in lines
     assert "      eps=1e-08 [rad^2/s^2]: floor" in "\n".join(lines)  # min-power's: default and unit
     grids = lines[next(k for k, line in enumerate(lines) if line.startswith("sweep grids")) + 1:]
     assert [g.split(":")[0].strip() for g in grids] == ["approach3_fragility", "real_robots"]
