@@ -259,8 +259,14 @@ def test_a_backend_answer_that_breaks_a_row_is_a_solver_error(make_instant, monk
     good = allocator.allocate(problem)
     assert good.status is Status.OPTIMAL
     backend = allocator._backend
-    monkeypatch.setattr(backend, "solve", lambda qp: BackendResult(
-        good.forces.ravel() * 1.01, Status.OPTIMAL))
+    def wrong(qp):
+        return BackendResult(good.forces.ravel() * 1.01, Status.OPTIMAL)
+
+    monkeypatch.setattr(backend, "solve", wrong)  # the retry (solve_again) still right
+    recovered = allocator.allocate(problem)
+    assert recovered.status is Status.OPTIMAL
+    np.testing.assert_allclose(recovered.forces, good.forces, atol=1e-9)
+    monkeypatch.setattr(backend, "solve_again", wrong)  # wrong both times
     bad = allocator.allocate(problem)
     assert bad.status is Status.SOLVER_ERROR and "violates a constraint" in bad.reason
     assert not bad.forces.any()  # zeros, never the wrong vector

@@ -125,6 +125,11 @@ class Backend(Protocol):
     def reset(self) -> None:
         """Drop warm-start state."""
 
+    # Optional: ``solve_again(qp) -> BackendResult``, the retry's solve after a failed
+    # or uncertified one (after ``reset()``) where the vendor has a more robust mode
+    # than its fast one (DAQP: proximal-point iterations); without it the retry is
+    # ``solve`` from a cold start.
+
 
 def past_limit(backend: Backend, kind: str) -> BackendResult:
     """MAX_ITER: ``backend`` stopped at its ``kind`` limit, "iterations" (``max_iter``)
@@ -291,13 +296,16 @@ def solve_certified(backend: Backend, qp: QP) -> BackendResult:
     :func:`certify` the answer at the backend's tolerance; a failed or uncertified
     solve of a warm-starting backend is retried once from a cold start (``reset()``):
     an active set or iterate left by another problem is what most often leads a
-    backend astray, and a fresh allocator must answer as a warm one does. ``x`` comes
+    backend astray, and a fresh allocator must answer as a warm one does; a backend
+    with a more robust mode retries in it (``solve_again``: DAQP's proximal
+    iterations). ``x`` comes
     back in the problem's units (times ``qp.x_scale``; multipliers stay in the
     normalised ones)."""
     result = certify(qp, backend.solve(qp), backend.tolerance)
-    if result.status is not Status.OPTIMAL and backend.warm_starts:
+    again = getattr(backend, "solve_again", None)
+    if result.status is not Status.OPTIMAL and (backend.warm_starts or again):
         backend.reset()
-        result = certify(qp, backend.solve(qp), backend.tolerance)
+        result = certify(qp, (again or backend.solve)(qp), backend.tolerance)
         if result.status is not Status.OPTIMAL:
             backend.reset()
     if result.status is Status.OPTIMAL:

@@ -7,6 +7,16 @@ memory and start from the previous active set (DAQP's warm start). Multipliers: 
 Limits: ``iter_limit`` = 1000 active-set changes (DAQP's default is 10000; no fuzzed
 problem took more than 20) and ``time_limit`` = :data:`~.base.TIME_LIMIT`; past either,
 MAX_ITER.
+
+The retry after a failed or uncertified solve (:meth:`DaqpBackend.solve_again`) runs
+DAQP's proximal-point iterations (:data:`PROXIMAL`) in a workspace of its own: on about
+0.5 % of the fuzzed feasible qp-torque/qp-power/qp-joule problems (ill-conditioned
+Hessians: planar feet, zero or huge joint rates) DAQP's direct mode reports them
+infeasible, or stops with a KKT residual just past the certificate's tolerance, and the
+proximal mode solves every one of them (certified). It is only the retry: along
+directions where the objective is nearly flat (a soft equilibrium with wrench_weight
+1e8) it stops where the objective is optimal to its tolerance but the forces are not
+the direct mode's.
 """
 
 from __future__ import annotations
@@ -25,6 +35,10 @@ _EXITFLAGS = {
     -6: (Status.SOLVER_ERROR, "initial working set overdetermined"),
 }
 _ITERLIMIT, _TIMELIMIT = -4, -7
+#: DAQP's proximal-point settings for the retry: regularisation eps_prox (relative to the
+#: normalised Hessian, whose largest diagonal entry is 1) and the outer iterations'
+#: stopping tolerance eta_prox
+PROXIMAL = {"eps_prox": 1e-6, "eta_prox": 1e-10}
 
 
 class DaqpBackend:
@@ -47,22 +61,40 @@ class DaqpBackend:
         key = (qp.A.shape, qp.n_eq)
         model = self._models.get(key)
         if model is None:
-            sense = np.zeros(qp.A.shape[0], dtype=np.int32)
-            sense[:qp.n_eq] = 5  # DAQP's code for an equality row
-            model = daqp.Model()
-            model.settings = {"iter_limit": self.max_iter, "time_limit": self.time_limit}
-            exitflag, _ = model.setup(qp.P, qp.q, qp.A, qp.u, qp.l, sense)
-            if exitflag < 0:  # e.g. dependent equality rows
-                return self._failure(exitflag, "setup")
+            model, failure = self._setup(qp, {})
+            if failure is not None:
+                return failure
             self._models[key] = model
         elif qp.fixed_objective:  # no sense: the workspace keeps its active set (warm start)
             model.update(A=qp.A, bupper=qp.u, blower=qp.l)
         else:
             model.update(H=qp.P, f=qp.q, A=qp.A, bupper=qp.u, blower=qp.l)
+        result = self._solve(model)
+        if result.status is not Status.OPTIMAL:
+            del self._models[key]  # a failed workspace is no start for the next instant
+        return result
+
+    def solve_again(self, qp: QP) -> BackendResult:
+        """``qp`` by DAQP's proximal-point iterations (:data:`PROXIMAL`), cold, in a
+        workspace used once (the direct mode's stay as they are)."""
+        model, failure = self._setup(qp, PROXIMAL)
+        return failure if failure is not None else self._solve(model)
+
+    def _setup(self, qp: QP, settings: dict) -> tuple[daqp.Model, BackendResult | None]:
+        """A workspace for ``qp`` with the limits and ``settings``; the failure of a
+        setup that fails (e.g. dependent equality rows), else None."""
+        sense = np.zeros(qp.A.shape[0], dtype=np.int32)
+        sense[:qp.n_eq] = 5  # DAQP's code for an equality row
+        model = daqp.Model()
+        model.settings = {"iter_limit": self.max_iter, "time_limit": self.time_limit,
+                          **settings}
+        exitflag, _ = model.setup(qp.P, qp.q, qp.A, qp.u, qp.l, sense)
+        return model, (self._failure(exitflag, "setup") if exitflag < 0 else None)
+
+    def _solve(self, model: daqp.Model) -> BackendResult:
         x, _, exitflag, info = model.solve()
         if exitflag >= 1:
             return BackendResult(x, Status.OPTIMAL, "", info["lam"])
-        del self._models[key]  # a failed workspace is no start for the next instant
         return self._failure(exitflag, "solve")
 
     def _failure(self, exitflag: int, stage: str) -> BackendResult:
