@@ -115,6 +115,15 @@ def random_problem(seed: int) -> tuple[dict, str]:
         tau = np.abs(problem.joint_torques(forces))
         arrays["torque_limits"] = tau * rng.uniform(0.7, 3.0, tau.shape)
     kind = f"{n}ft-{geometry}-{'feasible' if feasible else 'random'}-rates:{rates}"
+    # per-foot fz bounds from a stream of their own, so the draws above (and every seed's
+    # problem without them) stay as they were: each foot's bound scales its own fz
+    per_foot = np.random.default_rng([seed, 1])
+    bounded = [b for b in ("fz_min", "fz_max") if b in arrays]
+    if n > 1 and bounded and per_foot.random() < 0.4:
+        for bound in bounded:
+            low, high = {"fz_min": (0.0, 1.2), "fz_max": (0.8, 3.0)}[bound]
+            arrays[bound] = fz * per_foot.uniform(low, high, n)
+        kind += "-per-foot-bounds"
     return arrays, kind
 
 
@@ -129,9 +138,11 @@ def reference(problem: AllocationProblem, allocator: str, cone: str
     s = force_scale(problem)
     G = cp.Variable((n, 3))  # F = s G
     cons = [problem.equilibrium_matrix() @ cp.reshape(G, 3 * n, order="C") == problem.wrench / s,
-            G[:, 2] >= problem.fz_min / s]
-    if math.isfinite(problem.fz_max):
-        cons.append(G[:, 2] <= problem.fz_max / s)
+            G[:, 2] >= np.broadcast_to(problem.fz_min, (n,)) / s]  # a scalar or one per foot
+    fz_max = np.broadcast_to(problem.fz_max, (n,))
+    capped = np.flatnonzero(np.isfinite(fz_max))
+    if len(capped):
+        cons.append(G[capped, 2] <= fz_max[capped] / s)
     if problem.mu is not None:
         if cone == "cone":
             cons += [cp.norm(G[i, :2]) <= problem.mu * G[i, 2] for i in range(n)]
@@ -193,7 +204,7 @@ def objective_value(allocation, allocator: str) -> float:
 def force_scale(problem: AllocationProblem) -> float:
     """The problem's force scale [N]: the largest of |W|_inf, fz_min and the force
     |free torques| / |J| that the Joule loss pulls towards (1 if all are 0)."""
-    s = max(float(np.abs(problem.wrench).max()), problem.fz_min,
+    s = max(float(np.abs(problem.wrench).max()), float(np.max(problem.fz_min)),
             float(np.abs(problem.free_torques).max() / max(np.abs(problem.jacobians).max(), 1e-300)))
     return s if 0 < s < math.inf else 1.0
 

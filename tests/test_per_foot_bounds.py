@@ -337,3 +337,24 @@ def test_a_reused_allocator_never_keeps_stale_bounds(make_instant, solver, name,
         np.testing.assert_allclose(again.forces, fresh.forces, rtol=0,
                                    atol=FORCE_TOL[solver] * np.abs(fresh.forces).max())
         assert again.forces[1, 2] <= np.broadcast_to(problem.fz_max, (4,))[1] + 1e-7 * problem.scale
+
+
+@pytest.mark.parametrize("seed", [100, 103])
+def test_the_fuzzer_draws_per_foot_bounds_and_its_reference_honours_them(seed):
+    """Problems the fuzzer draws with one bound per foot: qp-force's optimum equals its
+    cvxpy reference's, and the same problem with the bounds made one scalar (their
+    largest) has another optimum: the reference reads each foot's own bound."""
+    from footforce.benchmarks import fuzz
+
+    arrays, kind = fuzz.random_problem(seed)
+    assert kind.endswith("-per-foot-bounds")
+    problem = AllocationProblem(**arrays)
+    allocation = get_allocator("qp-force").allocate(problem)
+    assert allocation.status is Status.OPTIMAL
+    value = fuzz.objective_value(allocation, "qp-force")
+    reference, _ = fuzz.reference(problem, "qp-force", "pyramid")
+    assert value == pytest.approx(reference, rel=1e-7)
+    scalar = {bound: float(np.max(arrays[bound])) for bound in ("fz_min", "fz_max")
+              if bound in arrays}
+    merged, _ = fuzz.reference(AllocationProblem(**{**arrays, **scalar}), "qp-force", "pyramid")
+    assert merged is None or abs(merged - reference) > 1e-4 * reference
