@@ -9,7 +9,7 @@
   ``daqp.solve`` on ``qp-force``'s own QP, and the same QP as a parametrised cvxpy
   Problem solved by Clarabel) and each row's median relative to both; and each row
   against its own reference, sampled alternately with it (:data:`REFERENCES`);
-- :func:`target_lines`: the issue's speed targets, one line per row that has one.
+- :func:`target_lines`: the speed targets (docs/performance.md), one line per row that has one.
 
 Every problem gets the run's :class:`~footforce.benchmarks.defaults.Bounds`, recorded in
 each row (key columns). Failures are rows (``found`` false, ``error`` says why); rows
@@ -45,7 +45,7 @@ from footforce.errors import FootforceError, ProblemError
 RANDOM_SCENARIOS = ("random", "infeasible")
 
 #: what a row is timed against, alternately, in the same passes (the ``reference``
-#: column): -> (the issue's target for median_vs_reference, what the reference is)
+#: column): -> (the speed target for median_vs_reference, what the reference is)
 REFERENCES = {
     "raw-daqp-same-qp": (2.0, "a raw daqp.solve of the same QP"),  # single rows with a build_qp
     "solver=clarabel": (0.1, "the same allocator on clarabel"),  # exact-cone rows on another backend
@@ -440,7 +440,7 @@ def _bounds_label(row) -> str:
 
 
 def target_lines(table: pd.DataFrame) -> list[str]:
-    """One line per row against its reference where the issue sets a target
+    """One line per row against its reference where a speed target is set
     (:data:`REFERENCES`): the single and batched rows of the QP allocators on daqp (its
     single rows against a raw daqp.solve of the same QP), every exact-cone row against
     clarabel; e.g. "go1: qp-force/daqp, torque limits: the robot's own: 5.99x a raw
