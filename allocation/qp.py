@@ -34,7 +34,8 @@ from footforce.allocation.objectives import Objective, check_eps, named_objectiv
 from footforce.allocation.problem import RANK_RTOL, AllocationProblem, require_problem
 from footforce.allocation.qp_form import QPForm
 from footforce.allocation.result import REPLAY_HINT, Allocation, Status
-from footforce.allocation.solvers import QP, make_backend, one_sided, solve_certified
+from footforce.allocation.solvers import (QP, exact_cone_solver, make_backend, one_sided,
+                                         solve_certified)
 from footforce.allocation.solvers.base import row_norms
 from footforce.allocation.solvers.refine import ConeRefinement
 from footforce.errors import NoSolution, ProblemError
@@ -78,7 +79,7 @@ class QPAllocator:
     #: option -> (unit, description), for :func:`footforce.allocation.allocator_options`
     OPTION_DOCS = {
         "solver": ("", "QP backend (footforce.allocation.available_solvers()); None: daqp, "
-                   "or qoco for cone='cone'"),
+                   "or for cone='cone' qoco (clarabel where qoco is not installed)"),
         "cone": ("", "friction model of the problems whose own cone is None (a problem's "
                  "cone wins): 'pyramid' (|fx|, |fy| <= mu fz), 'inner-pyramid' (mu / "
                  "sqrt 2) or 'cone' (exact ||(fx, fy)|| <= mu fz: an SOCP on clarabel and "
@@ -126,7 +127,7 @@ class QPAllocator:
         self.objective, self.cone, self.fallback = objective, cone, fallback
         self.equilibrium, self.wrench_weight = equilibrium, wrench_weight
         self.name = f"qp-{objective.name}"
-        solver = ("qoco" if cone == "cone" else "daqp") if solver is None else solver
+        solver = (exact_cone_solver() if cone == "cone" else "daqp") if solver is None else solver
         self._backend = make_backend(solver)
         self._refinement = (None if self._backend.supports_soc
                             else ConeRefinement(self._backend))

@@ -11,6 +11,7 @@ from footforce.allocation import (AllocatorOption, allocator_options, available_
 from footforce.allocation.closed_form import ClosedFormAllocator
 from footforce.allocation.lp import MinAbsPowerAllocator
 from footforce.allocation.qp import QPAllocator
+from footforce.allocation.solvers import exact_cone_solver
 from footforce.benchmarks.specs import AllocatorSpec
 from footforce.errors import AllocatorNotFound, ProblemError
 
@@ -45,9 +46,17 @@ def test_parse_spec_refuses_bad_items_by_name(text, message):
         AllocatorSpec.parse(text)
 
 
+def test_the_exact_cone_defaults_to_clarabel_where_qoco_is_not_installed(monkeypatch):
+    from footforce.allocation import solvers
+
+    monkeypatch.setitem(solvers._installed, "qoco", None)  # as on Linux on ARM (no wheel)
+    assert get_allocator("qp-force", cone="cone").solver == "clarabel"
+    assert get_allocator("qp-force").solver == "daqp"
+
+
 def test_get_allocator_takes_a_spec():
     exact = get_allocator("qp-force:cone=cone")
-    assert (exact.cone, exact.solver) == ("cone", "qoco")  # the exact cone's default backend
+    assert (exact.cone, exact.solver) == ("cone", exact_cone_solver())  # qoco where installed
     soft = get_allocator("qp-torque:equilibrium=soft,wrench_weight=100", solver="osqp")
     assert soft.solver == "osqp" and soft.equilibrium == "soft" and soft.wrench_weight == 100.0
     assert get_allocator("min-power:eps=1e-6").eps == 1e-6

@@ -18,6 +18,8 @@ from footforce.allocation.solvers.base import certify
 from footforce.benchmarks import fuzz
 from footforce_testing.statics import C_of
 from test_allocation_cone_refine import slipping_problem
+
+pytest.importorskip("qoco")  # not installed where it has no wheel (Linux on ARM)
 from test_allocation_qp import reference
 
 OBJECTIVES = ["force", "torque", "power", "joule"]

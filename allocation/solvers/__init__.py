@@ -59,6 +59,12 @@ def available_solvers() -> list[str]:
     return sorted(direct | _bounded_qpsolvers())
 
 
+def exact_cone_solver() -> str:
+    """The default backend of the exact friction cone: ``qoco`` where it is installed
+    (its wheels cover x86-64 and Apple silicon, not Linux on ARM), else ``clarabel``."""
+    return "qoco" if _direct_class("qoco") is not None else "clarabel"
+
+
 def make_backend(name: str) -> Backend:
     """A new backend instance (with its own warm-start state) for ``name``.
 
@@ -86,5 +92,5 @@ def make_backend(name: str) -> Backend:
     )
 
 
-__all__ = ["QP", "Backend", "BackendResult", "available_solvers", "make_backend",
-           "one_sided", "solve_certified"]
+__all__ = ["QP", "Backend", "BackendResult", "available_solvers", "exact_cone_solver",
+           "make_backend", "one_sided", "solve_certified"]
