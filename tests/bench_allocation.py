@@ -221,7 +221,7 @@ def main() -> None:
             socp = get_allocator(name, solver="clarabel", cone="cone")
             reference = socp.allocate(case).forces
             cells = []
-            for solver in ("qoco", "daqp"):
+            for solver in [s for s in ("qoco", "daqp") if s in available_solvers()]:
                 exact = get_allocator(name, solver=solver, cone="cone")
                 t, t_socp = paired_median_times(lambda: exact.allocate(case),
                                                 lambda: socp.allocate(case), 300, 10)
