@@ -36,7 +36,7 @@ from footforce.allocation.qp_form import QPForm
 from footforce.allocation.result import REPLAY_HINT, Allocation, Status
 from footforce.allocation.solvers import (QP, exact_cone_solver, make_backend, one_sided,
                                          solve_certified)
-from footforce.allocation.solvers.base import row_norms
+from footforce.allocation.solvers.base import normalised_cones
 from footforce.allocation.solvers.refine import ConeRefinement
 from footforce.errors import NoSolution, ProblemError
 
@@ -249,9 +249,8 @@ class QPAllocator:
         planes on the pyramid (:class:`~.solvers.refine.ConeRefinement`)."""
         qp = form.build(problem, independent_rows, "pyramid" if refined else None)
         if refined:
-            S = cone_matrices(problem)
-            S = S / row_norms(S.reshape(len(S), -1))[:, None, None]
-            x, status, reason = self._refinement.solve(qp, S)[:3]
+            cones = normalised_cones(cone_matrices(problem))
+            x, status, reason = self._refinement.solve(qp, cones)[:3]
         else:
             x, status, reason = solve_certified(self._backend, qp)[:3]
         return qp, (x if status is Status.OPTIMAL else None), status, reason

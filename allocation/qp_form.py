@@ -53,7 +53,7 @@ from footforce.allocation.constraints import (
 from footforce.allocation.objectives import Objective
 from footforce.allocation.problem import RANK_RTOL, AllocationProblem, QPStructure
 from footforce.allocation.solvers import QP
-from footforce.allocation.solvers.base import reach, row_norms, unit_of_x
+from footforce.allocation.solvers.base import normalised_cones, reach, row_norms, unit_of_x
 
 _MAX_TEMPLATES = 32
 #: the lever arm of feet all at the origin (their moment rows are zero) [m]
@@ -303,8 +303,7 @@ class QPForm:
         entries) or the exact cone's matrices S_i (each divided by its largest entry)."""
         n, qp, norms = problem.n_feet, template.qp, template.norms
         if problem.mu is not None and cone == "cone":
-            S = cone_matrices(problem)
-            qp.soc = S / row_norms(S.reshape(n, -1))[:, None, None]
+            qp.soc = normalised_cones(cone_matrices(problem))
         elif problem.mu is not None:
             friction = slice(qp.n_eq + n, qp.n_eq + 5 * n)
             rows = pyramid_rows(problem, cone)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from footforce.allocation import AllocationProblem, Status, available_solvers, get_allocator
-from footforce.allocation.solvers import QP, BackendResult
+from footforce.allocation.solvers import BackendResult
 from footforce.errors import NoSolution
 from footforce_testing.statics import C_of
 
@@ -232,24 +232,6 @@ def test_feet_on_a_line_with_an_unreachable_wrench_say_so(make_instant, solver, 
     assert allocation.friction_violation() <= FEAS_TOL[solver] * problem.scale
     fallback = get_allocator("qp-force", solver=solver, fallback="soft").allocate(problem)
     assert fallback.status is Status.OUT_OF_REACH and fallback.fallback_from is None
-
-
-def test_violation_is_the_worst_row_or_cone_excess_and_nan_for_a_nonfinite_answer():
-    rng = np.random.default_rng(3)
-    A, x = rng.normal(size=(20, 9)), rng.normal(size=9)
-    r = A @ x
-    l, u = r - rng.uniform(-0.5, 1.0, 20), r + rng.uniform(-0.5, 1.0, 20)
-    l[:4], u[4:8] = -np.inf, np.inf
-    soc = rng.normal(size=(3, 3, 9))
-    qp = QP(P=np.eye(9), q=np.zeros(9), A=A, l=l, u=u, n_eq=0)
-    rows = max(np.max(l - r), np.max(r - u))  # written out: the larger of the two excesses
-    assert qp.violation(x) == pytest.approx(rows, abs=1e-12)
-    s = soc @ x
-    qp.soc = soc
-    cones = max(math.hypot(si[1], si[2]) - si[0] for si in s)
-    assert qp.violation(x) == pytest.approx(max(rows, cones), abs=1e-12)
-    x[5] = np.nan
-    assert math.isnan(qp.violation(x))
 
 
 def test_a_backend_answer_that_breaks_a_row_is_a_solver_error(make_instant, monkeypatch):

@@ -73,17 +73,6 @@ class QP:
         self.bounds = np.array((self.l, self.u), dtype=float)
         self.l, self.u = self.bounds
 
-    def violation(self, x: np.ndarray) -> float:
-        """Largest violation of the rows (and cones) by ``x``; NaN if x is not finite."""
-        rows = self.A @ x
-        excess = rows - self.u
-        np.maximum(excess, self.l - rows, out=excess)  # NaN propagates
-        worst = float(excess.max())
-        if self.soc is not None:
-            s = self.soc @ x
-            worst = max(worst, float(np.max(np.hypot(s[:, 1], s[:, 2]) - s[:, 0])))
-        return worst
-
 
 class BackendResult(NamedTuple):
     """A backend's raw answer: x is None unless the vendor returned a primal vector.
@@ -174,6 +163,12 @@ def row_norms(rows: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     return np.maximum(norms, _TINY, out=norms)
 
 
+def normalised_cones(S: np.ndarray) -> np.ndarray:
+    """Cone matrices ``S`` (n, 3, m), each divided by its largest |entry| (a second-order
+    cone is invariant under positive scaling): how a normalised QP holds them."""
+    return S / row_norms(S.reshape(len(S), -1))[:, None, None]
+
+
 def reach(bounds: np.ndarray) -> float:
     """The largest distance from x = 0 the rows' sides (2, k) impose (0 if x = 0 meets
     all of them): a side that excludes 0 (a nonzero wrench, fz_min > 0, a torque band
@@ -208,9 +203,7 @@ def normalise(qp: QP) -> QP:
     d = qp.P.diagonal().max()
     s = unit_of_x(max(reach(bounds), np.abs(qp.q).max(initial=0.0) / d))
     bounds /= s
-    soc = None
-    if qp.soc is not None:
-        soc = qp.soc / row_norms(qp.soc.reshape(len(qp.soc), -1))[:, None, None]
+    soc = None if qp.soc is None else normalised_cones(qp.soc)
     return QP(P=qp.P / d, q=qp.q / (d * s), A=qp.A * inverse[:, None], l=bounds[0],
               u=bounds[1], n_eq=qp.n_eq, soc=soc, fixed_objective=qp.fixed_objective,
               wrench_gap=qp.wrench_gap, x_scale=float(s) * qp.x_scale)
