@@ -47,7 +47,8 @@ def daqp_form(qp) -> tuple:
 
 def raw_daqp(builder):
     """``(call, prepare)`` of a bare ``daqp.solve`` on ``builder.build_qp(problem)`` (an
-    allocator's own QP, in DAQP's two-sided form; :meth:`allocate` solves it row-scaled).
+    allocator's own QP, its rows one-sided -- a two-sided bound as two -- where
+    :meth:`allocate` solves them two-sided and row-scaled).
     A problem ``build_qp`` refuses (ProblemError) has that error raised by ``call``."""
     import daqp
 

@@ -1,6 +1,7 @@
 """Figures: the paper's Figures 5-10 analogues (feet forces and joint torques over one
-cycle, one figure per approach) and sweep plots. Every function writes a PNG and returns
-its path. The backend is the caller's choice (the CLI sets Agg; a notebook keeps its
+cycle, one figure per approach): :func:`plot_foot_forces` and :func:`plot_joint_torques`
+write a PNG and return its path, :func:`plot_legs` draws several figures described by
+:func:`foot_forces` and :func:`joint_torques` and returns their paths. The backend is the caller's choice (the CLI sets Agg; a notebook keeps its
 inline backend). The per-leg figures have fixed margins (no layout engine: one draw per
 figure), and several drawn together share one canvas (:func:`plot_legs`); pyplot is
 imported by the first figure, or by :func:`prepare` (a quarter of a second that

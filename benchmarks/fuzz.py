@@ -251,11 +251,11 @@ class _Worker:
             name, solver, cone = spec
             row = dict(problem=seed, allocator=name, solver=solver, cone=cone,
                        n_feet=problem.n_feet, kind=kind)
-            key = (name, "cone" if cone == "cone" else cone)
+            key = (name, cone)
             if key not in references:
                 try:
                     references[key] = reference(problem, name, cone)
-                except Exception as exc:  # noqa: BLE001 - a reference that cannot be built
+                except Exception:  # noqa: BLE001 - a reference that cannot be built
                     references[key] = math.nan, 1.0
             ref, unit = references[key]
             row["reference"] = "infeasible" if ref is None else ("unknown" if math.isnan(ref) else "optimal")
@@ -276,11 +276,10 @@ class _Worker:
                 value = objective_value(a, name)
                 gap = math.nan if ref is None or math.isnan(ref) else (
                     (value - ref) / max(abs(ref), FEAS_TOL ** 2 * unit))
-                row["objective" if label == "fresh" else "warm_objective"] = value
                 row["gap" if label == "fresh" else "warm_gap"] = gap
                 v = violation(a, cone)
                 if label == "fresh":
-                    row["violation"] = v
+                    row["objective"], row["violation"] = value, v
                 if ref is None:
                     wrong = wrong or f"{label} OPTIMAL, reference infeasible"
                 elif gap > GAP_TOL:
@@ -288,12 +287,13 @@ class _Worker:
                 elif v > FEAS_TOL:
                     wrong = wrong or f"{label} OPTIMAL, violation {v:.2e}"
             row["wrong"] = wrong
-            row.pop("warm_objective", None)
             rows.append(row)
         return rows
 
 
 def _worker_main(combos) -> None:
+    import warnings
+    warnings.filterwarnings("ignore")  # the vendors' and cvxpy's: the rows say what failed
     worker = _Worker(combos)
     for line in sys.stdin:
         seed = int(line)
@@ -318,8 +318,6 @@ def run(seeds, combos, workers: int = 1, timeout: float = 60.0, progress=None):
     """Rows of every problem in ``seeds``, solved in ``workers`` subprocesses; a job
     past ``timeout`` [s] is recorded as HANG (its worker killed), a worker that dies as
     CRASH."""
-    import warnings
-    warnings.filterwarnings("ignore")
     pending = list(seeds)[::-1]
     slots = [_Slot(_start(combos)) for _ in range(min(workers, len(pending)))]
     rows, done = [], 0
@@ -368,7 +366,8 @@ def run(seeds, combos, workers: int = 1, timeout: float = 60.0, progress=None):
 def summary(rows) -> list[dict]:
     """Per allocator/solver/cone: problems, feasible ones (reference optimal), the
     solved share of those, wrong OPTIMALs, warm unlike fresh, hangs or crashes, the
-    worst gap and the worst time [s]."""
+    worst gap and the worst time [s]. A problem whose job hangs, crashes or is refused
+    as it is drawn has one row without an allocator: it is counted in the row ``?``."""
     groups = {}
     for row in rows:
         key = (row.get("allocator", "?"), row.get("solver", "?"), row.get("cone", "?"))

@@ -38,7 +38,7 @@ from footforce.benchmarks.defaults import BOUND_COLUMNS, MU, TIMING_SCENARIOS, B
 from footforce.benchmarks.problems import batch_problem, problem_options
 from footforce.benchmarks.reports import (Schema, describe_failures, ensure_folder, merge_rows, read_existing,
                                           this_call, write_report)
-from footforce.benchmarks.specs import DEFAULT_SETTINGS, NO_SOLVER, expand_allocators
+from footforce.benchmarks.specs import DEFAULT_SETTINGS, expand_allocators
 from footforce.errors import FootforceError, ProblemError
 
 #: the scenarios drawn at random from the paper cycle's postures (any other name: a config's walk)
@@ -93,12 +93,16 @@ class Scenario:
     batch: BatchProblem
 
 
+def scenario_config(name: str) -> str:
+    """The config a scenario's problems come from: ``name`` itself (a preset or a TOML
+    file), the paper preset for the :data:`RANDOM_SCENARIOS`."""
+    return "paper" if name in RANDOM_SCENARIOS else name
+
+
 def scenario_trajectory(name: str):
-    """The walk a scenario's problems come from: the config ``name`` (a preset or a TOML
-    file)'s, the paper preset's for the :data:`RANDOM_SCENARIOS` (ConfigError naming a
-    bad one)."""
-    config = "paper" if name in RANDOM_SCENARIOS else name
-    return dynamics.walk(dynamics.load_config(config, warn_unphysical=False))
+    """The walk a scenario's problems come from, :func:`scenario_config`'s (ConfigError
+    naming a bad one)."""
+    return dynamics.walk(dynamics.load_config(scenario_config(name), warn_unphysical=False))
 
 
 def make_scenario(name: str, n: int = 100, *, mu: float = MU, seed: int = 0, trajectory=None,
@@ -141,9 +145,8 @@ def make_scenario(name: str, n: int = 100, *, mu: float = MU, seed: int = 0, tra
     wrench = np.concatenate([force, np.cross(point, force)], axis=1)
     batch = BatchProblem(feet, np.ones((n, 4), dtype=bool), wrench, jacobians=trajectory.jacobians[picks, legs],
                          rotations=trajectory.rotations, joint_rates=trajectory.qd[picks, legs],
-                         free_torques=trajectory.free_torques[picks, legs], mu=mu, fz_min=options["fz_min"],
-                         fz_max=options["fz_max"], torque_limits=options["torque_limits"])
-    return Scenario(name, [batch.instant(k) for k in range(len(batch))], batch)
+                         free_torques=trajectory.free_torques[picks, legs], mu=mu, **options)
+    return Scenario(name, batch.instants(), batch)
 
 
 # --------------------------------------------------------------------------- the harness
@@ -259,7 +262,7 @@ def _time_batched(allocator, single, batch: BatchProblem, passes: int) -> tuple[
         batched.append((middle - start) / 1e3 / n)
         one_by_one.append((end - middle) / 1e3 / n)
         spent_ns += end - start
-    allocations = [Allocation(batch.instant(k), result.forces[k, batch.stance[k]], result.status[k], result.solver,
+    allocations = [Allocation(instants[k], result.forces[k, batch.stance[k]], result.status[k], result.solver,
                               result.solve_time[k], result.reason[k]) for k in range(n)]
     return _Outcome(np.array(batched), allocations, list(result.reason)), np.array(one_by_one)
 
@@ -379,14 +382,13 @@ def run_timing(
 
     walks = {}  # config -> its walk, each once; every scenario's config checked before any timing
     for name in scenarios:
-        config = "paper" if name in RANDOM_SCENARIOS else name
-        if jobs[name] and config not in walks:
-            walks[config] = scenario_trajectory(name)
+        if jobs[name] and scenario_config(name) not in walks:
+            walks[scenario_config(name)] = scenario_trajectory(name)
     bar = tqdm(total=sum(map(len, jobs.values())), desc="bench timing", disable=not progress, leave=False)
     for scenario_name, mine in jobs.items():
         if not mine:
             continue
-        trajectory = walks["paper" if scenario_name in RANDOM_SCENARIOS else scenario_name]
+        trajectory = walks[scenario_config(scenario_name)]
         scenario = make_scenario(scenario_name, instants, mu=mu, seed=seed, trajectory=trajectory, bounds=bounds)
         stance_feet = max(p.n_feet for p in scenario.problems)
         rows = []

@@ -26,7 +26,8 @@ import numpy as np
 import pytest
 
 from footforce.allocation import (AllocationProblem, BatchProblem, available_solvers,
-                        get_allocator)
+                                  get_allocator)
+from footforce.benchmarks.baselines import daqp_form
 from conftest import leg_jacobian, rz
 
 FEET = np.array([[0.177, 0.203, -0.13], [0.177, -0.203, -0.13],
@@ -113,16 +114,11 @@ def paired_median_times(fn_a, fn_b, repeat=5000, warmup=50) -> tuple[float, floa
 
 
 def raw_daqp(allocator, problem):
-    """A raw ``daqp.solve`` of the QP ``allocator.allocate(problem)`` hands to DAQP (its
-    ``build_qp``, in DAQP's two-sided form; allocate() solves it normalised)."""
-    qp = allocator.build_qp(problem)
-    n_eq = 0 if qp.b is None else qp.b.size
-    A = qp.G if qp.A is None else np.vstack([qp.A, qp.G])
-    u = qp.h if qp.b is None else np.r_[qp.b, qp.h]
-    l = np.r_[u[:n_eq], np.full(qp.h.size, -np.inf)]
-    sense = np.zeros(u.size, dtype=np.int32)
-    sense[:n_eq] = 5  # DAQP's code for an equality row
-    return lambda: daqp.solve(qp.P, qp.q, A, u, l, sense)
+    """A raw ``daqp.solve`` of the QP ``allocator.allocate(problem)`` hands to DAQP: its
+    ``build_qp`` (one-sided rows, a two-sided bound as two; allocate() solves it
+    two-sided and normalised), as the timing harness's baseline takes it."""
+    arguments = daqp_form(allocator.build_qp(problem))
+    return lambda: daqp.solve(*arguments)
 
 
 def versus_raw(allocator, problem):
