@@ -276,9 +276,8 @@ def _render_mujoco(sub: pd.DataFrame, config: Config, path: Path, fps: float, mu
     mujoco = import_mujoco()
     if isinstance(config.robot, UrdfRobot):
         from footforce.dynamics.mjcf_urdf import load_urdf_model
-        from footforce.dynamics.mujoco_model import CONTACT_TIMECONST, IMPRATIO, TIMESTEP
 
-        model = load_urdf_model(config, mu, timestep=TIMESTEP, impratio=IMPRATIO, contact_timeconst=CONTACT_TIMECONST)[0]
+        model = load_urdf_model(config, mu)[0]
         names = config.robot.joint_names.ravel()
     else:
         model = load_model(config, mu, warn_unphysical=False)

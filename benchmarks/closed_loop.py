@@ -49,6 +49,7 @@ from footforce import dynamics
 from footforce.allocation import AllocationProblem
 from footforce.benchmarks.specs import AllocatorSpec
 from footforce.benchmarks.defaults import MU, Bounds
+from footforce.benchmarks.problems import problem_options
 from footforce.benchmarks.reports import write_atomic
 from footforce.dynamics.config import LEG_NAMES, Config, gait_names
 from footforce.dynamics.mujoco_model import (
@@ -172,7 +173,8 @@ class SimulationResult:
     yaw_deg``; per leg L in LF RF LH RH: ``L_stance`` (planned), ``L_contact`` (measured),
     ``L_fx_N, L_fy_N, L_fz_N`` (measured ground reaction on the foot, world axes),
     ``L_slip_m`` (horizontal foot travel in this step while planned stance and in contact),
-    ``L_q1_rad, L_q2_rad, L_q3_rad`` (measured joint angles, DH θ_1..θ_3, after the step);
+    ``L_q1_rad, L_q2_rad, L_q3_rad`` (measured joint angles after the step: DH θ_1..θ_3, or
+    a URDF robot's joints in ``robot.joint_names`` order);
     ``power_W`` (sum |tau qd| over the 12 actuators), ``alloc_ok``, ``alloc_us``;
     ``shortfall_fx_N`` .. ``shortfall_mz_Nm``: |C F - W| per wrench axis of the step's
     allocation, W the wrench the controller asked for (how far a trot's two feet, a soft
@@ -295,8 +297,9 @@ def simulate(
         ``allocator`` is this text. Or an object with ``allocate(problem) -> Allocation``
         (used as is, warm state kept).
     cycles : gait cycles to walk (> 0).
-    mu : Coulomb friction of feet and floor in the simulation (> 0); also the problem's
-        ``mu`` (only friction-constrained allocators use it).
+    mu : Coulomb friction of feet and floor in the simulation (> 0); the problems' mu is
+        ``SimOptions.friction_margin`` x this (the summary's ``mu_allocation``; only
+        friction-constrained allocators use it).
     seed : seeds the initial trunk perturbation (:class:`SimOptions`); same seed, same run.
     dt_control : control period [s]; must divide the cycle time.
     allocator_options : options for :func:`allocation.get_allocator`, on top of those in
@@ -392,6 +395,8 @@ class _Runner:
         self.config, self.traj, self.model, self.data, self.mj = config, trajectory, model, data, mujoco
         self.allocator, self.gains, self.options, self.mu, self.dt = allocator, gains, options, float(mu), dt_control
         self.mu_allocation = options.friction_margin * self.mu  # what the problems are told
+        # the problems' fz bounds and torque limits (the robot's own for "robot"), once
+        self.bounds = problem_options(trajectory, options.bounds)
         robot = config.robot
         self.leg, self.hips, self.R_leg = getattr(robot, "leg", None), robot.hips, robot.rotations  # leg: DH robots
         self.h, self.v = config.gait.body_height, config.gait.body_speed
@@ -535,7 +540,7 @@ class _Runner:
         ``idx`` at planned sample ``i`` (None: settling on four feet): ``SimOptions.bounds``,
         per-joint limits picked for the stance legs, and the load ramp
         (``SimOptions.load_ramp``) on each foot's ``fz_max``."""
-        bounds = self.options.bounds.problem_options()
+        bounds = dict(self.bounds)
         if np.ndim(bounds["torque_limits"]) == 2:  # per joint (4, 3): the stance legs'
             bounds["torque_limits"] = np.asarray(bounds["torque_limits"])[idx]
         ramp = self.options.load_ramp
@@ -787,9 +792,8 @@ class _UrdfRunner(_Runner):
         bounds = self._problem_bounds(i, idx)
         self.asked_wrench = W
         W = ctl.reachable(feet[idx], W)
-        problem = AllocationProblem(feet[idx], W, jacobians=J[idx], rotations=np.broadcast_to(np.eye(3), (len(idx), 3, 3)),
-                                    joint_rates=qd_legs[idx], free_torques=free[idx], mu=self.mu_allocation,
-                                    **bounds)
+        problem = AllocationProblem(feet[idx], W, jacobians=J[idx], joint_rates=qd_legs[idx],
+                                    free_torques=free[idx], mu=self.mu_allocation, **bounds)
         allocation = self.allocator.allocate(problem)
         tau = np.array(free, dtype=float, copy=True)
         tau[idx] = allocation.joint_torques()  # eq. (10): free - J^T F, F in world axes

@@ -21,7 +21,7 @@ from pathlib import Path
 import pandas as pd
 from tqdm.auto import tqdm
 
-from footforce.benchmarks.closed_loop import WRENCH_AXES, default_gait, simulate
+from footforce.benchmarks.closed_loop import WRENCH_AXES, _check_push, default_gait, simulate
 from footforce.benchmarks.defaults import CLOSED_LOOP_ALLOCATORS, MU
 from footforce.benchmarks.reports import Schema, ensure_folder, merge_rows, read_existing, this_call, write_report
 from footforce.benchmarks.specs import Entry, expand_allocators
@@ -105,8 +105,7 @@ def run_closed_loop(
         if not (math.isfinite(mu) and mu > 0):
             raise ConfigError(f"mu must be a finite number > 0, got {mu!r}")
     for push in pushes:
-        if not math.isfinite(push):
-            raise ConfigError(f"push must be a finite force [N], got {push!r}")
+        _check_push(push)
     entries = expand_allocators(allocators, solvers)
     runs = [(str(c), g) for c in configs for g in _gaits_of(str(c), gaits)]
     path = ensure_folder(out) / "closed_loop.csv" if out is not None else None

@@ -48,6 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from footforce.allocation.problem import equilibrium_matrices
 from footforce.dynamics.floating_base import Evaluator
 from footforce.dynamics.trajectory import Trajectory
 from footforce.dynamics.urdf import pinocchio
@@ -222,10 +223,7 @@ class TrunkController:
         for two (a trot) the moment about the line through them goes, the forces giving way
         where the weight puts moments first."""
         n = len(feet)
-        C = np.zeros((6, 3 * n))
-        for j, r in enumerate(feet):
-            C[:3, 3 * j:3 * j + 3] = np.eye(3)
-            C[3:, 3 * j:3 * j + 3] = [[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]]
+        C = equilibrium_matrices(np.asarray(feet, dtype=float))
         if n and np.linalg.matrix_rank(C, tol=1e-9) == 6:
             return wrench
         S = np.sqrt(np.r_[np.ones(3), np.full(3, self.gains.moment_weight)])

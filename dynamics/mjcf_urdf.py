@@ -42,7 +42,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from footforce.dynamics.config import Config
-from footforce.dynamics.mujoco_model import _check_options, _inertial, _num, _vec, import_mujoco, preamble
+from footforce.dynamics.mujoco_model import (CONTACT_TIMECONST, IMPRATIO, TIMESTEP, _check_options,
+                                            _inertial, _num, _vec, import_mujoco, preamble)
 from footforce.dynamics.urdf import UrdfRobot, pinocchio
 from footforce.errors import ConfigError
 
@@ -137,16 +138,16 @@ def build_urdf_mjcf(
     mu: float = 0.6,
     *,
     foot_radius_m: float | None = None,
-    timestep: float,
-    impratio: float,
-    contact_timeconst: float,
+    timestep: float = TIMESTEP,
+    impratio: float = IMPRATIO,
+    contact_timeconst: float = CONTACT_TIMECONST,
     noslip_iterations: int = 0,
     trunk_height: float | None = None,
 ) -> UrdfMjcf:
     """The MJCF of ``config``'s URDF robot on a floor of friction ``mu`` (module docstring).
 
-    ``foot_radius_m`` [m] overrides :func:`foot_radius`; the physics settings are those of
-    :func:`dynamics.mujoco_model.build_mjcf`. Raises ConfigError for a bad setting."""
+    ``foot_radius_m`` [m] overrides :func:`foot_radius`; the physics settings and their
+    defaults are those of :func:`dynamics.mujoco_model.build_mjcf`. Raises ConfigError for a bad setting."""
     robot = config.robot
     if not isinstance(robot, UrdfRobot):
         raise ConfigError(f"config {config.name!r} has no URDF robot (robot.urdf)")

@@ -359,6 +359,22 @@ def test_problems_get_the_friction_margin():
             simulate("go1", "qp-force", cycles=1, progress=False, options=SimOptions(friction_margin=margin))
 
 
+def test_the_robots_own_torque_limits_reach_the_problems():
+    """``Bounds(torque_limit="robot")``: every allocation problem of a URDF robot's run
+    carries the robot's per-joint limits of its stance legs, read from the URDF (the
+    preset's config), and the run walks."""
+    from footforce import dynamics
+
+    limits = dynamics.load_config("go1").robot.torque_limits  # (4, 3) [N m]
+    recorder = Recorder(get_allocator("qp-force", fallback="soft"))
+    result = simulate("go1", recorder, cycles=1, gait="trot", progress=False,
+                      options=SimOptions(bounds=Bounds(torque_limit="robot")))
+    assert not result.summary["fell"], result.summary["failure"]
+    seen = {problem.torque_limits.tobytes() for problem in (a.problem for a in recorder.allocations)}
+    pairs = {limits[[0, 3]].tobytes(), limits[[1, 2]].tobytes(), limits.tobytes()}  # trot, settling
+    assert seen <= pairs and len(seen) >= 2
+
+
 def test_load_ramp_unloads_a_foot_before_it_lifts():
     """``SimOptions.load_ramp``: each stance foot's fz_max ramps from 0 to the weight over
     0.2 s after touch-down and before lift-off (per foot: the other feet keep no bound), so
