@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from footforce.allocation.arrays import as_array, read_only
-from footforce.allocation.legs import LegData, check_regular
+from footforce.allocation.legs import LegData, check_regular, contact_maps
 from footforce.allocation.problem import (AllocationProblem, equilibrium_matrices, require_batch,
                                          wrench_residuals)
 from footforce.allocation.result import Allocation
@@ -145,7 +145,7 @@ class BatchProblem(LegData):
             normals = gather(self.normals)
             C = read_only(equilibrium_matrices(feet))
             maps = None if jacobians is None else read_only(
-                jacobians.swapaxes(-1, -2) @ rotations.swapaxes(-1, -2))  # contact_map()
+                contact_maps(jacobians, rotations))
             mu, fz_min, fz_max = gather(self.mu), gather(self.fz_min), gather(self.fz_max)
             limits = (None if self.torque_limits is None
                       else read_only(self.torque_limits[legs]))

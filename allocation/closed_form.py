@@ -44,8 +44,6 @@ from footforce.allocation.result import Allocation, Status
 
 #: ||C F - W||_inf above this times max(1, ||W||_inf) means OUT_OF_REACH
 RESIDUAL_RTOL = 1e-6
-#: a singular value of C not above this times its largest is taken for zero: feet that
-#: collinear (or coincident) to this relative precision span only the rest
 #: the Schur complement's condition (estimated from its Cholesky pivots) below which its
 #: solve is kept: its error is about this times the machine epsilon (1e-10 relative)
 SCHUR_COND = 1e6

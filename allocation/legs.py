@@ -277,13 +277,13 @@ class LegData:
 
     def check_regular(self) -> None:
         """:class:`ProblemError` naming the foot if a leg Jacobian is singular
-        (:func:`check_regular`): what the torque objectives need (J^-T)."""
+        (:func:`check_regular`): a torque objective's minimiser is unique only over
+        regular legs."""
         check_regular(self.require("jacobians", "this allocation"))
 
     def contact_map(self) -> np.ndarray:
         """Blocks B_i = J_i^T R_i^T (lead + (3, 3)) with tau_c,i = B_i F_i."""
-        jacobians = self.require("jacobians", "this allocation")
-        return jacobians.swapaxes(-1, -2) @ self.rotations.swapaxes(-1, -2)
+        return contact_maps(self.require("jacobians", "this allocation"), self.rotations)
 
     def contact_torques(self, forces: np.ndarray) -> np.ndarray:
         """tau_c = J^T R^T F (lead + (3,)) [N m] of forces F (lead + (3,)) [N]."""
@@ -294,6 +294,12 @@ class LegData:
         (eq. 10); :class:`ProblemError` without jacobians."""
         self.require("jacobians", "computing joint torques")
         return self.free_torques - self.contact_torques(forces)
+
+
+def contact_maps(jacobians: np.ndarray, rotations: np.ndarray) -> np.ndarray:
+    """B = J^T R^T (lead + (3, 3)) of leg Jacobians and foot rotations (lead + (3, 3)):
+    tau_c = B F, F in the problem frame."""
+    return jacobians.swapaxes(-1, -2) @ rotations.swapaxes(-1, -2)
 
 
 @functools.cache

@@ -30,8 +30,8 @@ HiGHS against 200 us from scratch). A warm solve that fails or is not certified 
 retried once from scratch, so a warm start only saves time; where the minimiser is not
 unique the vertex found may depend on the instants before (the power does not, to the
 certificate's tolerance). :meth:`MinAbsPowerAllocator.reset` forgets the basis.
-``allocate_batch`` builds and normalises the LPs of each stance group at once (one array
-operation per part, not one per instant) and solves them in instant order, handing each
+``allocate_batch`` builds and normalises the LPs of each stance group at once (the
+instants' parts stacked, then one array operation per part) and solves them in instant order, handing each
 to HiGHS as arrays: the allocations ``allocate`` gives one by one, bitwise. Bounded
 like the QP backends: at most ``MAX_ITER`` simplex iterations and
 :data:`~footforce.allocation.solvers.base.TIME_LIMIT` seconds, past either MAX_ITER
@@ -51,7 +51,7 @@ from footforce.allocation.constraints import (POLYHEDRAL, block_diagonal_index, 
                                               normal_rows, pyramid_rows, torque_bounds)
 from footforce.allocation.problem import AllocationProblem, require_batch, require_problem
 from footforce.allocation.result import REPLAY_HINT, Allocation, Status
-from footforce.allocation.solvers.base import TIME_LIMIT
+from footforce.allocation.solvers.base import TIME_LIMIT, TINY
 
 #: the certificate's tolerance (:func:`certify`): primal and dual feasibility and the
 #: duality gap of the normalised LP (relative to the force, power scales)
@@ -64,8 +64,6 @@ MAX_ITER = 10000
 _M = highspy.HighsModelStatus
 _COLWISE, _MINIMISE = int(highspy.MatrixFormat.kColwise), int(highspy.ObjSense.kMinimize)
 _INF = highspy.kHighsInf
-#: a row's largest entry below this counts as this (an all-zero row keeps its sides)
-_TINY = 1e-300
 
 
 class LP(NamedTuple):
@@ -114,7 +112,7 @@ def normalise(lp: LP, m: int) -> LP:
     unit = np.concatenate((np.repeat(f[..., None], m, axis=-1),
                            np.repeat(p[..., None], m, axis=-1)), axis=-1)
     inverse = 1.0 / np.maximum(np.maximum(f[..., None] * force_norms,
-                                          p[..., None] * power_norms), _TINY)
+                                          p[..., None] * power_norms), TINY)
     divisor = np.concatenate((inverse, 1.0 / unit), axis=-1)
     return LP(lp.A * (inverse[..., :, None] * unit[..., None, :]), lp.lower * divisor,
               lp.upper * divisor, lp.cost * unit / p[..., None], unit * lp.unit)
@@ -293,8 +291,9 @@ class MinAbsPowerAllocator:
                                         np.zeros((G, 4 * n, m))], axis=2))
             upper.append(np.zeros((G, 4 * n)))
             lower.append(np.full((G, 4 * n), -_INF))
-        fz_min = stacked(lambda p: np.broadcast_to(p.fz_min, (n,)))
-        fz_max = stacked(lambda p: np.broadcast_to(p.fz_max, (n,)))
+        # scalars or one per foot, each problem's: (G, n) in one broadcast
+        fz_min = np.broadcast_to(np.array([p.fz_min for p in problems]).reshape(G, -1), (G, n))
+        fz_max = np.broadcast_to(np.array([p.fz_max for p in problems]).reshape(G, -1), (G, n))
         if first.normals is not None:  # fz_min <= F . n <= fz_max
             rows.append(np.concatenate([stacked(normal_rows), np.zeros((G, n, m))], axis=2))
             upper.append(fz_max)

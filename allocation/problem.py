@@ -235,8 +235,8 @@ def require_problem(value, who: str, *, foot_weights: bool = False) -> None:
                            f"{_what(value)}{hint}")
     if value.foot_weights is not None and not foot_weights:
         raise ProblemError(f"{who} does not honour foot_weights; the problem has "
-                           f"{value.foot_weights.tolist()} (give None, or use a qp-* or "
-                           "min-* allocator)")
+                           f"{value.foot_weights.tolist()} (give None, or use a qp-* allocator or "
+                           "a closed-form min-* one: min-force, min-torque, min-power, min-joule)")
 
 
 def require_batch(value, who: str) -> None:

@@ -6,6 +6,7 @@ import pytest
 from footforce import dynamics
 from footforce.allocation import get_allocator
 from footforce.benchmarks.problems import batch_problem
+from test_allocation_replay import assert_same_fields
 
 
 @pytest.fixture(scope="module")
@@ -29,6 +30,7 @@ def test_instants_are_the_problems_of_instant(trajectories):
                      "free_torques", "torque_limits", "joule_weights", "normals"]:
             a, b = getattr(problem, name), getattr(single, name)
             assert (a is None) == (b is None) and (a is None or np.array_equal(a, b)), name
+        assert_same_fields(problem, single)  # every constructor field, mu and cone included
         assert problem.structure == single.structure and problem.scale == single.scale
         np.testing.assert_array_equal(problem.contact_map(), single.contact_map())
         np.testing.assert_array_equal(problem.equilibrium_matrix(), single.equilibrium_matrix())

@@ -31,7 +31,7 @@ import numpy as np
 from footforce.allocation.result import Status
 
 #: a row's largest entry below this counts as this (an all-zero row keeps its bounds)
-_TINY = 1e-300
+TINY = 1e-300
 _ZERO, _ONE = np.zeros(1), np.ones(1)
 #: wall-time limit of one backend solve [s], for the vendors that have one. A backstop:
 #: the iteration limits bind first on every problem fuzzed (the slowest bounded solve
@@ -160,7 +160,7 @@ def row_norms(rows: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     all-zero row keeps its bounds): what :func:`normalise` divides each row by; written
     into ``out`` (..., k) if given."""
     norms = np.abs(rows).max(axis=-1, out=out)
-    return np.maximum(norms, _TINY, out=norms)
+    return np.maximum(norms, TINY, out=norms)
 
 
 def normalised_cones(S: np.ndarray) -> np.ndarray:
