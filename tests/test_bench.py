@@ -125,8 +125,9 @@ def test_cli_bench_timing_and_bad_allocator(tmp_path, capsys):
 
 def _pyramid_qp_by_hand(problem):
     """``qp-force`` with the friction pyramid as plain matrices in DAQP's form, written out
-    apart from :mod:`footforce.allocation`: min 1/2 ||F||^2 s.t. C F = W, fz >= fz_min,
-    |fx|, |fy| <= mu fz (no fz_max, no torque limits)."""
+    apart from :mod:`footforce.allocation`: min 1/2 ||F||^2 s.t. C F = W, fz_min <= fz <=
+    fz_max, |fx|, |fy| <= mu fz and, with torque limits, |free_i - J_i^T R_i^T F_i| <=
+    limit_i joint by joint."""
     n = problem.n_feet
     normal = np.zeros((n, 3 * n))
     normal[np.arange(n), 3 * np.arange(n) + 2] = 1.0
@@ -134,12 +135,21 @@ def _pyramid_qp_by_hand(problem):
     for i in range(n):
         for j, (axis, sign) in enumerate(((0, 1), (0, -1), (1, 1), (1, -1))):
             pyramid[4 * i + j, 3 * i + axis], pyramid[4 * i + j, 3 * i + 2] = sign, -problem.mu
-    A = np.vstack([problem.equilibrium_matrix(), -normal, pyramid])
-    upper = np.concatenate([problem.wrench, np.full(n, -problem.fz_min), np.zeros(4 * n)])
-    lower = np.concatenate([problem.wrench, np.full(5 * n, -np.inf)])
+    rows = [problem.equilibrium_matrix(), normal, pyramid]
+    upper = [problem.wrench, np.full(n, problem.fz_max), np.zeros(4 * n)]
+    lower = [problem.wrench, np.full(n, problem.fz_min), np.full(4 * n, -np.inf)]
+    if problem.torque_limits is not None:
+        torque = np.zeros((3 * n, 3 * n))  # tau_c = blockdiag(J_i^T R_i^T) F
+        for i in range(n):
+            torque[3 * i:3 * i + 3, 3 * i:3 * i + 3] = problem.jacobians[i].T @ problem.rotations[i].T
+        free, limit = problem.free_torques.ravel(), problem.torque_limits.ravel()
+        rows.append(torque)
+        upper.append(free + limit)
+        lower.append(free - limit)
+    A = np.vstack(rows)
     sense = np.zeros(len(A), dtype=np.int32)
     sense[:6] = 5  # equality rows
-    return np.eye(3 * n), np.zeros(3 * n), A, upper, lower, sense
+    return np.eye(3 * n), np.zeros(3 * n), A, np.concatenate(upper), np.concatenate(lower), sense
 
 
 def _binding(problems, allocator, key: str, share: float, unbounded=None):
@@ -186,6 +196,10 @@ def test_baselines_and_qp_force_solve_the_same_qp():
         np.testing.assert_allclose(x.reshape(-1, 3), allocator.allocate(problem).forces, rtol=0, atol=1e-9)
     go1 = make_scenario("go1", 6, mu=0.6).problems
     limited = _binding(go1, allocator, "torque_limits", 0.95)
+    for problem in limited:  # the torque limit binding, against the same QP written by hand
+        x, _, exitflag, _ = daqp.solve(*_pyramid_qp_by_hand(problem))
+        assert exitflag == 1
+        np.testing.assert_allclose(x.reshape(-1, 3), allocator.allocate(problem).forces, rtol=0, atol=1e-9)
     problems = slipping + limited
     expected = [allocator.allocate(problem).forces for problem in problems]
     tolerance_N = {"raw-daqp": 1e-9, "cvxpy-clarabel": 1e-3}  # Clarabel's default accuracy: ~1e-4 N here
