@@ -2,7 +2,7 @@
 
 Layers: :mod:`footforce` (the exception tree, optional imports) imports none of the three
 packages; :mod:`footforce.allocation` and :mod:`footforce.dynamics` import neither each
-other nor :mod:`footforce.benchmarks`; the benchmarks join both. Nothing imports the
+other nor anything above them; :mod:`footforce.control` uses both, the benchmarks use all three. Nothing imports the
 command line (:mod:`footforce.benchmarks.cli`): argparse and exit codes stay there. No
 module imports itself back through others, at module level or inside a function.
 """
@@ -23,7 +23,9 @@ MAY_IMPORT = {
     "footforce": {"footforce"},
     "footforce.allocation": {"footforce", "footforce.allocation"},
     "footforce.dynamics": {"footforce", "footforce.dynamics"},
-    "footforce.benchmarks": {"footforce", "footforce.allocation", "footforce.dynamics", "footforce.benchmarks"},
+    "footforce.control": {"footforce", "footforce.allocation", "footforce.dynamics", "footforce.control"},
+    "footforce.benchmarks": {"footforce", "footforce.allocation", "footforce.dynamics", "footforce.control",
+                             "footforce.benchmarks"},
 }
 
 

@@ -1,0 +1,6 @@
+"""Control: what drives a robot with the allocators -- the trunk controller, the convex MPC,
+problem builders from MuJoCo and Pinocchio models, the MuJoCo closed loop.
+
+Layer: uses :mod:`footforce.allocation` and :mod:`footforce.dynamics`; used by
+:mod:`footforce.benchmarks`; imports nothing upward.
+"""
