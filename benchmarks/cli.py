@@ -263,21 +263,20 @@ def _cmd_simulate(args) -> int:
     bounds = _bounds(args)
     _check_out(args.out)
     if args.animate is not None:
-        from footforce.benchmarks.animation import check_output
+        from footforce.control.animation import check_output
 
         check_output(args.animate)
-    from footforce.benchmarks import closed_loop
+    from footforce.control import simulation
+    from footforce.control.trunk_controller import TrunkGains
 
-    from footforce.benchmarks.trunk_controller import TrunkGains
-
-    gait = args.gait if args.gait is not None else closed_loop.default_gait(args.config)
-    options = closed_loop.SimOptions(bounds=bounds, load_ramp=args.load_ramp)
-    result = closed_loop.simulate(args.config, args.allocator, cycles=args.cycles, mu=args.mu, seed=args.seed,
-                                  progress=_progress(args), options=options, gait=gait, push=args.push,
-                                  trunk_gains=TrunkGains(sway=args.sway) if args.sway else None)
+    gait = args.gait if args.gait is not None else simulation.default_gait(args.config)
+    options = simulation.SimOptions(bounds=bounds, load_ramp=args.load_ramp)
+    result = simulation.simulate(args.config, args.allocator, cycles=args.cycles, mu=args.mu, seed=args.seed,
+                                 progress=_progress(args), options=options, gait=gait, push=args.push,
+                                 trunk_gains=TrunkGains(sway=args.sway) if args.sway else None)
     files = result.write(args.out)
     if args.animate is not None:
-        from footforce.benchmarks.animation import animate
+        from footforce.control.animation import animate
 
         files.append(animate(result, path=args.animate, renderer=args.renderer))
     if not args.quiet:

@@ -1,5 +1,5 @@
 """The closed-loop comparison, for ``footforce bench closed-loop``: configs x gaits x
-allocators x solvers x mu x pushes, each walked by :func:`~footforce.benchmarks.closed_loop.simulate`,
+allocators x solvers x mu x pushes, each walked by :func:`~footforce.control.simulation.simulate`,
 into ``closed_loop.csv`` (docs/reports.md): one row per (config, gait, allocator, solver,
 settings, mu, push, cycles) with the columns of the run's summary that compare allocators.
 
@@ -21,16 +21,16 @@ from pathlib import Path
 import pandas as pd
 from tqdm.auto import tqdm
 
-from footforce.benchmarks.closed_loop import WRENCH_AXES, _check_push, default_gait, simulate
 from footforce.benchmarks.defaults import CLOSED_LOOP_ALLOCATORS, MU
 from footforce.benchmarks.reports import Schema, ensure_folder, merge_rows, read_existing, this_call, write_report
 from footforce.benchmarks.specs import Entry, expand_allocators
+from footforce.control.simulation import WRENCH_AXES, _check_push, default_gait, simulate
 from footforce.dynamics.config import gait_names
 from footforce.errors import ConfigError, FootforceError
 
 #: the ``gait`` column of a run in the config's own ``[gait]`` (no named gait)
 OWN_GAIT = "default"
-#: the summary columns a row keeps (:meth:`~footforce.benchmarks.closed_loop.SimulationResult.summary`), with dtypes
+#: the summary columns a row keeps (:meth:`~footforce.control.simulation.SimulationResult.summary`), with dtypes
 SUMMARY_COLUMNS = {
     "planned_distance_m": "float64", "distance_m": "float64", "distance_ratio": "float64",
     "fell": "bool", "fell_at_s": "float64", "failure": "string",
@@ -66,7 +66,7 @@ def closed_loop_row(config: str, gait: str, entry: Entry, mu: float, push: float
 
 def _gaits_of(config: str, gaits: Sequence[str] | None) -> list[str]:
     """The gaits to walk ``config`` in: ``gaits`` (each a named gait of it, else
-    ConfigError), or its default (:func:`~footforce.benchmarks.closed_loop.default_gait`)."""
+    ConfigError), or its default (:func:`~footforce.control.simulation.default_gait`)."""
     if gaits is None:
         return [default_gait(config) or OWN_GAIT]
     named = gait_names(config)

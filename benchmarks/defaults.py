@@ -1,5 +1,6 @@
 """What the harness uses unless told otherwise, stated once for its functions and for the
-``footforce`` command's ``--help``, and the bounds every allocation problem of a run gets.
+``footforce`` command's ``--help``; the bounds every allocation problem of a run gets
+(:mod:`footforce.problem_defaults`).
 
 Standard library only: building the command's parser imports this module, and must not
 import numpy (``footforce --help`` stays fast).
@@ -7,13 +8,13 @@ import numpy (``footforce --help`` stays fast).
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
+# MU and the bounds live in footforce.problem_defaults (the closed loop uses them too); here for
+# the harness's imports
+from footforce.problem_defaults import BOUND_COLUMNS, MU, ROBOT_TORQUE_LIMITS, Bounds
 
-from footforce.errors import ProblemError
+__all__ = ["BOUND_COLUMNS", "CLOSED_LOOP_ALLOCATORS", "ENERGY_ALLOCATORS", "MU", "ROBOT_TORQUE_LIMITS", "SCENARIOS",
+           "TIMING_SCENARIOS", "Bounds"]
 
-#: friction coefficient of the QP allocators and of the friction-share columns
-MU = 0.6
 #: the allocators of ``bench energy`` (every registered one)
 ENERGY_ALLOCATORS = ("min-force", "min-torque", "min-power", "min-joule", "min-abs-power", "qp-force", "qp-torque", "qp-power",
                      "qp-joule")
@@ -22,60 +23,3 @@ CLOSED_LOOP_ALLOCATORS = ("min-force", "qp-force")
 #: the problem sets of ``bench timing`` (see :func:`footforce.benchmarks.timing.make_scenario`), and its default ones
 SCENARIOS = ("paper", "random", "infeasible")
 TIMING_SCENARIOS = ("paper", "random")
-#: ``Bounds.torque_limit`` (``--torque-limit robot``) for each joint's own limit, the
-#: robot's ``config.robot.torque_limits`` (a URDF's effort limits; none on the paper's robot)
-ROBOT_TORQUE_LIMITS = "robot"
-#: the report columns of :meth:`Bounds.columns`, with their dtypes
-BOUND_COLUMNS = {"fz_min_N": "float64", "fz_max_N": "float64", "torque_limit_Nm": "float64"}
-
-
-def _is_number(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and not math.isnan(value)
-
-
-@dataclass(frozen=True)
-class Bounds:
-    """Bounds on every allocation problem of a run: ``fz_min <= fz <= fz_max`` [N] on each
-    stance foot's normal force (``fz_max = inf``: none), ``|tau| <= torque_limit`` [N m] on
-    every joint's full torque ``free - J^T R^T F`` (None: none; :data:`ROBOT_TORQUE_LIMITS`:
-    each joint's own limit from the robot). The defaults are those of
-    :class:`footforce.allocation.AllocationProblem`: no bound but a pushing foot.
-
-    The friction-constrained allocators (``qp-*``, ``min-abs-power``) respect them; the
-    closed forms ignore them, and a result that breaks them is not admissible.
-    Raises :class:`~footforce.errors.ProblemError` naming a bad value.
-    """
-
-    fz_min: float = 0.0
-    fz_max: float = math.inf
-    torque_limit: float | str | None = None
-
-    def __post_init__(self):
-        if not (_is_number(self.fz_min) and math.isfinite(self.fz_min) and self.fz_min >= 0):
-            raise ProblemError(f"fz_min must be a finite number >= 0 [N], got {self.fz_min!r}")
-        if not (_is_number(self.fz_max) and self.fz_max > 0):
-            raise ProblemError(f"fz_max must be a number > 0 [N] (inf: no bound), got {self.fz_max!r}")
-        if self.fz_min > self.fz_max:
-            raise ProblemError(f"fz_min = {self.fz_min:g} N is above fz_max = {self.fz_max:g} N")
-        limit = self.torque_limit
-        if limit is not None and limit != ROBOT_TORQUE_LIMITS and not (_is_number(limit) and limit > 0):
-            raise ProblemError(f"torque_limit must be a number > 0 [N m], {ROBOT_TORQUE_LIMITS!r} or None, got {limit!r}")
-
-    def problem_options(self, robot_limits=None) -> dict:
-        """Keyword arguments of an AllocationProblem or BatchProblem; ``robot_limits``: the
-        robot's per-joint limits [N m] (``config.robot.torque_limits``, (4, 3)), which
-        :data:`ROBOT_TORQUE_LIMITS` needs (ProblemError without them)."""
-        limit = self.torque_limit
-        if limit == ROBOT_TORQUE_LIMITS:
-            if robot_limits is None:
-                raise ProblemError(f"torque_limit = {ROBOT_TORQUE_LIMITS!r} needs the robot's limits "
-                                   "(config.robot.torque_limits); give a number [N m] here")
-            limit = robot_limits
-        return {"fz_min": float(self.fz_min), "fz_max": float(self.fz_max), "torque_limits": limit}
-
-    def columns(self) -> dict[str, float]:
-        """The report columns of :data:`BOUND_COLUMNS` (no torque limit: inf; the robot's
-        own limits: NaN, an empty cell)."""
-        limit = (math.inf if self.torque_limit is None else
-                 math.nan if self.torque_limit == ROBOT_TORQUE_LIMITS else float(self.torque_limit))
-        return {"fz_min_N": float(self.fz_min), "fz_max_N": float(self.fz_max), "torque_limit_Nm": limit}

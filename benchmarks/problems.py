@@ -6,7 +6,7 @@ import numpy as np
 
 from footforce.allocation import BatchAllocation, BatchProblem, get_allocator
 from footforce.allocation.problem import wrench_residuals as equilibrium_residuals
-from footforce.benchmarks.defaults import Bounds
+from footforce.problem_defaults import Bounds
 
 
 def batch_problem(trajectory, *, mu=None, fz_min: float = 0.0, fz_max: float = np.inf, torque_limits=None) -> BatchProblem:
@@ -34,11 +34,7 @@ def problem_options(trajectory, bounds: Bounds = Bounds()) -> dict:
     """``bounds`` as :func:`batch_problem` keywords for ``trajectory``'s robot: the robot's
     own torque limits (``config.robot.torque_limits``) where ``bounds`` asks for them, none
     where they are all inf (the paper's robot)."""
-    limits = trajectory.config.robot.torque_limits
-    options = bounds.problem_options(robot_limits=limits)
-    if options["torque_limits"] is limits and np.all(np.isinf(limits)):
-        options["torque_limits"] = None
-    return options
+    return bounds.problem_options(robot_limits=trajectory.config.robot.torque_limits)
 
 
 def allocate_trajectory(trajectory, allocator, *, mu=None, bounds: Bounds = Bounds(), **options) -> BatchAllocation:

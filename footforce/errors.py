@@ -15,6 +15,7 @@ caller asked for it with ``fallback="raise"``.
     ├── AllocatorNotFound  (LookupError)  an allocator name (lists the known ones)
     ├── SolverNotFound     (LookupError)  a solver name (lists the installed ones)
     ├── MissingDependency  (ImportError)  a third-party module a job needs does not import
+    ├── ReportError        (OSError)      an output file or folder that cannot be written, a report of the wrong schema
     └── NoSolution         (RuntimeError) a failed solve with fallback="raise"
 """
 
@@ -56,6 +57,10 @@ class SolverNotFound(FootforceError, LookupError):
 class MissingDependency(FootforceError, ImportError):
     """A third-party module a job needs does not import; the message names it and the
     ``pip install`` command (:func:`footforce._optional.require`)."""
+
+
+class ReportError(FootforceError, OSError):
+    """A report or output file cannot be written (unwritable folder) or read back (wrong schema)."""
 
 
 class NoSolution(FootforceError, RuntimeError):

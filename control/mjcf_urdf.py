@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from footforce.dynamics.config import Config
-from footforce.dynamics.mujoco_model import (CONTACT_TIMECONST, IMPRATIO, TIMESTEP, _check_options,
+from footforce.control.mujoco_model import (CONTACT_TIMECONST, IMPRATIO, TIMESTEP, _check_options,
                                             _inertial, _num, _vec, import_mujoco, preamble)
 from footforce.dynamics.urdf import UrdfRobot, pinocchio
 from footforce.errors import ConfigError

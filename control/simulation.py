@@ -47,12 +47,9 @@ from scipy.spatial.transform import Rotation
 
 from footforce import dynamics
 from footforce.allocation import AllocationProblem
-from footforce.benchmarks.specs import AllocatorSpec
-from footforce.benchmarks.defaults import MU, Bounds
-from footforce.benchmarks.problems import problem_options
-from footforce.benchmarks.reports import write_atomic
+from footforce.allocation import get_allocator, parse_spec
 from footforce.dynamics.config import LEG_NAMES, Config, gait_names
-from footforce.dynamics.mujoco_model import (
+from footforce.control.mujoco_model import (
     CONTACT_TIMECONST,
     FOOT_GEOMS,
     FOOT_RADIUS,
@@ -63,11 +60,13 @@ from footforce.dynamics.mujoco_model import (
     load_model,
     sim_inertials,
 )
-from footforce.benchmarks.trunk_controller import TrunkController, TrunkGains
+from footforce.control.trunk_controller import TrunkController, TrunkGains
 from footforce.dynamics.gait import schedule
-from footforce.dynamics.mjcf_urdf import load_urdf_model, to_pinocchio
+from footforce.control.mjcf_urdf import load_urdf_model, to_pinocchio
 from footforce.dynamics.urdf import UrdfRobot
 from footforce.errors import ConfigError, ProblemError
+from footforce.files import write_atomic
+from footforce.problem_defaults import MU, Bounds
 
 FRAMES = ("level", "body")
 #: one control step of the log, as measured after the step (world axes; legs LF RF LH RH):
@@ -254,12 +253,15 @@ def _make_allocator(allocator, options: Mapping[str, Any] | None):
         if options:
             raise ConfigError("allocator_options apply only to an allocator given by name")
         return allocator, getattr(allocator, "name", type(allocator).__name__)
-    spec = AllocatorSpec.parse(allocator)  # a spec as for `footforce bench`
-    opts = dict(spec.options) | dict(options or {})
-    if spec.name.startswith("qp-"):
+    name, opts = parse_spec(allocator)  # a spec as for `footforce bench`
+    opts |= dict(options or {})
+    if name.startswith("qp-"):
         # a friction-limited wrench may be infeasible: relax the equilibrium, keep the cone
         opts.setdefault("fallback", "soft")
-    return AllocatorSpec(spec.name, tuple(sorted(opts.items()))).build(), allocator
+    try:
+        return get_allocator(name, **opts), allocator
+    except TypeError as exc:  # get_allocator's message names the option
+        raise ProblemError(str(exc)) from None
 
 
 # ---------------------------------------------------------------------------- simulate
@@ -396,8 +398,8 @@ class _Runner:
         self.allocator, self.gains, self.options, self.mu, self.dt = allocator, gains, options, float(mu), dt_control
         self.mu_allocation = options.friction_margin * self.mu  # what the problems are told
         # the problems' fz bounds and torque limits (the robot's own for "robot"), once
-        self.bounds = problem_options(trajectory, options.bounds)
         robot = config.robot
+        self.bounds = options.bounds.problem_options(robot_limits=robot.torque_limits)
         self.leg, self.hips, self.R_leg = getattr(robot, "leg", None), robot.hips, robot.rotations  # leg: DH robots
         self.h, self.v = config.gait.body_height, config.gait.body_speed
         self.mass = robot.total_mass if config.wrench.weight == "total" else robot.trunk_mass

@@ -42,12 +42,12 @@ import numpy as np
 import pandas as pd
 from scipy.spatial.transform import Rotation
 
-from footforce.benchmarks.reports import check_writable, write_atomic
 from footforce.dynamics import kinematics
 from footforce.dynamics.config import LEG_NAMES, Config
-from footforce.dynamics.mujoco_model import TRUNK_THICKNESS
+from footforce.control.mujoco_model import TRUNK_THICKNESS
 from footforce.dynamics.urdf import UrdfRobot, pinocchio
 from footforce.errors import ConfigError
+from footforce.files import check_writable, write_atomic
 
 RENDERERS = ("stick", "mujoco")
 #: the file formats :func:`animate` writes, by suffix
@@ -271,11 +271,11 @@ def _render_mujoco(sub: pd.DataFrame, config: Config, path: Path, fps: float, mu
     """Replay the logged poses in the MuJoCo model and film them (raises where GL fails)."""
     from PIL import Image
 
-    from footforce.dynamics.mujoco_model import import_mujoco, load_model
+    from footforce.control.mujoco_model import import_mujoco, load_model
 
     mujoco = import_mujoco()
     if isinstance(config.robot, UrdfRobot):
-        from footforce.dynamics.mjcf_urdf import load_urdf_model
+        from footforce.control.mjcf_urdf import load_urdf_model
 
         model = load_urdf_model(config, mu)[0]
         names = config.robot.joint_names.ravel()
