@@ -275,7 +275,7 @@ def _render_mujoco(sub: pd.DataFrame, config: Config, path: Path, fps: float, mu
 
     mujoco = import_mujoco()
     if isinstance(config.robot, UrdfRobot):
-        from footforce.control.mjcf_urdf import load_urdf_model
+        from footforce.control.mujoco_model import load_urdf_model
 
         model = load_urdf_model(config, mu)[0]
         names = config.robot.joint_names.ravel()

@@ -1,57 +1,70 @@
-"""The robot as a MuJoCo model (MJCF), generated from a :class:`~dynamics.config.Config`.
+"""Any robot as a MuJoCo model (MJCF), written from its Pinocchio model: one builder.
 
-There is no hand-kept second model: :func:`build_mjcf` writes the MJCF text from the same
-DH rows, Table 2 inertials, hip positions and leg rotations that the Lagrange-Euler
-dynamics use, so the two cannot drift apart (``tests/test_mujoco_model.py`` checks that
-MuJoCo's inverse dynamics of a leg equals eq. (10)).
+There is no hand-kept second model: :func:`build_model` writes the MJCF text from the
+robot's own Pinocchio model (``config.robot.model``, free-flyer root: a URDF's, or the one
+the paper's DH tables build), one MuJoCo body per Pinocchio joint, so the two models have
+the same bodies, placements, axes and inertials by construction (links fixed to each other
+are already merged by Pinocchio); ``tests/test_mujoco_model.py`` checks MuJoCo's mass
+matrix and bias forces against Pinocchio's at random states, and a DH leg's inverse
+dynamics against eq. (10).
 
 Model
 -----
-- **Trunk**: a free-floating box of ``robot.trunk_mass``, ``Lx x Ly x trunk_thickness``
-  (the hip spacing gives its length and width, so the hips sit on its four side corners;
-  the thickness is not in the config, default 0.03 m), centre of mass and geometric centre
-  at the body origin (hip height), inertia of a uniform box. ``weld_trunk=True`` fixes the
-  trunk to the world instead (no free joint) for verification.
-- **Legs** LF, RF, LH, RH, each mounted at its hip ``Robot.hips[i]`` with the leg->body
-  rotation ``Robot.rotations[i]`` (the same leg rotated, not mirrored). Leg link i is a
-  MuJoCo body whose frame is DH frame {i-1} turned by θ_i about z_{i-1}: its hinge sits at
-  the body origin about the body z axis, and the fixed rest of the DH row
-  ``Tz(d_i) Tx(a_i) Rx(α_i)`` places the next body. MuJoCo's joint angle is therefore
-  exactly the DH θ_i (no offsets).
-- **Inertials**: Table 2 gives each link's COM and inertia in DH frame {i}, the inertia
-  about the origin of frame {i}; MuJoCo wants it about the COM, so the parallel-axis shift
-  of :attr:`LegModel.com_inertias` is used, rotated into the link body's axes. A COM
-  inertia that is not physical (the paper's link 3, two principal moments ≈ -0.05e-4
-  kg m^2) is replaced by :func:`dynamics.leg.nearest_physical_inertia`, with a
-  :class:`~dynamics.leg.PhysicalConsistencyWarning`; :func:`sim_inertials` returns the
-  tensors the model uses and the report, and ``SimInertials.leg`` a :class:`LegModel`
-  with exactly those inertials (for like-for-like comparisons).
-- **Actuators**: one torque motor per hinge (gear 1, ``ctrl`` = joint torque [N m]), no
-  control limits unless ``torque_limit`` is given. Joint armature, damping and friction
-  loss are 0, joints unlimited.
-- **Feet**: a small sphere (``foot_radius``, default 5 mm, condim 3, friction ``mu``)
-  centred on the foot point (the origin of DH frame {3}). The floor plane (friction
-  ``mu``) lies at ``z = -foot_radius`` so that foot *centres* on the ground are at world
-  z = 0 and the trunk standing at body height h is at world z = h, as in the body frame.
-  Only feet (and the trunk box) collide with the floor; links are visual only.
+- **Trunk**: the root link (with everything fixed to it) on a free joint, its origin the
+  body origin of docs/conventions.md, at ``trunk_height`` (default the gait's body height
+  h). ``weld_trunk=True`` fixes the trunk to the world instead (no free joint), e.g. to
+  check the legs' dynamics.
+- **Legs**: each actuated joint a MuJoCo ``hinge`` (or ``slide``) named as the robot's
+  joint, at its Pinocchio placement, about its axis (the motion subspace), range the
+  joint limits where finite. No armature, damping or friction loss (none is part of
+  Pinocchio's rigid-body dynamics either).
+- **Inertials**: each Pinocchio body's mass, centre of mass and inertia about it. An
+  inertia no rigid body can have (the paper's link 3, two principal moments ≈ -0.05e-4
+  kg m^2 about its COM) is replaced by the nearest physical tensor
+  (:func:`physical_inertia`, :func:`dynamics.leg.nearest_physical_inertia`), with a line
+  in :attr:`MujocoModel.report` (and a :class:`~dynamics.leg.PhysicalConsistencyWarning`
+  unless ``warn_unphysical=False``); :func:`sim_inertials` gives a DH leg with exactly
+  those inertials (for like-for-like comparisons with eq. 10).
+- **Collision geometry**: the robot's ``collision_shapes`` (boxes, cylinders, spheres, on
+  the body of their frame: a URDF's ``<collision>`` elements, the DH robot's trunk box),
+  colliding with the floor only (not with each other). A URDF's mesh collision geometry is
+  left out (:attr:`MujocoModel.dropped_meshes` counts it): the feet carry the contacts.
+- **Feet**: a contact sphere centred on each foot frame (a site of the frame's name), of
+  :func:`robot_foot_radius`: the largest sphere among the foot's collision shapes where there is
+  one, else 5 % of the leg's reach (the distance from its first joint to the foot in the
+  zero posture). The foot's own collision shapes are replaced by it. The floor (friction
+  ``mu``) lies at ``z = -radius``, so foot frames on the ground are at world z = 0 and the
+  trunk standing at body height h is at world z = h, as in the body frame.
+- **Motors**: one per leg joint (gear 1, ``ctrl`` = joint torque [N m]), control range
+  ``±config.robot.torque_limits`` where finite (a URDF's effort limits; the paper's robot
+  has none), and within ``±torque_limit`` when that is given.
 - **Physics**: timestep ``timestep`` (default 0.5 ms), ``implicitfast`` integrator,
   elliptic friction cones (Coulomb's circle, not MuJoCo's pyramid) with ``impratio``
   (default 10, little creep of sticking feet), contact ``solref`` time constant
   ``contact_timeconst`` (default 4 ms, ~0.1 mm penetration; MuJoCo's 20 ms sinks the feet
   ~2 mm), optional no-slip iterations, gravity ``(0, 0, -wrench.gravity)``.
 
-``mujoco`` (a core dependency) is imported only by :func:`load_model`, so building the
-XML needs nothing beyond numpy.
+MuJoCo's free joint differs from Pinocchio's free flyer: ``qpos[3:7]`` is (w, x, y, z)
+where Pinocchio has (x, y, z, w), and ``qvel[:3]`` is the trunk origin's velocity in
+*world* axes where Pinocchio's ``v[:3]`` is in trunk axes (both have the angular velocity
+in trunk axes). :func:`to_pinocchio` converts a MuJoCo state.
+
+``mujoco`` (a core dependency) is imported only by :meth:`MujocoModel.compile`, so building
+the XML needs numpy and Pinocchio alone. The names of earlier releases stay:
+:func:`build_mjcf` (the text), :func:`load_model` (the compiled model),
+:func:`build_urdf_mjcf` / :func:`load_urdf_model` and :class:`UrdfMjcf` (the same builder).
 """
 
 from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from footforce._optional import require
 from footforce.dynamics.config import LEG_NAMES, Config
 from footforce.dynamics.leg import (
     LegModel,
@@ -60,14 +73,18 @@ from footforce.dynamics.leg import (
     nearest_physical_inertia,
     shift_inertia,
 )
-from footforce._optional import require
+from footforce.dynamics.urdf import pinocchio
 from footforce.errors import ConfigError
 
-TRUNK_THICKNESS = 0.03  # [m], not in the config
-FOOT_RADIUS = 0.005  # [m]
+TRUNK_THICKNESS = 0.03  # [m], the paper robot's trunk box (not in the config)
+FOOT_RADIUS = 0.005  # [m], the paper robot's feet
 TIMESTEP = 5e-4  # [s]
 CONTACT_TIMECONST = 4e-3  # [s]
 IMPRATIO = 10.0  # MuJoCo's frictional-to-normal impedance ratio
+#: share of a leg's reach used as its foot radius where the robot has no foot sphere
+FOOT_RADIUS_SHARE = 0.05
+#: the smallest principal moment of a replaced inertia [kg m^2]
+INERTIA_FLOOR = 1e-7
 
 
 def import_mujoco():
@@ -77,6 +94,25 @@ def import_mujoco():
 
 
 # ---------------------------------------------------------------------------- inertials
+def physical_inertia(inertia_com: np.ndarray, floor: float = INERTIA_FLOOR) -> tuple[np.ndarray, str | None]:
+    """A COM inertia a physics engine accepts, and why the given one was not (None if it
+    is, the tensor then returned unchanged): :func:`~dynamics.leg.nearest_physical_inertia`
+    (``floor`` [kg m^2] the smallest principal moment), the triangle inequality kept strictly
+    (MuJoCo checks it with round-off)."""
+    defect = inertia_defects(inertia_com)
+    if defect is None:
+        return inertia_com, None
+    eig, vec = np.linalg.eigh(nearest_physical_inertia(inertia_com, floor))
+    eig[2] = min(eig[2], (eig[0] + eig[1]) * (1.0 - 1e-9))
+    return vec @ np.diag(eig) @ vec.T, defect
+
+
+def _replacement_line(what: str, defect: str, original: np.ndarray, fixed: np.ndarray) -> str:
+    change = float(np.abs(fixed - original).max())
+    return (f"{what}: {defect}; the simulation uses the nearest physical tensor, principal moments "
+            f"{np.linalg.eigvalsh(fixed).tolist()} [kg m^2] (largest entry change {change:.3g} kg m^2)")
+
+
 @dataclass(frozen=True, eq=False)
 class SimInertials:
     """The link inertials a simulation model uses (DH frame {i} axes, row i = link i).
@@ -94,28 +130,17 @@ class SimInertials:
     leg: LegModel
 
 
-def sim_inertials(leg: LegModel, floor: float = 1e-7) -> SimInertials:
-    """Physical link inertials for a physics engine: a link's COM inertia unchanged where
-    it is physical, else :func:`~dynamics.leg.nearest_physical_inertia` (``floor`` [kg m^2]
-    the smallest principal moment)."""
+def sim_inertials(leg: LegModel, floor: float = INERTIA_FLOOR) -> SimInertials:
+    """The DH leg ``leg`` with the inertials :func:`build_model` gives its links: a link's
+    COM inertia unchanged where it is physical, else :func:`physical_inertia`."""
     com, frame, substituted, report = [], [], [], []
     for i, (I_com, m, c) in enumerate(zip(leg.com_inertias, leg.link_masses, leg.link_coms)):
-        defect = inertia_defects(I_com)
+        fixed, defect = physical_inertia(I_com, floor)
         if defect is not None:
-            # keep the triangle inequality strictly (MuJoCo checks it with round-off)
-            fixed = nearest_physical_inertia(I_com, floor)
-            eig, vec = np.linalg.eigh(fixed)
-            eig[2] = min(eig[2], (eig[0] + eig[1]) * (1.0 - 1e-9))
-            fixed = vec @ np.diag(eig) @ vec.T
-            change = float(np.abs(fixed - I_com).max())
             substituted.append(i)
-            report.append(
-                f"link {i + 1}: {defect}; the simulation uses the nearest physical tensor, principal "
-                f"moments {np.linalg.eigvalsh(fixed).tolist()} [kg m^2] (largest entry change {change:.3g} kg m^2)"
-            )
-            I_com = fixed
-        com.append(I_com)
-        frame.append(shift_inertia(I_com, m, c))
+            report.append(_replacement_line(f"link {i + 1}", defect, I_com, fixed))
+        com.append(fixed)
+        frame.append(shift_inertia(fixed, m, c))
     com_a, frame_a = np.array(com), np.array(frame)
     sim_leg = LegModel(
         leg.link_lengths, leg.link_twists, leg.link_offsets, leg.link_masses, leg.link_coms, frame_a,
@@ -135,15 +160,10 @@ def _vec(v) -> str:
     return " ".join(_num(x) for x in np.ravel(v))
 
 
-def _xyaxes(R: np.ndarray) -> str:
-    """MJCF ``xyaxes`` of a child->parent rotation: its x and y axes in parent coordinates
-    (the first two columns of ``R``); MuJoCo derives the orientation from them."""
-    return _vec(np.asarray(R)[:, :2].T)
+def _quat(R: np.ndarray) -> str:
+    from scipy.spatial.transform import Rotation
 
-
-def _box_inertia(mass: float, size) -> np.ndarray:
-    lx, ly, lz = size
-    return mass / 12.0 * np.array([ly**2 + lz**2, lx**2 + lz**2, lx**2 + ly**2])
+    return _vec(Rotation.from_matrix(R).as_quat(scalar_first=True))
 
 
 def _inertial(mass: float, pos, I: np.ndarray) -> str:
@@ -151,10 +171,11 @@ def _inertial(mass: float, pos, I: np.ndarray) -> str:
     return f'<inertial mass="{_num(mass)}" pos="{_vec(pos)}" fullinertia="{_vec(six)}"/>'
 
 
-# ---------------------------------------------------------------------------- MJCF
-def _check_options(mu, foot_radius, trunk_thickness, timestep, impratio, contact_timeconst, torque_limit) -> None:
-    for name, value in (("mu", mu), ("foot_radius", foot_radius), ("trunk_thickness", trunk_thickness),
-                        ("timestep", timestep), ("impratio", impratio), ("contact_timeconst", contact_timeconst)):
+def _check_options(mu, foot_radius, timestep, impratio, contact_timeconst, torque_limit, trunk_thickness) -> None:
+    for name, value in (("mu", mu), ("foot_radius", foot_radius), ("timestep", timestep), ("impratio", impratio),
+                        ("contact_timeconst", contact_timeconst), ("trunk_thickness", trunk_thickness)):
+        if name == "trunk_thickness" and value is None:
+            continue
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
             raise ConfigError(f"{name} must be a finite number > 0, got {value!r}")
     if contact_timeconst < 2 * timestep:
@@ -164,12 +185,11 @@ def _check_options(mu, foot_radius, trunk_thickness, timestep, impratio, contact
 
 
 def preamble(config: Config, mu: float, *, foot_radius: float, timestep: float, impratio: float,
-             contact_timeconst: float, noslip_iterations: int, torque_limit: float | None) -> list[str]:
-    """The MJCF lines every generated model starts with, up to and including the floor:
-    compiler, physics options, defaults (geoms visual only unless a model says otherwise,
-    torque motors of gear 1 limited to ``torque_limit`` [N m] when given), the floor at
-    ``z = -foot_radius`` [m] with friction ``mu``, gravity ``(0, 0, -wrench.gravity)``.
-    The caller continues inside ``<worldbody>``."""
+             contact_timeconst: float, noslip_iterations: int) -> list[str]:
+    """The MJCF lines a model starts with, up to and including the floor: compiler, physics
+    options, defaults (geoms visual only unless a model says otherwise, torque motors of
+    gear 1), the floor at ``z = -foot_radius`` [m] with friction ``mu``, gravity
+    ``(0, 0, -wrench.gravity)``. The caller continues inside ``<worldbody>``."""
     g = config.wrench.gravity
     out: list[str] = []
     w = out.append
@@ -180,8 +200,7 @@ def preamble(config: Config, mu: float, *, foot_radius: float, timestep: float, 
     w('  <default>')
     w('    <joint type="hinge" armature="0" damping="0" frictionloss="0" limited="false"/>')
     w(f'    <geom contype="0" conaffinity="0" condim="3" group="1" rgba="0.55 0.6 0.7 1" solref="{_num(contact_timeconst)} 1"/>')
-    ctrl = f' ctrllimited="true" ctrlrange="{_num(-torque_limit)} {_num(torque_limit)}"' if torque_limit else ' ctrllimited="false"'
-    w(f'    <motor gear="1"{ctrl}/>')
+    w('    <motor gear="1" ctrllimited="false"/>')
     w('  </default>')
     w('  <visual><global offwidth="960" offheight="540"/></visual>')
     w('  <asset>')
@@ -195,13 +214,276 @@ def preamble(config: Config, mu: float, *, foot_radius: float, timestep: float, 
     return out
 
 
-def build_mjcf(
+# ---------------------------------------------------------------------------- the robot's geometry
+def _rpy(rpy) -> np.ndarray:
+    """URDF fixed-axis roll-pitch-yaw: Rz(yaw) Ry(pitch) Rx(roll)."""
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def _origin(element) -> tuple[np.ndarray, np.ndarray]:
+    origin = element.find("origin")
+    xyz = np.fromstring(origin.get("xyz", "0 0 0"), sep=" ") if origin is not None else np.zeros(3)
+    rpy = np.fromstring(origin.get("rpy", "0 0 0"), sep=" ") if origin is not None else np.zeros(3)
+    return xyz, _rpy(rpy)
+
+
+def _mjcf_size(kind: str, shape: ET.Element) -> np.ndarray | None:
+    """MJCF ``size`` of a URDF collision shape (None: a kind MuJoCo gets no geom for)."""
+    if kind == "box":
+        return np.fromstring(shape.get("size"), sep=" ") / 2
+    if kind == "cylinder":
+        return np.array([float(shape.get("radius")), float(shape.get("length")) / 2])
+    if kind == "sphere":
+        return np.array([float(shape.get("radius"))])
+    return None
+
+
+def _urdf_collisions(robot) -> tuple[dict[str, list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]], int]:
+    """Each link's collision boxes, cylinders and spheres as (kind, position (3,),
+    rotation (3, 3) in the link frame, MJCF size), and how many mesh shapes were left out."""
+    try:
+        root = ET.parse(robot.path).getroot()
+    except ET.ParseError as exc:
+        raise ConfigError(f"robot.urdf = {str(robot.path)!r} is not valid XML: {exc}") from exc
+    out: dict[str, list] = {}
+    meshes = 0
+    for link in root.iter("link"):
+        for collision in link.iter("collision"):
+            geometry = collision.find("geometry")
+            shape = next(iter(geometry), None) if geometry is not None else None
+            if shape is None:
+                continue
+            size = _mjcf_size(shape.tag, shape)
+            if size is None:
+                meshes += shape.tag == "mesh"
+                continue
+            out.setdefault(link.get("name"), []).append((shape.tag, *_origin(collision), size))
+    return out, meshes
+
+
+def robot_foot_radius(robot, shapes=None) -> tuple[float, str]:
+    """The contact sphere radius of the feet [m] and where it came from (see the module
+    docstring): ``"urdf"``, the largest sphere among the foot frames' collision shapes, else
+    ``"reach"``, :data:`FOOT_RADIUS_SHARE` of the mean leg reach."""
+    shapes = _urdf_collisions(robot)[0] if shapes is None else shapes
+    radii = [float(size[0]) for foot in robot.feet for kind, _, _, size in shapes.get(foot, ()) if kind == "sphere"]
+    if radii:
+        return max(radii), "urdf"
+    pin = pinocchio()
+    model = robot.model
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, pin.neutral(model))
+    reach = [np.linalg.norm(data.oMf[f].translation - hip) for f, hip in zip(robot.foot_frames, robot.hips)]
+    return FOOT_RADIUS_SHARE * float(np.mean(reach)), "reach"
+
+
+#: the name of earlier releases
+foot_radius = robot_foot_radius
+
+
+# ---------------------------------------------------------------------------- MJCF
+@dataclass(frozen=True)
+class MujocoModel:
+    """The MJCF text of a robot and what the conversion decided.
+
+    ``xml``: the model; ``foot_radius`` [m]; ``foot_radius_source``: ``"urdf"`` (the
+    largest sphere among the foot's collision shapes), ``"reach"`` (:data:`FOOT_RADIUS_SHARE`
+    of the leg's reach) or ``"option"`` (given); ``dropped_meshes``: mesh collision elements
+    left out; ``joint_names`` the MuJoCo joints of the legs, (4, 3) as
+    ``config.robot.joint_names``; ``report``: one line per inertia replaced by the nearest
+    physical tensor.
+    """
+
+    xml: str
+    foot_radius: float
+    foot_radius_source: str
+    dropped_meshes: int
+    joint_names: np.ndarray
+    report: tuple[str, ...] = field(default=())
+
+    def compile(self, name: str = "the robot"):
+        """The ``mujoco.MjModel`` of :attr:`xml` (needs ``mujoco``); ConfigError naming
+        ``name`` if MuJoCo rejects it."""
+        mujoco = import_mujoco()
+        try:
+            return mujoco.MjModel.from_xml_string(self.xml)
+        except ValueError as exc:
+            raise ConfigError(f"MuJoCo rejected the model built from {name}: {exc}") from exc
+
+
+#: the name earlier releases gave the builder's result for a URDF robot
+UrdfMjcf = MujocoModel
+
+
+def _axis(pin, model, data, joint: int) -> tuple[str, np.ndarray]:
+    """MuJoCo joint type and axis of a 1-DoF Pinocchio joint (its motion subspace)."""
+    S = np.array(data.joints[joint].S).ravel()
+    if np.linalg.norm(S[:3]) > 1e-12:
+        return "slide", S[:3] / np.linalg.norm(S[:3])
+    return "hinge", S[3:] / np.linalg.norm(S[3:])
+
+
+def _root_link(model) -> str:
+    """The name of the root link: the first body frame on the free flyer."""
+    return next(f.name for f in model.frames if f.parentJoint == 1 and str(f.type) == "BODY")
+
+
+def build_model(
+    config: Config,
+    mu: float = 0.6,
+    *,
+    foot_radius: float | None = None,
+    weld_trunk: bool = False,
+    timestep: float = TIMESTEP,
+    impratio: float = IMPRATIO,
+    contact_timeconst: float = CONTACT_TIMECONST,
+    noslip_iterations: int = 0,
+    torque_limit: float | None = None,
+    trunk_height: float | None = None,
+    trunk_thickness: float | None = None,
+    warn_unphysical: bool = True,
+) -> MujocoModel:
+    """The MuJoCo model of ``config``'s robot on a floor of friction ``mu`` (module docstring).
+
+    Parameters
+    ----------
+    config:
+        The scenario; the robot's Pinocchio model, collision shapes, feet, torque limits,
+        the gait's body height and ``wrench.gravity`` are used.
+    mu:
+        Coulomb friction coefficient of feet and floor (> 0).
+    foot_radius:
+        Radius of the spherical feet [m]; None: :func:`robot_foot_radius` of the robot.
+    weld_trunk:
+        Fix the trunk to the world (no free joint), e.g. to check leg dynamics.
+    timestep:
+        MuJoCo time step [s].
+    impratio:
+        MuJoCo's frictional-to-normal impedance ratio (elliptic cones).
+    contact_timeconst:
+        Time constant [s] of the foot-floor contact (MuJoCo ``solref``, critically damped);
+        at least twice ``timestep``. The default 4 ms gives ~0.1 mm static penetration.
+    noslip_iterations:
+        MuJoCo's no-slip post-solver iterations (0 = off).
+    torque_limit:
+        A symmetric actuator limit [N m] on every motor on top of the robot's own; None: the robot's.
+    trunk_height:
+        Initial (or, welded, fixed) height of the trunk origin [m]; default the body height h.
+    trunk_thickness:
+        Height [m] of the root link's collision boxes (the paper robot's trunk box); None: as the robot gives them.
+    warn_unphysical:
+        Emit a :class:`~dynamics.leg.PhysicalConsistencyWarning` per inertia replaced (False
+        for callers that report :attr:`MujocoModel.report` otherwise).
+
+    Raises :class:`~footforce.errors.ConfigError` for a non-positive ``mu`` or size or a bad setting.
+    """
+    robot = config.robot
+    shapes, dropped = _robot_shapes(robot)
+    if foot_radius is None:
+        radius, source = robot_foot_radius(robot, shapes)
+    else:
+        radius, source = foot_radius, "option"
+    _check_options(mu, radius, timestep, impratio, contact_timeconst, torque_limit, trunk_thickness)
+    radius = float(radius)
+    pin = pinocchio()
+    model = robot.model
+    data = model.createData()
+    pin.forwardKinematics(model, data, pin.neutral(model))
+    height = config.gait.body_height if trunk_height is None else float(trunk_height)
+    friction = f'friction="{_num(mu)} 0.005 0.0001"'
+    root = _root_link(model)
+    # geoms and sites per Pinocchio joint, in its frame
+    extras: dict[int, list[str]] = {j: [] for j in range(1, model.njoints)}
+    for frame in model.frames:
+        if str(frame.type) != "BODY" or frame.name not in shapes or frame.name in robot.feet:
+            continue
+        for n, (kind, pos, rot, size) in enumerate(shapes[frame.name]):
+            size = np.array(size, dtype=float)
+            if trunk_thickness is not None and kind == "box" and frame.name == root:
+                size[2] = trunk_thickness / 2
+            p = frame.placement.translation + frame.placement.rotation @ pos
+            R = frame.placement.rotation @ rot
+            extras[frame.parentJoint].append(
+                f'<geom name="{frame.name}_collision{n}" type="{kind}" size="{_vec(size)}" pos="{_vec(p)}" '
+                f'quat="{_quat(R)}" contype="1" conaffinity="0" {friction}/>')
+    for frame_id, name in zip(robot.foot_frames, robot.feet):
+        frame = model.frames[frame_id]
+        p = _vec(frame.placement.translation)
+        extras[frame.parentJoint].append(
+            f'<geom name="{name}" type="sphere" size="{_num(radius)}" pos="{p}" contype="1" conaffinity="0" '
+            f'{friction} rgba="0.15 0.15 0.15 1"/>')
+        extras[frame.parentJoint].append(f'<site name="{name}" pos="{p}" size="0.004"/>')
+
+    report: list[str] = []
+    out = preamble(config, mu, foot_radius=radius, timestep=timestep, impratio=impratio,
+                   contact_timeconst=contact_timeconst, noslip_iterations=noslip_iterations)
+    w = out.append
+    children: dict[int, list[int]] = {}
+    for j in range(2, model.njoints):
+        children.setdefault(model.parents[j], []).append(j)
+
+    def body(j: int, indent: str) -> None:
+        if j == 1:
+            w(f'{indent}<body name="{root}" pos="0 0 {_num(height)}">')
+            if not weld_trunk:
+                w(f'{indent}  <freejoint name="{model.names[1]}"/>')
+        else:
+            M = model.jointPlacements[j]
+            kind, axis = _axis(pin, model, data, j)
+            lower, upper = model.lowerPositionLimit[model.joints[j].idx_q], model.upperPositionLimit[model.joints[j].idx_q]
+            limits = f' range="{_num(lower)} {_num(upper)}"' if np.isfinite(lower) and np.isfinite(upper) and lower < upper else ""
+            w(f'{indent}<body name="{model.names[j]}_body" pos="{_vec(M.translation)}" quat="{_quat(M.rotation)}">')
+            w(f'{indent}  <joint name="{model.names[j]}" type="{kind}" axis="{_vec(axis)}"{limits}/>')
+        inertia = model.inertias[j]
+        if inertia.mass > 0:
+            I_com, defect = physical_inertia(np.array(inertia.inertia))
+            if defect is not None:
+                report.append(_replacement_line(f"body of joint {model.names[j]}", defect, inertia.inertia, I_com))
+            w(f"{indent}  " + _inertial(inertia.mass, inertia.lever, I_com))
+        for line in extras[j]:
+            w(f"{indent}  {line}")
+        if j == 1:
+            w(f'{indent}  <site name="imu" pos="0 0 0" size="0.005"/>')
+        for child in children.get(j, ()):
+            body(child, indent + "  ")
+        w(f"{indent}</body>")
+
+    body(1, "    ")
+    w("  </worldbody>")
+    w("  <actuator>")
+    for name, limit in zip(robot.joint_names.ravel(), robot.torque_limits.ravel()):
+        limit = min(float(limit), torque_limit) if torque_limit is not None else float(limit)
+        ctrl = f' ctrllimited="true" ctrlrange="{_num(-limit)} {_num(limit)}"' if np.isfinite(limit) and limit > 0 else ""
+        w(f'    <motor name="{name}" joint="{name}"{ctrl}/>')
+    w("  </actuator>")
+    w("</mujoco>")
+    if warn_unphysical:
+        for line in report:
+            warnings.warn(f"MuJoCo model of {config.name!r}: {line}", PhysicalConsistencyWarning, stacklevel=2)
+    return MujocoModel("\n".join(out) + "\n", radius, source, dropped, robot.joint_names.copy(), tuple(report))
+
+
+def _xyaxes(R: np.ndarray) -> str:
+    """MJCF ``xyaxes`` of a child->parent rotation: its x and y axes in parent coordinates."""
+    return _vec(np.asarray(R)[:, :2].T)
+
+
+def _box_inertia(mass: float, size) -> np.ndarray:
+    lx, ly, lz = size
+    return mass / 12.0 * np.array([ly**2 + lz**2, lx**2 + lz**2, lx**2 + ly**2])
+
+
+def _build_dh_mjcf(
     config: Config,
     mu: float = 0.6,
     *,
     weld_trunk: bool = False,
     foot_radius: float = FOOT_RADIUS,
-    trunk_thickness: float = TRUNK_THICKNESS,
+    trunk_thickness: float | None = TRUNK_THICKNESS,
     timestep: float = TIMESTEP,
     impratio: float = IMPRATIO,
     contact_timeconst: float = CONTACT_TIMECONST,
@@ -248,7 +530,7 @@ def build_mjcf(
     (see :func:`sim_inertials`).
     Raises :class:`~footforce.errors.ConfigError` for a non-positive ``mu`` or size.
     """
-    _check_options(mu, foot_radius, trunk_thickness, timestep, impratio, contact_timeconst, torque_limit)
+    _check_options(mu, foot_radius, timestep, impratio, contact_timeconst, torque_limit, trunk_thickness)
     robot, gait = config.robot, config.gait
     leg = robot.leg
     inertials = sim_inertials(leg)
@@ -257,11 +539,11 @@ def build_mjcf(
             warnings.warn(f"MuJoCo model of {config.name!r}: {line}", PhysicalConsistencyWarning, stacklevel=2)
     height = gait.body_height if trunk_height is None else float(trunk_height)
     lx, ly = (float(x) for x in robot.hip_spacing)
-    trunk_size = (lx, ly, float(trunk_thickness))
+    trunk_size = (lx, ly, float(TRUNK_THICKNESS if trunk_thickness is None else trunk_thickness))
     fixed = leg.link_transforms(np.zeros(3))  # ^{j-1}T_j at θ = 0: the fixed Tz(d) Tx(a) Rx(α) of each DH row
 
     out = preamble(config, mu, foot_radius=foot_radius, timestep=timestep, impratio=impratio,
-                   contact_timeconst=contact_timeconst, noslip_iterations=noslip_iterations, torque_limit=torque_limit)
+                   contact_timeconst=contact_timeconst, noslip_iterations=noslip_iterations)
     w = out.append
     w(f'    <body name="trunk" pos="0 0 {_num(height)}">')
     if not weld_trunk:
@@ -298,25 +580,65 @@ def build_mjcf(
     w("    </body>")
     w("  </worldbody>")
     w("  <actuator>")
+    ctrl = f' ctrllimited="true" ctrlrange="{_num(-torque_limit)} {_num(torque_limit)}"' if torque_limit else ''
     for name in LEG_NAMES:
         for j in range(3):
-            w(f'    <motor name="{name}_tau{j + 1}" joint="{name}_q{j + 1}"/>')
+            w(f'    <motor name="{name}_tau{j + 1}" joint="{name}_q{j + 1}"{ctrl}/>')
     w("  </actuator>")
     w("</mujoco>")
     return "\n".join(out) + "\n"
 
 
+def _robot_shapes(robot) -> tuple[dict, int]:
+    """The robot's collision shapes by body frame (:func:`build_model`) and the mesh shapes left out."""
+    return _urdf_collisions(robot)
+
+
+def build_mjcf(config: Config, mu: float = 0.6, **options) -> str:
+    """The MJCF text of :func:`build_model` (the name of earlier releases)."""
+    if getattr(config.robot, "model", None) is None:
+        return _build_dh_mjcf(config, mu, **options)
+    return build_model(config, mu, **options).xml
+
+
 def load_model(config: Config, mu: float = 0.6, **options):
-    """Compile :func:`build_mjcf` into a ``mujoco.MjModel`` (needs ``mujoco``)."""
-    mujoco = import_mujoco()
-    xml = build_mjcf(config, mu, **options)
-    try:
-        return mujoco.MjModel.from_xml_string(xml)
-    except ValueError as exc:
-        raise ConfigError(f"MuJoCo rejected the model built from config {config.name!r}: {exc}") from exc
+    """Compile :func:`build_model` into a ``mujoco.MjModel`` (needs ``mujoco``)."""
+    if getattr(config.robot, "model", None) is None:
+        return MujocoModel(_build_dh_mjcf(config, mu, **options), 0.0, "", 0, np.array(())).compile(f"config {config.name!r}")
+    return build_model(config, mu, **options).compile(f"config {config.name!r}")
 
 
-#: Names in the generated model, for users of :func:`load_model`.
+def build_urdf_mjcf(config: Config, mu: float = 0.6, *, foot_radius_m: float | None = None, **options) -> MujocoModel:
+    """:func:`build_model` as earlier releases named it for a URDF robot (``foot_radius_m``: its ``foot_radius``)."""
+    return build_model(config, mu, foot_radius=foot_radius_m, **options)
+
+
+def load_urdf_model(config: Config, mu: float = 0.6, **options):
+    """(``mujoco.MjModel``, :class:`MujocoModel`) of :func:`build_urdf_mjcf`."""
+    built = build_urdf_mjcf(config, mu, **options)
+    return built.compile(f"config {config.name!r}"), built
+
+
+def to_pinocchio(robot, qpos: np.ndarray, qvel: np.ndarray, qpos_index: np.ndarray,
+                 qvel_index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pinocchio's (q, v) of a MuJoCo free-joint state: quaternion (w, x, y, z) -> (x, y, z, w),
+    world linear velocity -> trunk axes; leg joints taken from MuJoCo addresses
+    ``qpos_index``/``qvel_index`` (4, 3) into Pinocchio's ``robot.q_index``/``v_index``."""
+    from scipy.spatial.transform import Rotation
+
+    model = robot.model
+    q, v = np.zeros(model.nq), np.zeros(model.nv)
+    q[:3] = qpos[:3]
+    q[3:7] = np.r_[qpos[4:7], qpos[3]]
+    R = Rotation.from_quat(qpos[3:7], scalar_first=True).as_matrix()
+    v[:3] = R.T @ qvel[:3]
+    v[3:6] = qvel[3:6]
+    q[robot.q_index] = qpos[qpos_index]
+    v[robot.v_index] = qvel[qvel_index]
+    return q, v
+
+
+#: Names in the paper robot's model, for users of :func:`load_model`.
 JOINT_NAMES = tuple(f"{leg}_q{j + 1}" for leg in LEG_NAMES for j in range(3))
 FOOT_GEOMS = tuple(f"{leg}_foot" for leg in LEG_NAMES)
 FOOT_SITES = FOOT_GEOMS

@@ -62,7 +62,7 @@ from footforce.control.mujoco_model import (
 )
 from footforce.control.trunk_controller import TrunkController, TrunkGains
 from footforce.dynamics.gait import schedule
-from footforce.control.mjcf_urdf import load_urdf_model, to_pinocchio
+from footforce.control.mujoco_model import load_urdf_model, to_pinocchio
 from footforce.dynamics.urdf import UrdfRobot
 from footforce.errors import ConfigError, ProblemError
 from footforce.files import write_atomic

@@ -1,7 +1,7 @@
 """A trunk controller for a URDF robot in MuJoCo: it asks the allocator for a wrench.
 
 Each control step, from the measured state (MuJoCo's, converted to Pinocchio's by
-:func:`control.mjcf_urdf.to_pinocchio`):
+:func:`control.mujoco_model.to_pinocchio`):
 
 1. **Wrench** (world axes, moments about the trunk origin): the planned floating-base
    wrench ``Trajectory.wrench`` (the RNEA trunk rows of the plan, its trunk level: body
