@@ -1,32 +1,34 @@
 """Closed loop: the robot walking in MuJoCo, its foot forces from any allocator.
 
-:func:`simulate` builds the MuJoCo model of a config (:mod:`footforce.dynamics.mujoco_model`), plans
-one gait cycle with :func:`dynamics.walk` (periodic in the body frame, repeated for every
-cycle while the body moves forward at v) and runs a controller at ``dt_control``
-(1 kHz by default). Each control step, from the *measured* state:
+:func:`simulate` builds the MuJoCo model of a config (:func:`footforce.control.mujoco_model.build_model`,
+from the robot's Pinocchio model), plans one gait cycle with :func:`dynamics.walk`
+(periodic in the body frame, repeated for every cycle while the body moves forward at v)
+and runs the trunk controller of :mod:`footforce.control.trunk_controller` at
+``dt_control`` (1 kHz by default), the same for every robot. Each control step, from the
+*measured* state (MuJoCo's, as Pinocchio's: :func:`~footforce.control.mujoco_model.to_pinocchio`):
 
 1. stance legs from the gait schedule (the planned contact state of this instant);
-2. stance feet from forward kinematics of the measured joint angles, body frame, then
-   turned by the measured trunk orientation into the *level* frame (world axes at the
-   trunk origin; ``frame="body"`` keeps body axes): the friction cone's axis is then the
-   true vertical. Jacobians of the measured q, leg->frame rotations R_wb R_i;
-3. the wrench W = the weight (``config.wrench.weight``: "total" robot or "trunk" only)
-   plus a PD correction of the trunk's height, position along the planned straight path
-   (x = x0 + v t, y = y0) and orientation (roll, pitch, yaw -> 0), moments about the trunk
-   origin (its centre of mass);
-4. an :class:`~allocation.AllocationProblem` (feet, W, jacobians, rotations, measured
-   joint rates, planned free torques, ``SimOptions.friction_margin`` x ``mu``, the fz
-   bounds with the optional load ramp ``SimOptions.load_ramp``) solved by the allocator;
-5. joint torques: feedforward eq. (10) with the allocated forces,
-   ``tau = free_torques(planned q, qd, qdd) - J^T R^T F`` on stance legs (free torques
-   only on swing legs), plus joint PD on the planned q, qd.
+2. stance feet and their Jacobians from Pinocchio's kinematics of the measured state,
+   relative to the trunk origin in the *level* frame (world axes; ``frame="body"``: trunk
+   axes), so the friction cone's axis is the true vertical;
+3. the wrench W the trunk controller asks for
+   (:meth:`~footforce.control.trunk_controller.TrunkController.wrench`: the planned
+   floating-base wrench plus PID on the trunk's pose around the planned motion, gains from
+   the robot's mass and inertia), cut to the part the stance feet can supply
+   (:meth:`~footforce.control.trunk_controller.TrunkController.reachable`);
+4. an :class:`~allocation.AllocationProblem` (feet, W, Jacobians, measured joint rates,
+   planned free torques, ``SimOptions.friction_margin`` x ``mu``, the fz bounds with the
+   optional load ramp ``SimOptions.load_ramp``) solved by the allocator;
+5. joint torques: eq. (10) with the allocated forces on stance legs,
+   ``tau = free - J^T F``; on swing legs the planned free torques plus the trunk
+   controller's joint PD towards the planned foot path.
 
 Start-up: the robot is placed in the planned posture of t = 0 with the trunk at body height
 h (a small seeded perturbation of the trunk pose, ``SimOptions.init_noise``) and settles
 for ``SimOptions.settle_time`` on four feet holding that posture; the clock t = 0 of the
-gait starts after it. A URDF robot runs the trunk controller of
-:mod:`footforce.benchmarks.trunk_controller` in steps 3 and 5. A run stops early when the robot falls (trunk origin below
-``fall_height`` x h, or |roll| or |pitch| above ``fall_angle_deg``).
+gait starts after it. A run stops early when the robot falls (trunk origin below
+``fall_height`` x h, or |roll| or |pitch| above ``fall_angle_deg``). A push
+(``simulate(push=...)``) counts as survived by :func:`push_recovered`'s rule.
 
 Measurements per control step go into :attr:`SimulationResult.steps` (a DataFrame) and a
 summary dict; :meth:`SimulationResult.write` writes ``steps.csv`` and ``summary.csv``.
@@ -56,14 +58,14 @@ from footforce.control.mujoco_model import (
     FOOT_SITES,
     IMPRATIO,
     TIMESTEP,
+    build_model,
     import_mujoco,
     load_model,
     sim_inertials,
+    to_pinocchio,
 )
 from footforce.control.trunk_controller import TrunkController, TrunkGains
 from footforce.dynamics.gait import schedule
-from footforce.control.mujoco_model import load_urdf_model, to_pinocchio
-from footforce.dynamics.urdf import UrdfRobot
 from footforce.errors import ConfigError, ProblemError
 from footforce.files import write_atomic
 from footforce.problem_defaults import MU, Bounds
@@ -91,6 +93,18 @@ WRENCH_AXES = (("fx", "N"), ("fy", "N"), ("fz", "N"), ("mx", "Nm"), ("my", "Nm")
 PUSH_DURATION = 0.1
 #: Summary entries that measure the computer, not the run (differ between identical runs).
 TIMING_KEYS = ("alloc_median_us", "wall_time_s")
+#: the share of its planned distance a pushed run must walk, without a fall, for the push to count as survived
+PUSH_RECOVERY_SHARE = 0.9
+
+
+def push_recovered(push_N: float, fell: bool, distance_ratio: float) -> bool | float:
+    """Whether a run survived its push (docs/closed-loop.md): no fall, and at least
+    :data:`PUSH_RECOVERY_SHARE` of the planned distance walked; NaN for a run without a
+    push (``push_N`` 0). The summary's ``push_recovered`` and ``bench closed-loop``'s
+    column of the same name."""
+    if not push_N:
+        return math.nan
+    return bool(not fell and distance_ratio >= PUSH_RECOVERY_SHARE)
 
 
 @dataclass(frozen=True)
@@ -128,19 +142,20 @@ class SimOptions:
     trunk perturbation (x, y [m], roll, pitch, yaw [rad]); ``fall_height`` fraction of h
     below which the robot has fallen; ``fall_angle_deg`` roll/pitch limit [deg];
     ``frame`` "level" or "body" (allocation frame, see the module docstring);
-    ``foot_radius`` [m]; ``impratio`` MuJoCo friction impedance ratio;
+    ``foot_radius`` [m] the feet's contact spheres (None: the robot's,
+    :func:`~footforce.control.mujoco_model.robot_foot_radius`: 5 mm on the paper's robot, a
+    URDF's foot sphere); ``urdf_foot_radius`` [m] its name in earlier releases (used where
+    ``foot_radius`` is None); ``impratio`` MuJoCo friction impedance ratio;
     ``contact_timeconst`` [s] foot-floor contact stiffness (MuJoCo solref);
-    ``noslip_iterations`` MuJoCo's no-slip iterations (0 = off); ``urdf_foot_radius`` [m]
-    a URDF robot's foot spheres (None: :func:`dynamics.mjcf_urdf.foot_radius`, from the
-    URDF; ``foot_radius`` is the DH robot's); ``bounds`` the fz bounds
+    ``noslip_iterations`` MuJoCo's no-slip iterations (0 = off); ``bounds`` the fz bounds
     [N] and torque limit [N m] of every allocation problem
-    (:class:`~footforce.benchmarks.defaults.Bounds`; default: fz >= 0, no other);
+    (:class:`~footforce.problem_defaults.Bounds`; default: fz >= 0, no other);
     ``friction_margin`` in (0, 1]: the allocation problems' mu is this times the floor's
     (default 0.7, under 1/sqrt 2: the default friction pyramid, whose corners reach
     sqrt 2 mu, stays inside the floor's Coulomb cone; at 1 an allocator that leans on
     friction -- qp-torque, qp-joule -- plans forces at the pyramid's corners, and the feet
     slide: Go1's wave walk fell at 40 % of its distance). The model settings default to
-    those of :func:`dynamics.mujoco_model.build_mjcf`. ``load_ramp`` [s]: the normal-force
+    those of :func:`~footforce.control.mujoco_model.build_model`. ``load_ramp`` [s]: the normal-force
     bound of a stance foot ramps from ``fz_min`` up to the robot's weight over this time
     after its touch-down and back down over this time before its lift-off (as TSID does),
     so the load moves between feet smoothly instead of at the switch; 0: off. It needs
@@ -154,7 +169,7 @@ class SimOptions:
     fall_height: float = 0.5
     fall_angle_deg: float = 30.0
     frame: str = "level"
-    foot_radius: float = FOOT_RADIUS
+    foot_radius: float | None = None
     impratio: float = IMPRATIO
     contact_timeconst: float = CONTACT_TIMECONST
     noslip_iterations: int = 0
@@ -230,7 +245,7 @@ def _check_inputs(mu, cycles, dt_control, options: SimOptions) -> None:
     _check_option("friction_margin", options.friction_margin, lambda x: 0.0 < x <= 1.0, "a number in (0, 1]")
     _check_option("load_ramp", options.load_ramp, lambda x: math.isfinite(x) and x >= 0.0, "a finite number >= 0 [s]")
     if not isinstance(options.bounds, Bounds):
-        raise ConfigError(f"SimOptions.bounds must be a footforce.benchmarks.defaults.Bounds, got {options.bounds!r}")
+        raise ConfigError(f"SimOptions.bounds must be a footforce.problem_defaults.Bounds, got {options.bounds!r}")
 
 
 def _check_option(name: str, value, holds, what: str) -> None:
@@ -311,15 +326,15 @@ def simulate(
         ``"wave"``; :func:`dynamics.config.load_config`); None: its ``[gait]``.
     push : a lateral push [N] (world +y; negative: -y) on the trunk for 0.1 s
         (:data:`PUSH_DURATION`) from the middle of the run; 0: none. The summary's
-        ``push_recovered`` says whether the robot walked on to the end without falling.
+        ``push_recovered`` says whether the robot survived it (:func:`push_recovered`).
     gains : :class:`Gains` of the DH robot's controller; ``trunk_gains``:
-        :class:`~footforce.benchmarks.trunk_controller.TrunkGains` of a URDF robot's
-        (:mod:`footforce.benchmarks.trunk_controller`); ``options``: :class:`SimOptions`
+        :class:`~footforce.control.trunk_controller.TrunkGains` of the trunk controller
+        (:mod:`footforce.control.trunk_controller`); ``options``: :class:`SimOptions`
         (defaults when None).
 
     Two stance feet (a trot) cannot supply every wrench (the moment about the line through
-    them): a URDF robot's controller asks for the part they can
-    (:meth:`~footforce.benchmarks.trunk_controller.TrunkController.reachable`), the same
+    them): the trunk controller asks for the part they can
+    (:meth:`~footforce.control.trunk_controller.TrunkController.reachable`), the same
     forces a QP allocator's hard equilibrium gives with
     ``wrench_weights=(1, 1, 1, w, w, w)`` on the whole wrench (OUT_OF_REACH), for every
     allocator alike.
@@ -342,20 +357,23 @@ def simulate(
     mujoco = import_mujoco()
     physics = dict(timestep=options.timestep, impratio=options.impratio, contact_timeconst=options.contact_timeconst,
                    noslip_iterations=options.noslip_iterations)
-    urdf = isinstance(config.robot, UrdfRobot)
-    if (gains if urdf else trunk_gains) is not None:
-        given, taken = ("gains", "trunk_gains") if urdf else ("trunk_gains", "gains")
-        raise ConfigError(f"{given} tune the other kind of robot's controller: {config.name!r} is a "
-                          f"{'URDF' if urdf else 'DH'} robot, whose controller takes {taken}")
-    if urdf:
-        model, built = load_urdf_model(config, mu, foot_radius_m=options.urdf_foot_radius, **physics)
+    radius = options.foot_radius if options.foot_radius is not None else options.urdf_foot_radius
+    if getattr(config.robot, "model", None) is None:  # the DH robot of a tree without its Pinocchio model
+        model = load_model(config, mu, foot_radius=radius or FOOT_RADIUS, warn_unphysical=False, **physics)
         data = mujoco.MjData(model)
-        runner = _UrdfRunner(config, trajectory, model, data, mujoco, alloc, trunk_gains or TrunkGains(), options, mu,
-                             dt_control, built)
+        runner = _DhRunner(config, trajectory, model, data, mujoco, alloc, gains or Gains(), options, mu, dt_control,
+                           radius or FOOT_RADIUS)
+        report = sim_inertials(config.robot.leg).report
     else:
-        model = load_model(config, mu, foot_radius=options.foot_radius, warn_unphysical=False, **physics)
+        if gains is not None:
+            raise ConfigError(f"gains tune the DH robot's controller: {config.name!r} walks on the trunk controller, "
+                              "whose gains are trunk_gains")
+        built = build_model(config, mu, foot_radius=radius, warn_unphysical=False, **physics)
+        model = built.compile(f"config {config.name!r}")
         data = mujoco.MjData(model)
-        runner = _Runner(config, trajectory, model, data, mujoco, alloc, gains or Gains(), options, mu, dt_control)
+        runner = _Runner(config, trajectory, built, model, data, mujoco, alloc, trunk_gains or TrunkGains(), options, mu,
+                         dt_control)
+        report = built.report
     try:
         runner.start(np.random.default_rng(seed))
     except ProblemError as exc:
@@ -386,21 +404,25 @@ def simulate(
     wall = time.perf_counter() - wall
     steps = runner.steps_frame()
     summary = runner.summary(steps, alloc_name, cycles, seed, wall)
-    report = sim_inertials(config.robot.leg).report if runner.leg is not None else ()
     return SimulationResult(steps, summary, config, report)
 
 
 class _Runner:
-    """The controller and its measurement log (one run)."""
+    """The trunk controller (:class:`~footforce.control.trunk_controller.TrunkController`) on
+    the model of :func:`~footforce.control.mujoco_model.build_model` (``built``), feet and
+    joints by the robot's own names, and the run's measurement log."""
 
-    def __init__(self, config, trajectory, model, data, mujoco, allocator, gains, options, mu, dt_control):
+    def __init__(self, config, trajectory, built, model, data, mujoco, allocator, trunk_gains, options, mu, dt_control):
+        self._setup(config, trajectory, model, data, mujoco, allocator, options, mu, dt_control, built.foot_radius)
+        self.controller = TrunkController(trajectory, trunk_gains)
+
+    def _setup(self, config, trajectory, model, data, mujoco, allocator, options, mu, dt_control, foot_radius):
         self.config, self.traj, self.model, self.data, self.mj = config, trajectory, model, data, mujoco
-        self.allocator, self.gains, self.options, self.mu, self.dt = allocator, gains, options, float(mu), dt_control
+        self.allocator, self.options, self.mu, self.dt = allocator, options, float(mu), dt_control
         self.mu_allocation = options.friction_margin * self.mu  # what the problems are told
         # the problems' fz bounds and torque limits (the robot's own for "robot"), once
         robot = config.robot
         self.bounds = options.bounds.problem_options(robot_limits=robot.torque_limits)
-        self.leg, self.hips, self.R_leg = getattr(robot, "leg", None), robot.hips, robot.rotations  # leg: DH robots
         self.h, self.v = config.gait.body_height, config.gait.body_speed
         self.mass = robot.total_mass if config.wrench.weight == "total" else robot.trunk_mass
         self.g = config.wrench.gravity
@@ -411,14 +433,7 @@ class _Runner:
         self.swing_times = plan.swing_time  # (N, 4) [s] since lift-off, 0 in stance
         # (N, 4) [s]: the shorter of the time since touch-down and the time to lift-off
         self.stance_margin = np.minimum(plan.stance_time, gait.duty_factor * gait.cycle_time - plan.stance_time)
-        if gains is not None:  # the DH robot's controller (a URDF robot's: _UrdfRunner)
-            self.kp_pos, self.kd_pos = np.array(gains.kp_pos), np.array(gains.kd_pos)
-            self.kp_rot, self.kd_rot = np.array(gains.kp_rot), np.array(gains.kd_rot)
-            kp_sw, kd_sw = np.array(gains.kp_joint, float), np.array(gains.kd_joint, float)
-            kp_st = kp_sw if gains.kp_joint_stance is None else np.array(gains.kp_joint_stance, float)
-            kd_st = kd_sw if gains.kd_joint_stance is None else np.array(gains.kd_joint_stance, float)
-            self.kp_j, self.kd_j = np.stack([kp_sw, kp_st]), np.stack([kd_sw, kd_st])  # [swing, stance]
-        foot_geoms, foot_sites, foot_radius = self._feet()
+        foot_geoms, foot_sites = self._feet()
         self.leg_of_geom = {model.geom(n).id: leg for leg, n in enumerate(foot_geoms)}
         self.foot_sites = np.array([model.site(n).id for n in foot_sites])
         self.floor = model.geom("floor").id
@@ -445,15 +460,6 @@ class _Runner:
         self.torque_hits = 0  # steps with a commanded torque at or beyond its motor's limit
         self.energy = np.zeros(2)  # [J] mechanical sum |tau qd| dt, Joule sum w tau^2 dt
 
-    # ------------------------------------------------------------------ layout
-    def _feet(self) -> tuple[tuple[str, ...], tuple[str, ...], float]:
-        """Foot geom names, foot site names (LF RF LH RH) and the foot radius [m]."""
-        return FOOT_GEOMS, FOOT_SITES, self.options.foot_radius
-
-    def _joint_addresses(self) -> tuple[np.ndarray, np.ndarray]:
-        """Addresses (4, 3) of the leg joints in qpos and qvel (after the free joint)."""
-        return np.arange(7, 19).reshape(4, 3), np.arange(6, 18).reshape(4, 3)
-
     # ------------------------------------------------------------------ state
     def _trunk(self) -> Rotation:
         """World<-trunk rotation of the free joint's quaternion ``qpos[3:7]`` (MuJoCo's order
@@ -462,15 +468,6 @@ class _Runner:
         if self.trunk_rotation is None:
             self.trunk_rotation = Rotation.from_quat(self.data.qpos[3:7], scalar_first=True)
         return self.trunk_rotation
-
-    def _measure(self):
-        """Trunk position, orientation (rotation vector [rad], matrix), linear and angular
-        velocity (world), joint angles and rates (4, 3)."""
-        d = self.data
-        rotation = self._trunk()
-        R = rotation.as_matrix()
-        return (d.qpos[:3].copy(), rotation.as_rotvec(), R, d.qvel[:3].copy(), R @ d.qvel[3:6],
-                d.qpos[7:].reshape(4, 3).copy(), d.qvel[6:].reshape(4, 3).copy())
 
     def _contact_forces(self):
         """Per leg: in contact with the floor, world-frame force on the foot (4, 3) [N]."""
@@ -517,19 +514,6 @@ class _Runner:
         self.prev_stance = self.traj.stance[0].copy()
         self.walking = True
 
-    def _settle_command(self):
-        """The command that holds the t = 0 posture on four feet while settling (a callable)."""
-        stance = np.ones(4, bool)
-        q_ref, qd_ref = self.traj.q[0], np.zeros((4, 3))
-        gravity_leg = np.einsum("lji,j->li", self.R_leg, [0.0, 0.0, -self.g])
-        free = self.leg.gravity_torques(q_ref, gravity_leg)
-        return lambda: self._control(0.0, stance, q_ref, qd_ref, free)
-
-    def _command(self, t: float, i: int):
-        """Control step at time t [s] on planned sample i; returns its :class:`~allocation.Allocation`."""
-        traj = self.traj
-        return self._control(t, traj.stance[i], traj.q[i], traj.qd[i], traj.free_torques[i], i)
-
     def _advance(self) -> None:
         """One control period of MuJoCo steps (a new state: the cached trunk rotation goes)."""
         for _ in range(self.n_sub):
@@ -553,36 +537,6 @@ class _Runner:
                 ramped = low + share * (max(min(high, self.mass * self.g), low) - low)
                 bounds["fz_max"] = np.where(share < 1.0, ramped, high)
         return bounds
-
-    def _control(self, t, stance, q_ref, qd_ref, free, i=None):
-        pos, tilt, R, vel, omega, q, qd = self._measure()
-        # feet and Jacobians from our forward kinematics of the measured q
-        p_leg, J = self.leg.foot_and_jacobian(q)
-        feet_body = np.einsum("lij,lj->li", self.R_leg, p_leg) + self.hips
-        A = R if self.options.frame == "level" else np.eye(3)
-        feet = feet_body @ A.T
-        rotations = A @ self.R_leg
-        # wrench: weight + trunk PD, world axes, moments about the trunk origin
-        speed = self.v if self.walking else 0.0  # settling: t = 0, standing still
-        target = np.array([self.origin[0] + speed * t, self.origin[1], self.h])
-        force = self.kp_pos * (target - pos) + self.kd_pos * (np.array([speed, 0.0, 0.0]) - vel)
-        force[2] += self.mass * self.g
-        moment = -self.kp_rot * tilt - self.kd_rot * omega
-        if self.options.frame == "body":
-            force, moment = R.T @ force, R.T @ moment
-        W = self.asked_wrench = np.concatenate([force, moment])
-        idx = np.flatnonzero(stance)
-        problem = AllocationProblem(
-            feet[idx], W, jacobians=J[idx], rotations=rotations[idx], joint_rates=qd[idx],
-            free_torques=free[idx], mu=self.mu_allocation, **self._problem_bounds(i, idx),
-        )
-        allocation = self.allocator.allocate(problem)
-        tau = np.array(free, dtype=float, copy=True)
-        tau[idx] = allocation.joint_torques()  # free - J^T R^T F (the problem has the Jacobians)
-        st = stance.astype(int)
-        tau += self.kp_j[st] * (q_ref - q) + self.kd_j[st] * (qd_ref - qd)
-        self.data.ctrl[:] = tau.ravel()
-        return allocation
 
     def step(self, k: int) -> None:
         t = k * self.dt
@@ -670,10 +624,6 @@ class _Runner:
             cols[f"shortfall_{axis}_{unit}"] = log["shortfall"][:, a]
         return pd.DataFrame(cols)
 
-    def planned_distance(self, cycles: int) -> float:
-        """How far the plan takes the trunk in ``cycles`` cycles [m]."""
-        return self.v * cycles * self.config.gait.cycle_time
-
     @staticmethod
     def shortfalls(steps: pd.DataFrame) -> dict[str, float]:
         """Largest and mean |C F - W| per wrench axis over the run's steps [N or N m]
@@ -732,7 +682,8 @@ class _Runner:
             if distance > 0 else nan,
             "torque_limit_hits": int(self.torque_hits),
             "push_N": float(self.push_force[1]),
-            "push_recovered": (self.fell_at is None) if self.push_force.any() else nan,
+            "push_recovered": push_recovered(float(self.push_force[1]), self.fell_at is not None,
+                                             distance / planned if planned > 0 else nan),
             "fell": self.fell_at is not None,
             "fell_at_s": float(self.fell_at) if self.fell_at is not None else nan,
             "failure": self.failure,
@@ -744,46 +695,41 @@ class _Runner:
             "wall_time_s": wall,
         }
 
-
-class _UrdfRunner(_Runner):
-    """The closed loop of a URDF robot: :class:`~footforce.benchmarks.trunk_controller.TrunkController`
-    on the model of :func:`dynamics.mjcf_urdf.build_urdf_mjcf` (``built``), feet and joints by
-    the robot's own names."""
-
-    def __init__(self, config, trajectory, model, data, mujoco, allocator, trunk_gains, options, mu, dt_control, built):
-        self.built = built
-        super().__init__(config, trajectory, model, data, mujoco, allocator, None, options, mu, dt_control)
-        self.controller = TrunkController(trajectory, trunk_gains)
-
-    def planned_distance(self, cycles):
-        """The reference's distance [m]: the plan's, less the lag of its start from rest."""
+    def planned_distance(self, cycles: int) -> float:
+        """How far the reference takes the trunk in ``cycles`` cycles [m]: the plan's
+        distance, less the lag of its start from rest."""
         return float(self.controller.reference(cycles * self.traj.cycle_time, 0, np.zeros(2))[0][0])
 
-    def _feet(self):
+    # ------------------------------------------------------------------ layout
+    def _feet(self) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        """Foot geom names and foot site names (LF RF LH RH): the robot's foot frames."""
         feet = tuple(self.config.robot.feet)
-        return feet, feet, self.built.foot_radius
+        return feet, feet
 
-    def _joint_addresses(self):
+    def _joint_addresses(self) -> tuple[np.ndarray, np.ndarray]:
+        """Addresses (4, 3) of the leg joints in qpos and qvel, by the robot's joint names."""
         names = self.config.robot.joint_names
         q_adr = np.array([[self.model.joint(str(n)).qposadr[0] for n in leg] for leg in names])
         v_adr = np.array([[self.model.joint(str(n)).dofadr[0] for n in leg] for leg in names])
         return q_adr, v_adr
 
     def _settle_command(self):
+        """The command that holds the t = 0 posture on four feet while settling (a callable)."""
         wrench, free = self.controller.static_plan(self.traj.q[0])
         target = np.array([self.origin[0], self.origin[1], self.h])
         stance, zero = np.ones(4, bool), np.zeros((4, 3))
-        return lambda: self._urdf_control(stance, self.traj.feet[0], zero, free, wrench, target, np.zeros(3), None)
+        return lambda: self._control(stance, self.traj.feet[0], zero, free, wrench, target, np.zeros(3), None)
 
-    def _command(self, t, i):
+    def _command(self, t: float, i: int):
+        """Control step at time t [s] on planned sample i; returns its :class:`~allocation.Allocation`."""
         traj = self.traj
         base, base_velocity = self.controller.reference(t, i, self.origin)
         sway = self.controller.sway[:, i]  # the trunk's sway: footholds stay put, its acceleration is asked for
         feedforward = traj.wrench[i] + np.r_[self.controller.mass * sway[2], 0.0, 0.0, 0.0]
-        return self._urdf_control(traj.stance[i], traj.feet[i] - sway[0], traj.qd[i], traj.free_torques[i], feedforward,
-                                  base, base_velocity, i)
+        return self._control(traj.stance[i], traj.feet[i] - sway[0], traj.qd[i], traj.free_torques[i], feedforward,
+                             base, base_velocity, i)
 
-    def _urdf_control(self, stance, planned_feet, qd_ref, free, feedforward, base, base_velocity, i):
+    def _control(self, stance, planned_feet, qd_ref, free, feedforward, base, base_velocity, i):
         """One control step towards planned sample ``i`` (None: settling on four feet)."""
         robot, ctl = self.config.robot, self.controller
         q, v = to_pinocchio(robot, self.data.qpos, self.data.qvel, self.q_adr, self.v_adr)
@@ -792,16 +738,98 @@ class _UrdfRunner(_Runner):
         qd_legs = v[robot.v_index]
         idx = np.flatnonzero(stance)
         bounds = self._problem_bounds(i, idx)
-        self.asked_wrench = W
-        W = ctl.reachable(feet[idx], W)
-        problem = AllocationProblem(feet[idx], W, jacobians=J[idx], joint_rates=qd_legs[idx],
+        R = Rotation.from_quat(q[3:7]).as_matrix()
+        # the allocation frame: world axes ("level"), or trunk axes ("body": feet, wrench and
+        # Jacobians turned by R^T, so J_b^T F_b = J^T F and the torques are the same)
+        A = np.eye(3) if self.options.frame == "level" else R.T
+        W = self.asked_wrench = np.concatenate([A @ W[:3], A @ W[3:]])
+        W = ctl.reachable(feet[idx] @ A.T, W)
+        problem = AllocationProblem(feet[idx] @ A.T, W, jacobians=A @ J[idx], joint_rates=qd_legs[idx],
                                     free_torques=free[idx], mu=self.mu_allocation, **bounds)
         allocation = self.allocator.allocate(problem)
         tau = np.array(free, dtype=float, copy=True)
-        tau[idx] = allocation.joint_torques()  # eq. (10): free - J^T F, F in world axes
-        R = Rotation.from_quat(q[3:7]).as_matrix()
+        tau[idx] = allocation.joint_torques()  # eq. (10): free - J^T F
         swing_time = np.zeros(4) if i is None else self.swing_times[i]
         swing = ctl.swing_torques(feet, J, qd_legs, planned_feet, qd_ref, swing_time, R @ v[:3] - base_velocity)
         tau[~stance] += swing[~stance]
+        self.data.ctrl[:] = tau.ravel()
+        return allocation
+
+
+class _DhRunner(_Runner):
+    """The DH robot's own controller (:class:`Gains`: PD on the trunk's pose, joint PD), on
+    the model of :func:`~footforce.control.mujoco_model.build_mjcf`."""
+
+    def __init__(self, config, trajectory, model, data, mujoco, allocator, gains, options, mu, dt_control, foot_radius):
+        robot = config.robot
+        self.leg, self.hips, self.R_leg = robot.leg, robot.hips, robot.rotations
+        self._setup(config, trajectory, model, data, mujoco, allocator, options, mu, dt_control, foot_radius)
+        self.gains = gains
+        self.kp_pos, self.kd_pos = np.array(gains.kp_pos), np.array(gains.kd_pos)
+        self.kp_rot, self.kd_rot = np.array(gains.kp_rot), np.array(gains.kd_rot)
+        kp_sw, kd_sw = np.array(gains.kp_joint, float), np.array(gains.kd_joint, float)
+        kp_st = kp_sw if gains.kp_joint_stance is None else np.array(gains.kp_joint_stance, float)
+        kd_st = kd_sw if gains.kd_joint_stance is None else np.array(gains.kd_joint_stance, float)
+        self.kp_j, self.kd_j = np.stack([kp_sw, kp_st]), np.stack([kd_sw, kd_st])  # [swing, stance]
+
+    def _feet(self) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        return FOOT_GEOMS, FOOT_SITES
+
+    def _joint_addresses(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.arange(7, 19).reshape(4, 3), np.arange(6, 18).reshape(4, 3)
+
+    def planned_distance(self, cycles: int) -> float:
+        """How far the plan takes the trunk in ``cycles`` cycles [m]."""
+        return self.v * cycles * self.config.gait.cycle_time
+
+    def _measure(self):
+        """Trunk position, orientation (rotation vector [rad], matrix), linear and angular
+        velocity (world), joint angles and rates (4, 3)."""
+        d = self.data
+        rotation = self._trunk()
+        R = rotation.as_matrix()
+        return (d.qpos[:3].copy(), rotation.as_rotvec(), R, d.qvel[:3].copy(), R @ d.qvel[3:6],
+                d.qpos[7:].reshape(4, 3).copy(), d.qvel[6:].reshape(4, 3).copy())
+
+    def _settle_command(self):
+        """The command that holds the t = 0 posture on four feet while settling (a callable)."""
+        stance = np.ones(4, bool)
+        q_ref, qd_ref = self.traj.q[0], np.zeros((4, 3))
+        gravity_leg = np.einsum("lji,j->li", self.R_leg, [0.0, 0.0, -self.g])
+        free = self.leg.gravity_torques(q_ref, gravity_leg)
+        return lambda: self._control(0.0, stance, q_ref, qd_ref, free)
+
+    def _command(self, t: float, i: int):
+        """Control step at time t [s] on planned sample i; returns its :class:`~allocation.Allocation`."""
+        traj = self.traj
+        return self._control(t, traj.stance[i], traj.q[i], traj.qd[i], traj.free_torques[i], i)
+
+    def _control(self, t, stance, q_ref, qd_ref, free, i=None):
+        pos, tilt, R, vel, omega, q, qd = self._measure()
+        # feet and Jacobians from our forward kinematics of the measured q
+        p_leg, J = self.leg.foot_and_jacobian(q)
+        feet_body = np.einsum("lij,lj->li", self.R_leg, p_leg) + self.hips
+        A = R if self.options.frame == "level" else np.eye(3)
+        feet = feet_body @ A.T
+        rotations = A @ self.R_leg
+        # wrench: weight + trunk PD, world axes, moments about the trunk origin
+        speed = self.v if self.walking else 0.0  # settling: t = 0, standing still
+        target = np.array([self.origin[0] + speed * t, self.origin[1], self.h])
+        force = self.kp_pos * (target - pos) + self.kd_pos * (np.array([speed, 0.0, 0.0]) - vel)
+        force[2] += self.mass * self.g
+        moment = -self.kp_rot * tilt - self.kd_rot * omega
+        if self.options.frame == "body":
+            force, moment = R.T @ force, R.T @ moment
+        W = self.asked_wrench = np.concatenate([force, moment])
+        idx = np.flatnonzero(stance)
+        problem = AllocationProblem(
+            feet[idx], W, jacobians=J[idx], rotations=rotations[idx], joint_rates=qd[idx],
+            free_torques=free[idx], mu=self.mu_allocation, **self._problem_bounds(i, idx),
+        )
+        allocation = self.allocator.allocate(problem)
+        tau = np.array(free, dtype=float, copy=True)
+        tau[idx] = allocation.joint_torques()  # free - J^T R^T F (the problem has the Jacobians)
+        st = stance.astype(int)
+        tau += self.kp_j[st] * (q_ref - q) + self.kd_j[st] * (qd_ref - qd)
         self.data.ctrl[:] = tau.ravel()
         return allocation
