@@ -285,6 +285,30 @@ def _cmd_simulate(args) -> int:
     return EXIT_CHECK if result.summary["fell"] else EXIT_OK
 
 
+def _cmd_fuzz(args) -> int:
+    import time
+
+    from footforce.benchmarks.fuzz import fuzz
+
+    start = time.monotonic()
+
+    def progress(k: int) -> None:
+        if k % 100 == 0 and not args.quiet:
+            print(f"{k} problems, {time.monotonic() - start:.0f} s", file=sys.stderr)
+
+    rows, table = fuzz(args.problems, args.seed, args.workers, args.timeout,
+                       [s for s in args.solvers.split(",") if s] or None, args.out, progress)
+    if not args.quiet:
+        combos = len({(r["allocator"], r["solver"], r["cone"]) for r in rows})
+        print(f"{args.problems} problems x {combos} combinations = {len(rows)} rows "
+              f"in {time.monotonic() - start:.0f} s; wrote {args.out}")
+        keys = list(table[0])
+        print("  ".join(keys))
+        for row in table:
+            print("  ".join(str(row[k]) for k in keys))
+    return EXIT_OK
+
+
 # --------------------------------------------------------------------------- the parser
 
 
@@ -377,6 +401,17 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--rerun", action="store_true", help="recompute rows already in sweep.csv")
     sweep.add_argument("--no-plot", action="store_true", help="skip the A3/A1 ratio figure")
     sweep.set_defaults(func=_cmd_sweep)
+
+    fuzz = _command(sub, "fuzz", help="random and adversarial problems through every allocator x backend x friction "
+                                      "model, against cvxpy + Clarabel, in worker subprocesses")
+    fuzz.add_argument("--problems", type=int, default=1000, help="random problems (default: 1000)")
+    fuzz.add_argument("--seed", type=int, default=0, help="first problem's seed (default: 0)")
+    fuzz.add_argument("--workers", type=int, default=1, help="worker processes (default: 1)")
+    fuzz.add_argument("--timeout", type=float, default=60.0, help="per problem [s] (default: 60)")
+    fuzz.add_argument("--solvers", default="", help="comma-separated (default: all installed)")
+    fuzz.add_argument("--out", default="fuzz.csv", help="CSV of every allocation; the summary beside it, "
+                                                         "NAME.summary.csv (default: fuzz.csv)")
+    fuzz.set_defaults(func=_cmd_fuzz)
 
     sim = _command(sub, "simulate", help="walk the robot in MuJoCo on any allocator")
     sim.add_argument("--config", default="paper", help="preset name or TOML file (default: paper)")

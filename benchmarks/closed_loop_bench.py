@@ -33,7 +33,7 @@ OWN_GAIT = "default"
 #: the summary columns a row keeps (:meth:`~footforce.control.simulation.SimulationResult.summary`), with dtypes
 SUMMARY_COLUMNS = {
     "planned_distance_m": "float64", "distance_m": "float64", "distance_ratio": "float64",
-    "fell": "bool", "fell_at_s": "float64", "failure": "string",
+    "fell": "bool", "fell_at_s": "float64", "failure": "string", "push_recovered": "boolean",
     "slip_total_m": "float64", "slip_max_per_stance_m": "float64",
     "roll_max_deg": "float64", "pitch_max_deg": "float64",
     "alloc_not_optimal": "int64", "alloc_fallbacks": "int64",

@@ -1,7 +1,10 @@
 """A fuzzer of the allocators: random and adversarial problems, every allocator x backend
 x friction model, each answer against cvxpy + Clarabel, in worker subprocesses.
 
-    python -m footforce.benchmarks.fuzz --problems 2000 --workers 1 --out fuzz.csv
+    footforce fuzz --problems 2000 --workers 1 --out fuzz.csv
+
+(``python -m footforce.benchmarks.fuzz ...``, its name in earlier releases, hands its
+arguments to the same command.)
 
 A *problem* is one random instant (1-4 feet; collinear, coincident, planar or general
 feet; wrenches of 1e-6 to 1e6 N, feasible by construction or random; mu 0.05-1.5 or
@@ -24,7 +27,6 @@ time.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import math
@@ -291,10 +293,12 @@ class _Worker:
         return rows
 
 
-def _worker_main(combos) -> None:
+def _worker_main(combos: str) -> None:
+    """A worker process (:func:`_start`): ``combos`` as JSON; a seed per line of stdin, its
+    rows as one JSON line on stdout."""
     import warnings
     warnings.filterwarnings("ignore")  # the vendors' and cvxpy's: the rows say what failed
-    worker = _Worker(combos)
+    worker = _Worker(json.loads(combos))
     for line in sys.stdin:
         seed = int(line)
         print(json.dumps(worker.run(seed), default=float), flush=True)
@@ -309,7 +313,8 @@ class _Slot:
 
 def _start(combos) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-m", "footforce.benchmarks.fuzz", "--worker", json.dumps(combos)],
+        [sys.executable, "-c", "import sys; from footforce.benchmarks.fuzz import _worker_main; _worker_main(sys.argv[1])",
+         json.dumps(combos)],
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1,
         env=dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1"))
 
@@ -399,36 +404,22 @@ def _write(path, rows, columns):
         writer.writerows(rows)
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m footforce.benchmarks.fuzz",
-                                     description=__doc__.split("\n\n")[0])
-    parser.add_argument("--problems", type=int, default=1000, help="random problems")
-    parser.add_argument("--seed", type=int, default=0, help="first problem's seed")
-    parser.add_argument("--workers", type=int, default=1, help="worker processes")
-    parser.add_argument("--timeout", type=float, default=60.0, help="per problem [s]")
-    parser.add_argument("--solvers", default="", help="comma-separated (default: all)")
-    parser.add_argument("--out", default="fuzz.csv", help="CSV of every allocation")
-    parser.add_argument("--worker", help=argparse.SUPPRESS)
-    args = parser.parse_args(argv)
-    if args.worker:
-        _worker_main(json.loads(args.worker))
-        return 0
-    combos = combinations([s for s in args.solvers.split(",") if s] or None)
-    start = time.monotonic()
-    rows = run(range(args.seed, args.seed + args.problems), combos, args.workers, args.timeout,
-               progress=lambda k: k % 100 == 0 and print(
-                   f"{k} problems, {time.monotonic() - start:.0f} s", file=sys.stderr))
-    _write(args.out, rows, COLUMNS)
+def fuzz(problems: int = 1000, seed: int = 0, workers: int = 1, timeout: float = 60.0,
+         solvers: list[str] | None = None, out: str = "fuzz.csv", progress=None) -> tuple[list[dict], list[dict]]:
+    """``problems`` problems from seed ``seed`` through every combination of ``solvers``
+    (None: every installed one) in ``workers`` subprocesses (``timeout`` [s] per problem):
+    the rows written to ``out`` (:data:`COLUMNS`) and the :func:`summary` beside it
+    (``.summary.csv``); returns (rows, summary). ``progress(k)`` is called after each
+    problem. What ``footforce fuzz`` runs."""
+    combos = combinations(solvers or None)
+    rows = run(range(seed, seed + problems), combos, workers, timeout, progress=progress)
+    _write(out, rows, COLUMNS)
     table = summary(rows)
-    _write(args.out.removesuffix(".csv") + ".summary.csv", table, list(table[0]))
-    print(f"{args.problems} problems x {len(combos)} combinations = {len(rows)} rows "
-          f"in {time.monotonic() - start:.0f} s; wrote {args.out}")
-    keys = list(table[0])
-    print("  ".join(keys))
-    for row in table:
-        print("  ".join(str(row[k]) for k in keys))
-    return 0
+    _write(out.removesuffix(".csv") + ".summary.csv", table, list(table[0]))
+    return rows, table
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+if __name__ == "__main__":  # the name of earlier releases: the same as `footforce fuzz ...`
+    import importlib
+
+    sys.exit(importlib.import_module("footforce.benchmarks.cli").main(["fuzz", *sys.argv[1:]]))

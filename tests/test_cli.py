@@ -226,3 +226,27 @@ def test_a_closed_stdout_ends_the_command_quietly():
                           stdout=write, stderr=subprocess.PIPE, text=True, timeout=60)
     os.close(write)
     assert done.returncode == 141 and done.stderr == ""
+
+
+@pytest.mark.slow
+def test_fuzz_command_and_its_old_module_entry_write_the_same_rows(tmp_path, capsys):
+    """``footforce fuzz`` (the fuzzer's options, formerly ``python -m footforce.benchmarks.fuzz``)
+    writes one row per (problem, combination) and the summary beside it, the rows those of
+    :func:`footforce.benchmarks.fuzz.run` on the same seeds; the old module entry, in a
+    subprocess, hands its arguments to the same command and writes the same rows."""
+    import csv
+
+    from footforce.benchmarks import fuzz
+
+    out = tmp_path / "f.csv"
+    assert main(["fuzz", "--problems", "2", "--seed", "3", "--solvers", "daqp", "--out", str(out)]) == 0
+    assert "2 problems x 10 combinations = 20 rows" in capsys.readouterr().out
+    rows = list(csv.DictReader(open(out)))
+    expected = fuzz.run(range(3, 5), fuzz.combinations(["daqp"]))
+    keys = ("problem", "allocator", "solver", "cone", "status", "reference")
+    assert [tuple(r[k] for k in keys) for r in rows] == [tuple(str(r[k]) for k in keys) for r in expected]
+    assert len(list(csv.DictReader(open(tmp_path / "f.summary.csv")))) == 10
+    old = tmp_path / "g.csv"
+    subprocess.run([sys.executable, "-m", "footforce.benchmarks.fuzz", "--problems", "2", "--seed", "3", "--solvers",
+                    "daqp", "--out", str(old), "-q"], check=True, capture_output=True)
+    assert [tuple(r[k] for k in keys) for r in csv.DictReader(open(old))] == [tuple(r[k] for k in keys) for r in rows]

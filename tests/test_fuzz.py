@@ -1,4 +1,4 @@
-"""A small seeded slice of the fuzzer (``python -m footforce.benchmarks.fuzz``): every
+"""A small seeded slice of the fuzzer (``footforce fuzz``): every
 allocator x backend x friction model on a few random problems, in a worker subprocess,
 each answer against cvxpy + Clarabel: no hang, no crash, no wrong OPTIMAL, warm equals
 fresh."""

@@ -3,8 +3,11 @@
 Layers: :mod:`footforce` (the exception tree, optional imports) imports none of the three
 packages; :mod:`footforce.allocation` and :mod:`footforce.dynamics` import neither each
 other nor anything above them; :mod:`footforce.control` uses both, the benchmarks use all three. Nothing imports the
-command line (:mod:`footforce.benchmarks.cli`): argparse and exit codes stay there. No
-module imports itself back through others, at module level or inside a function.
+command line (:mod:`footforce.benchmarks.cli`): argparse and exit codes stay there, and no
+other module imports argparse. MuJoCo is imported only under :mod:`footforce.control`
+(the simulation), never by the dynamics or the benchmarks. No module imports itself back
+through others, at module level or inside a function. The alias modules of moved paths
+(:data:`footforce._moved.MOVED`) forward to their new home by name, not by import.
 """
 
 from __future__ import annotations
@@ -46,6 +49,21 @@ def package_modules() -> dict[str, Path]:
 
 
 MODULES = package_modules()
+
+
+def third_party_imports(path: Path) -> set[str]:
+    """The top-level names of every module ``path`` imports anywhere (lazy imports too),
+    and of the modules it asks :func:`footforce._optional.require` for."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            found |= {alias.name.split(".")[0] for alias in node.names}
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            found.add(node.module.split(".")[0])
+        elif (isinstance(node, ast.Call) and getattr(node.func, "id", None) == "require" and node.args
+              and isinstance(node.args[0], ast.Constant)):
+            found.add(str(node.args[0].value).split(".")[0])
+    return found
 
 
 def imports_of(name: str, path: Path) -> set[str]:
@@ -113,3 +131,29 @@ def test_no_import_cycle():
     for name in sorted(GRAPH):
         if name not in state and (cycle := visit(name)):
             pytest.fail("import cycle: " + " -> ".join(cycle))
+
+
+def test_argparse_only_in_the_command_line():
+    users = sorted(name for name, path in MODULES.items() if "argparse" in third_party_imports(path))
+    assert users == [CLI], f"argparse is imported by {users}; only {CLI} may"
+
+
+@pytest.mark.parametrize("package", ["footforce.dynamics", "footforce.benchmarks", "footforce.allocation"])
+def test_mujoco_only_under_control(package):
+    users = sorted(name for name, path in MODULES.items() if layer(name) == package
+                   and "mujoco" in third_party_imports(path))
+    assert not users, f"{users} import mujoco; the simulation lives in footforce.control"
+
+
+def test_the_checks_see_mujoco_and_argparse():
+    assert "mujoco" in third_party_imports(MODULES["footforce.control.mujoco_model"])
+    assert "argparse" in third_party_imports(MODULES[CLI])
+
+
+def test_moved_modules_are_aliases_of_an_existing_home():
+    from footforce._moved import MOVED
+
+    for old, new in MOVED.items():
+        assert old in MODULES and new in MODULES, (old, new)
+        assert GRAPH[old] == {"footforce._moved"}, f"{old} imports {GRAPH[old]}: an alias imports only footforce._moved"
+
