@@ -1,9 +1,9 @@
 """A GIF of a closed-loop walk: a matplotlib stick figure from the logged joint angles.
 
-:func:`animate` takes a :class:`~benchmarks.closed_loop.SimulationResult` (or its ``steps``
+:func:`animate` takes a :class:`~footforce.control.simulation.SimulationResult` (or its ``steps``
 DataFrame) and draws, per frame, a side view (x-z) and a top view (x-y) of the robot:
 
-- the trunk box (hip spacing ``Lx x Ly`` by :data:`dynamics.mujoco_model.TRUNK_THICKNESS`,
+- the trunk box (hip spacing ``Lx x Ly`` by :data:`footforce.control.mujoco_model.TRUNK_THICKNESS`,
   as in the MuJoCo model), placed by the logged trunk pose ``x_m .. yaw_deg``;
 - each leg as hip -> joint 2 -> knee -> foot, from our forward kinematics
   (:func:`dynamics.kinematics.frames`) of the logged joint angles ``L_q1_rad .. L_q3_rad``,
@@ -154,7 +154,7 @@ def animate(
 
     Parameters
     ----------
-    result_or_steps : a :class:`~benchmarks.closed_loop.SimulationResult` or its ``steps``
+    result_or_steps : a :class:`~footforce.control.simulation.SimulationResult` or its ``steps``
         DataFrame (with the joint-angle columns ``LF_q1_rad`` ...).
     config : the run's config (a Config or a preset name / TOML path); default the
         result's own (required with a bare DataFrame).

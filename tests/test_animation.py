@@ -7,15 +7,15 @@ import numpy as np
 import pytest
 
 from footforce.dynamics.config import LEG_NAMES
-from footforce.dynamics.mujoco_model import load_model
+from footforce.control.mujoco_model import load_model
 from footforce.errors import ConfigError
 
 mujoco = pytest.importorskip("mujoco")
 from PIL import Image  # noqa: E402
 
-from footforce.benchmarks.animation import animate, joint_columns, stick_figure  # noqa: E402
+from footforce.control.animation import animate, joint_columns, stick_figure  # noqa: E402
 from footforce.benchmarks.reports import ReportError  # noqa: E402
-from footforce.benchmarks.closed_loop import simulate  # noqa: E402
+from footforce.control.simulation import simulate  # noqa: E402
 
 pytestmark = [pytest.mark.sim, pytest.mark.slow, pytest.mark.filterwarnings("error::footforce.dynamics.leg.PhysicalConsistencyWarning")]
 
@@ -91,7 +91,7 @@ def test_animate_bad_input(result, tmp_path):
 
 
 def test_cli_simulate_animate(result, tmp_path, monkeypatch):
-    from footforce.benchmarks import closed_loop
+    from footforce.control import simulation as closed_loop
     from footforce.benchmarks.cli import main
 
     short = closed_loop.SimulationResult(result.steps.iloc[:300], result.summary, result.config)  # 0.3 s: 8 frames

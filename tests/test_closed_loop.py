@@ -18,9 +18,9 @@ from footforce.dynamics.config import LEG_NAMES
 from footforce.errors import AllocatorNotFound, ConfigError
 
 pytest.importorskip("mujoco")
-from footforce.benchmarks.closed_loop import TIMING_KEYS, SimOptions, SimulationResult, default_gait, simulate  # noqa: E402
+from footforce.control.simulation import TIMING_KEYS, SimOptions, SimulationResult, default_gait, simulate  # noqa: E402
 from footforce.benchmarks.defaults import Bounds  # noqa: E402
-from footforce.benchmarks.trunk_controller import TrunkGains  # noqa: E402
+from footforce.control.trunk_controller import TrunkGains  # noqa: E402
 from footforce_testing.urdf_configs import anymal_c  # noqa: E402
 
 # simulate reports the paper's link-3 inertia in model_report, never as a warning
@@ -278,7 +278,7 @@ def test_sway_path_is_smooth_periodic_and_towards_the_support():
     offset while a leg swings points from the centre of mass towards its support triangle's
     centroid (positive projection)."""
     from footforce import dynamics
-    from footforce.benchmarks.trunk_controller import TrunkController
+    from footforce.control.trunk_controller import TrunkController
     from footforce.dynamics.floating_base import Evaluator
 
     config = dynamics.load_config("a1", gait="wave").with_overrides({"gait.dt": 1e-3}, "a1")
@@ -414,7 +414,7 @@ def test_reachable_wrench_is_the_allocators_weighted_projection():
     is OPTIMAL."""
     from footforce import dynamics
     from footforce.allocation import AllocationProblem, Status
-    from footforce.benchmarks.trunk_controller import TrunkController
+    from footforce.control.trunk_controller import TrunkController
 
     controller = TrunkController(dynamics.walk(dynamics.load_config("go1", gait="trot")), TrunkGains())
     w = controller.gains.moment_weight

@@ -14,7 +14,7 @@ import pytest
 
 from footforce import dynamics
 from footforce.dynamics.leg import PhysicalConsistencyWarning
-from footforce.dynamics.mujoco_model import FOOT_GEOMS, JOINT_NAMES, build_mjcf, load_model, sim_inertials
+from footforce.control.mujoco_model import FOOT_GEOMS, JOINT_NAMES, build_mjcf, load_model, sim_inertials
 from footforce.errors import ConfigError
 from footforce_testing.urdf_configs import anymal_c
 
@@ -118,7 +118,7 @@ def test_mass_matrix_matches(config):
 # ---------------------------------------------------------------------------- URDF robots
 @pytest.fixture(scope="module", params=["go1", "a1", "solo12", "anymal_c"])
 def urdf_model(request, tmp_path_factory):
-    from footforce.dynamics.mjcf_urdf import load_urdf_model
+    from footforce.control.mujoco_model import load_urdf_model
 
     if request.param == "anymal_c":
         config = anymal_c(tmp_path_factory.mktemp("anymal"))

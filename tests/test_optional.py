@@ -7,7 +7,7 @@ import pytest
 from footforce._optional import require
 from footforce.allocation import get_allocator, solvers
 from footforce.benchmarks.cli import main
-from footforce.dynamics.mujoco_model import import_mujoco
+from footforce.control.mujoco_model import import_mujoco
 from footforce.errors import MissingDependency, SolverNotFound
 
 
