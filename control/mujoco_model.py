@@ -113,6 +113,25 @@ def _replacement_line(what: str, defect: str, original: np.ndarray, fixed: np.nd
             f"{np.linalg.eigvalsh(fixed).tolist()} [kg m^2] (largest entry change {change:.3g} kg m^2)")
 
 
+def physical_model(model, floor: float = INERTIA_FLOOR):
+    """A copy of the Pinocchio ``model`` whose body inertias a physics engine accepts (each
+    through :func:`physical_inertia`), and one report line per inertia replaced: the robot
+    MuJoCo simulates (:func:`build_model`), whose joint inertias the trunk controller's
+    swing gains use."""
+    pin = pinocchio()
+    out = model.copy()
+    report = []
+    for j in range(1, model.njoints):
+        inertia = model.inertias[j]
+        if inertia.mass <= 0:
+            continue
+        fixed, defect = physical_inertia(np.array(inertia.inertia), floor)
+        if defect is not None:
+            report.append(_replacement_line(f"body of joint {model.names[j]}", defect, inertia.inertia, fixed))
+            out.inertias[j] = pin.Inertia(inertia.mass, inertia.lever, fixed)
+    return out, tuple(report)
+
+
 @dataclass(frozen=True, eq=False)
 class SimInertials:
     """The link inertials a simulation model uses (DH frame {i} axes, row i = link i).
@@ -390,7 +409,7 @@ def build_model(
     _check_options(mu, radius, timestep, impratio, contact_timeconst, torque_limit, trunk_thickness)
     radius = float(radius)
     pin = pinocchio()
-    model = robot.model
+    model, report = physical_model(robot.model)
     data = model.createData()
     pin.forwardKinematics(model, data, pin.neutral(model))
     height = config.gait.body_height if trunk_height is None else float(trunk_height)
@@ -418,7 +437,6 @@ def build_model(
             f'{friction} rgba="0.15 0.15 0.15 1"/>')
         extras[frame.parentJoint].append(f'<site name="{name}" pos="{p}" size="0.004"/>')
 
-    report: list[str] = []
     out = preamble(config, mu, foot_radius=radius, timestep=timestep, impratio=impratio,
                    contact_timeconst=contact_timeconst, noslip_iterations=noslip_iterations)
     w = out.append
@@ -440,10 +458,7 @@ def build_model(
             w(f'{indent}  <joint name="{model.names[j]}" type="{kind}" axis="{_vec(axis)}"{limits}/>')
         inertia = model.inertias[j]
         if inertia.mass > 0:
-            I_com, defect = physical_inertia(np.array(inertia.inertia))
-            if defect is not None:
-                report.append(_replacement_line(f"body of joint {model.names[j]}", defect, inertia.inertia, I_com))
-            w(f"{indent}  " + _inertial(inertia.mass, inertia.lever, I_com))
+            w(f"{indent}  " + _inertial(inertia.mass, inertia.lever, inertia.inertia))
         for line in extras[j]:
             w(f"{indent}  {line}")
         if j == 1:
@@ -464,7 +479,7 @@ def build_model(
     if warn_unphysical:
         for line in report:
             warnings.warn(f"MuJoCo model of {config.name!r}: {line}", PhysicalConsistencyWarning, stacklevel=2)
-    return MujocoModel("\n".join(out) + "\n", radius, source, dropped, robot.joint_names.copy(), tuple(report))
+    return MujocoModel("\n".join(out) + "\n", radius, source, dropped, robot.joint_names.copy(), report)
 
 
 def _xyaxes(R: np.ndarray) -> str:

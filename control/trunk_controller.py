@@ -49,6 +49,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from footforce.allocation.problem import equilibrium_matrices
+from footforce.control.mujoco_model import physical_model
 from footforce.dynamics.floating_base import Evaluator
 from footforce.dynamics.trajectory import Trajectory
 from footforce.dynamics.urdf import pinocchio
@@ -119,8 +120,10 @@ class TrunkController:
         self.model, self.data = self.evaluator.model, self.evaluator.data
         self.g, self.h = config.wrench.gravity, config.gait.body_height
         zeta = gains.damping_ratio
-        # the locked robot at its t = 0 posture: mass and rotational inertia about the trunk origin
-        M = self.pin.crba(self.model, self.data, self.evaluator.configuration(trajectory.q[0]))
+        # the locked robot at its t = 0 posture: mass and rotational inertia about the trunk origin, and
+        # the joints' inertias, of the robot MuJoCo simulates (physical inertias: the paper's link 3 has none)
+        physical = physical_model(self.model)[0]
+        M = self.pin.crba(physical, physical.createData(), self.evaluator.configuration(trajectory.q[0]))
         M = np.triu(M) + np.triu(M, 1).T
         self.mass = float(M[0, 0])
         self.inertia = M[3:6, 3:6].copy()  # trunk axes [kg m^2]
