@@ -46,7 +46,7 @@ from footforce.benchmarks.reports import check_writable, write_atomic
 from footforce.dynamics import kinematics
 from footforce.dynamics.config import LEG_NAMES, Config
 from footforce.dynamics.mujoco_model import TRUNK_THICKNESS
-from footforce.dynamics.urdf import UrdfRobot, pinocchio
+from footforce.dynamics.robot import Robot, pinocchio
 from footforce.errors import ConfigError
 
 RENDERERS = ("stick", "mujoco")
@@ -85,7 +85,7 @@ def stick_figure(steps: pd.DataFrame, config: Config, trunk_thickness: float = T
     pos = steps[["x_m", "y_m", "z_m"]].to_numpy(float)
     R = _trunk_rotations(steps).as_matrix()
     q = np.stack([steps[joint_columns(n)].to_numpy(float) for n in LEG_NAMES], axis=1)  # (T, 4, 3)
-    if isinstance(robot, UrdfRobot):
+    if robot.leg is None:
         chain_body = _urdf_chains(robot, q)
         lx, ly = 2 * np.abs(robot.hips[:, :2]).max(axis=0)  # the box the legs' first joints span
     else:
@@ -99,7 +99,7 @@ def stick_figure(steps: pd.DataFrame, config: Config, trunk_thickness: float = T
     return trunk, legs
 
 
-def _urdf_chains(robot: UrdfRobot, q: np.ndarray) -> np.ndarray:
+def _urdf_chains(robot: Robot, q: np.ndarray) -> np.ndarray:
     """Body-frame points (T, 4, 4, 3) [m] of a URDF robot's legs: the origins of each leg's
     three joints and its foot frame, for leg angles ``q`` (T, 4, 3), through Pinocchio."""
     pin = pinocchio()
@@ -274,7 +274,7 @@ def _render_mujoco(sub: pd.DataFrame, config: Config, path: Path, fps: float, mu
     from footforce.dynamics.mujoco_model import import_mujoco, load_model
 
     mujoco = import_mujoco()
-    if isinstance(config.robot, UrdfRobot):
+    if config.robot.leg is None:
         from footforce.dynamics.mjcf_urdf import load_urdf_model
 
         model = load_urdf_model(config, mu)[0]

@@ -66,7 +66,6 @@ from footforce.dynamics.mujoco_model import (
 from footforce.benchmarks.trunk_controller import TrunkController, TrunkGains
 from footforce.dynamics.gait import schedule
 from footforce.dynamics.mjcf_urdf import load_urdf_model, to_pinocchio
-from footforce.dynamics.urdf import UrdfRobot
 from footforce.errors import ConfigError, ProblemError
 
 FRAMES = ("level", "body")
@@ -340,7 +339,7 @@ def simulate(
     mujoco = import_mujoco()
     physics = dict(timestep=options.timestep, impratio=options.impratio, contact_timeconst=options.contact_timeconst,
                    noslip_iterations=options.noslip_iterations)
-    urdf = isinstance(config.robot, UrdfRobot)
+    urdf = config.robot.leg is None
     if (gains if urdf else trunk_gains) is not None:
         given, taken = ("gains", "trunk_gains") if urdf else ("trunk_gains", "gains")
         raise ConfigError(f"{given} tune the other kind of robot's controller: {config.name!r} is a "

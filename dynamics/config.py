@@ -6,9 +6,11 @@ only the keys it changes. Every key is known (see :data:`SCHEMA`): an unknown ke
 missing key, a wrong type or a bad value is a :class:`~footforce.errors.ConfigError`
 naming it. Values are SI; ``*_deg`` keys are degrees.
 
-A robot is either the paper's kind, a DH leg with link tables (:data:`DH_KEYS`), or a
-URDF read by Pinocchio (:data:`URDF_KEYS`: ``robot.urdf`` and ``robot.feet``); a config
-gives the keys of one kind only. :data:`OPTIONAL` keys have defaults.
+A robot (:class:`~dynamics.robot.Robot`, one type) is described either by the paper's DH
+link tables (:data:`DH_KEYS`, built by :func:`~dynamics.dh_model.dh_robot`) or by a URDF read
+by Pinocchio (:data:`URDF_KEYS`: ``robot.urdf`` and ``robot.feet``, built by
+:func:`~dynamics.urdf.urdf_robot`); a config gives the keys of one description only.
+:data:`OPTIONAL` keys have defaults.
 """
 
 from __future__ import annotations
@@ -16,16 +18,17 @@ from __future__ import annotations
 import math
 import tomllib
 from dataclasses import dataclass, field
-from functools import cached_property
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
+from footforce.dynamics.dh_model import dh_robot
 from footforce.dynamics.kinematics import KNEE_BRANCHES
 from footforce.dynamics.leg import STANDARD_GRAVITY, LegModel
 from footforce.dynamics.motors import DEFAULT_GEAR_RATIO, DEFAULT_TORQUE_CONSTANT, DEFAULT_WINDING_RESISTANCE, Motors
-from footforce.dynamics.urdf import LEG_NAMES, UrdfRobot, resolve_urdf
+from footforce.dynamics.robot import LEG_NAMES, Robot
+from footforce.dynamics.urdf import resolve_urdf, urdf_robot
 from footforce.errors import ConfigError, ModelError
 
 PRESETS_DIR = Path(__file__).with_name("presets")
@@ -129,63 +132,6 @@ def _positive(where: str, value: float, *, allow_zero: bool = False) -> None:
         raise ConfigError(f"{where} must be {'>=' if allow_zero else '>'} 0, got {value}")
 
 
-@dataclass(frozen=True, eq=False)
-class Robot:
-    """The trunk and its four identical legs, each the same leg rotated (docs/conventions.md, "Frames").
-
-    Hip i sits at (±Lx/2, ±Ly/2, 0) in the body frame (front +, left +), legs ordered
-    LF, RF, LH, RH; leg frame x0 points sideways outward: leg->body rotation Rz(+90°)
-    for left legs, Rz(-90°) for right legs.
-    """
-
-    leg: LegModel
-    trunk_mass: float  # [kg]
-    hip_spacing: np.ndarray  # (Lx, Ly) [m]
-    mounting: str = "lateral"
-    knee: str = "up"
-    motors: Motors = field(default_factory=Motors)
-
-    @cached_property
-    def joint_names(self) -> np.ndarray:
-        """Names for the joints, (4, 3): ``LF_q1`` .. ``RH_q3`` (the DH robot has no others)."""
-        return np.array([[f"{leg}_q{j}" for j in (1, 2, 3)] for leg in LEG_NAMES])
-
-    @property
-    def torque_limits(self) -> np.ndarray:
-        """|τ| bounds per joint, (4, 3) [N m]: none (inf); the paper gives none."""
-        return np.full((4, 3), np.inf)
-
-    @property
-    def joule_weights(self) -> np.ndarray:
-        """R / (k_t G)^2 per joint, (4, 3) [W/(N m)^2] (:class:`~dynamics.motors.Motors`)."""
-        return self.motors.joule_weights
-
-    @cached_property
-    def hips(self) -> np.ndarray:
-        """Hip (joint-1) positions in the body frame, (4, 3) [m]."""
-        lx, ly = self.hip_spacing / 2
-        return np.array([[lx, ly, 0.0], [lx, -ly, 0.0], [-lx, ly, 0.0], [-lx, -ly, 0.0]])
-
-    @cached_property
-    def sides(self) -> np.ndarray:
-        """+1 for left legs, -1 for right legs, (4,)."""
-        return np.array([1.0, -1.0, 1.0, -1.0])
-
-    @cached_property
-    def rotations(self) -> np.ndarray:
-        """Leg->body rotations R_i, (4, 3, 3)."""
-        out = np.zeros((4, 3, 3))
-        for i, side in enumerate(self.sides):
-            c, s = 0.0, side  # cos/sin of ±90°
-            out[i] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
-        return out
-
-    @property
-    def total_mass(self) -> float:
-        """Trunk plus four legs [kg]."""
-        return self.trunk_mass + 4 * self.leg.mass
-
-
 @dataclass(frozen=True)
 class Gait:
     """A periodic gait: each leg lifts off at ``liftoff_phases[i] * cycle_time`` and swings
@@ -251,7 +197,7 @@ class WrenchSpec:
     """What the body wrench W holds. ``model = "static"``: the weight only, ``weight``
     "total" (trunk + legs) or "trunk", moments about the body ``"origin"`` or the
     instantaneous centre of gravity ``"cog"``. ``"floating-base"``: the trunk rows of the
-    whole robot's inverse dynamics (URDF robots; docs/conventions.md, "Real robots")."""
+    whole robot's inverse dynamics (docs/conventions.md, "Real robots")."""
 
     weight: str = "total"
     moment_about: str = "origin"
@@ -265,7 +211,7 @@ class Config:
     table it was built from (for reports and :meth:`with_overrides`)."""
 
     name: str
-    robot: "Robot | UrdfRobot"
+    robot: Robot
     gait: Gait
     wrench: WrenchSpec
     values: Mapping[str, Any] = field(repr=False)
@@ -279,12 +225,13 @@ class Config:
                 raise ConfigError(f"unknown config key {dotted!r}; known keys: {sorted(known_keys())}")
             tree[section][key] = value.tolist() if isinstance(value, np.ndarray) else value
         name = name or f"{self.name}+overrides"
-        if isinstance(self.robot, UrdfRobot):
-            same_robot = not any(key.startswith("robot.") for key in overrides)
-            return build_config(tree, name, urdf_robot=self.robot if same_robot else None)
+        same_robot = not any(key.startswith("robot.") for key in overrides)
+        if "robot.urdf" in self.values:
+            return build_config(tree, name, robot=self.robot if same_robot else None)
         same_leg = not any(key in LEG_KEYS for key in overrides)  # keep the built (and reported) leg
         leg = self.robot.leg
-        return build_config(tree, name, leg=leg if same_leg else None, warn_unphysical=leg.warn_unphysical)
+        return build_config(tree, name, leg=leg if same_leg else None, warn_unphysical=leg.warn_unphysical,
+                            robot=self.robot if same_robot else None)
 
     def __str__(self) -> str:
         g = self.gait
@@ -342,9 +289,6 @@ def _check_tree(tree: Mapping[str, Any], name: str) -> dict[str, Any]:
                 raise ConfigError(f"missing key {dotted} in config {name!r}")
     _positive("wrench.gravity", v["wrench.gravity"], allow_zero=True)
     if v["wrench.model"] == "floating-base":
-        if not urdf:
-            raise ConfigError(f"wrench.model = 'floating-base' in config {name!r} needs a robot from a URDF (robot.urdf); "
-                              f"the DH robot has 'static'")
         for key, plain in (("wrench.weight", "total"), ("wrench.moment_about", "origin")):
             if v[key] != plain:
                 raise ConfigError(f"{key} = {v[key]!r} applies to wrench.model = 'static' only; "
@@ -356,26 +300,26 @@ def _motors(v: Mapping[str, Any]) -> Motors:
     return Motors(v["robot.gear_ratios"], v["robot.torque_constants"], v["robot.winding_resistances"])
 
 
-def _build_urdf_robot(v: Mapping[str, Any], name: str) -> UrdfRobot:
+def _build_urdf_robot(v: Mapping[str, Any], name: str) -> Robot:
     try:
-        return UrdfRobot(resolve_urdf(v["robot.urdf"]), v["robot.feet"], _motors(v))
+        return urdf_robot(resolve_urdf(v["robot.urdf"]), v["robot.feet"], _motors(v))
     except ConfigError as exc:
         raise ConfigError(f"config {name!r}: {exc}") from exc
 
 
 def build_config(tree: Mapping[str, Any], name: str, leg: LegModel | None = None, *,
-                 warn_unphysical: bool = True, urdf_robot: UrdfRobot | None = None) -> Config:
+                 warn_unphysical: bool = True, robot: Robot | None = None) -> Config:
     """Validate a complete ``{section: {key: value}}`` tree and build the :class:`Config`
-    (``leg``: an already built leg for unchanged ``robot.link_*`` values; else a new one,
-    built with ``warn_unphysical``, see :class:`~dynamics.leg.LegModel`; ``urdf_robot``:
-    an already built URDF robot for unchanged ``robot.*`` values)."""
+    (``leg``: an already built DH leg for unchanged ``robot.link_*`` values; else a new one,
+    built with ``warn_unphysical``, see :class:`~dynamics.leg.LegModel`; ``robot``: an
+    already built robot for unchanged ``robot.*`` values)."""
     v = _check_tree(tree, name)
     gait = Gait(**{k.split(".", 1)[1]: val for k, val in v.items() if k.startswith("gait.")})
     wrench = WrenchSpec(v["wrench.weight"], v["wrench.moment_about"], v["wrench.gravity"], v["wrench.model"])
     values = {k: (val.tolist() if isinstance(val, np.ndarray) else list(val) if isinstance(val, tuple) else val)
               for k, val in v.items()}
     if "robot.urdf" in v:
-        return Config(name, urdf_robot or _build_urdf_robot(v, name), gait, wrench, values)
+        return Config(name, robot or _build_urdf_robot(v, name), gait, wrench, values)
     _positive("robot.trunk_mass", v["robot.trunk_mass"], allow_zero=True)
     if leg is None:
         try:
@@ -391,7 +335,9 @@ def build_config(tree: Mapping[str, Any], name: str, leg: LegModel | None = None
             )
         except ModelError as exc:
             raise ConfigError(f"config {name!r}: robot.{exc}") from exc
-    robot = Robot(leg, v["robot.trunk_mass"], v["robot.hip_spacing"], v["robot.mounting"], v["robot.knee"], _motors(v))
+    if robot is None:
+        robot = dh_robot(leg, v["robot.trunk_mass"], v["robot.hip_spacing"], v["robot.mounting"], v["robot.knee"],
+                         _motors(v))
     return Config(name, robot, gait, wrench, values)
 
 

@@ -1,5 +1,5 @@
 """Kinematics, inverse kinematics and floating-base inverse dynamics of a
-:class:`~dynamics.urdf.UrdfRobot`, batched over samples through Pinocchio.
+:class:`~dynamics.robot.Robot`, batched over samples through Pinocchio.
 
 States are leg joint arrays ``q, qd, qdd`` of shape (..., 4, 3) [rad, rad/s, rad/s^2]
 (legs LF RF LH RH, joints trunk to foot) and, for the dynamics, the trunk's linear
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from footforce.dynamics.urdf import LEG_NAMES, UrdfRobot, pinocchio
+from footforce.dynamics.robot import LEG_NAMES, Robot, pinocchio
 from footforce.errors import UnreachableError
 
 #: inverse kinematics: converged when the foot is this close to its target [m]
@@ -31,7 +31,7 @@ LIMIT_MARGIN = 0.05
 class Evaluator:
     """One Pinocchio ``Data`` for a robot; each method loops over samples in C++ calls."""
 
-    def __init__(self, robot: UrdfRobot, gravity: float = 9.81):
+    def __init__(self, robot: Robot, gravity: float = 9.81):
         self.pin = pinocchio()
         self.robot = robot
         self.model = robot.model.copy()
@@ -120,9 +120,13 @@ class Evaluator:
 
     def inverse_kinematics(self, leg: int, targets: np.ndarray) -> np.ndarray:
         """Joint angles (n, 3) [rad] putting foot ``leg``'s frame at ``targets`` (n, 3) [m,
-        body frame], each solve warm-started from the previous one (targets along a path).
-        Damped Newton to :data:`IK_TOLERANCE`; raises UnreachableError naming the foot."""
+        body frame]: the leg's closed form where it has one (the paper's leg,
+        :attr:`~dynamics.robot.Robot.closed_form_ik`), else damped Newton to
+        :data:`IK_TOLERANCE`, each solve warm-started from the previous one (targets along a
+        path). Raises UnreachableError naming the foot."""
         pin, model, data, robot = self.pin, self.model, self.data, self.robot
+        if robot.closed_form_ik is not None:
+            return robot.closed_form_ik(leg, targets)
         frame, columns = robot.foot_frames[leg], robot.v_index[leg]
         q_legs = np.zeros((4, 3))
         q_legs[leg] = self.ik_start(leg)

@@ -44,7 +44,7 @@ import numpy as np
 from footforce.dynamics.config import Config
 from footforce.dynamics.mujoco_model import (CONTACT_TIMECONST, IMPRATIO, TIMESTEP, _check_options,
                                             _inertial, _num, _vec, import_mujoco, preamble)
-from footforce.dynamics.urdf import UrdfRobot, pinocchio
+from footforce.dynamics.robot import Robot, pinocchio
 from footforce.errors import ConfigError
 
 #: share of a leg's reach used as its foot radius where the URDF has no foot sphere
@@ -85,7 +85,7 @@ def _origin(element) -> tuple[np.ndarray, np.ndarray]:
     return xyz, _rpy(rpy)
 
 
-def _collisions(robot: UrdfRobot) -> dict[str, list[tuple[str, np.ndarray, np.ndarray, ET.Element]]]:
+def _collisions(robot: Robot) -> dict[str, list[tuple[str, np.ndarray, np.ndarray, ET.Element]]]:
     """Each link's collision shapes: (kind, position, rotation in the link frame, element)."""
     try:
         root = ET.parse(robot.path).getroot()
@@ -101,7 +101,7 @@ def _collisions(robot: UrdfRobot) -> dict[str, list[tuple[str, np.ndarray, np.nd
     return out
 
 
-def foot_radius(robot: UrdfRobot, collisions=None) -> tuple[float, str]:
+def foot_radius(robot: Robot, collisions=None) -> tuple[float, str]:
     """The contact sphere radius of the feet [m] and where it came from (see the module
     docstring): the largest URDF sphere on a foot link, else :data:`FOOT_RADIUS_SHARE` of
     the mean leg reach."""
@@ -149,7 +149,7 @@ def build_urdf_mjcf(
     ``foot_radius_m`` [m] overrides :func:`foot_radius`; the physics settings and their
     defaults are those of :func:`dynamics.mujoco_model.build_mjcf`. Raises ConfigError for a bad setting."""
     robot = config.robot
-    if not isinstance(robot, UrdfRobot):
+    if not robot.leg is None:
         raise ConfigError(f"config {config.name!r} has no URDF robot (robot.urdf)")
     collisions = _collisions(robot)
     if foot_radius_m is None:
@@ -251,7 +251,7 @@ def _root_link(model) -> str:
     return next(f.name for f in model.frames if f.parentJoint == 1 and str(f.type) == "BODY")
 
 
-def to_pinocchio(robot: UrdfRobot, qpos: np.ndarray, qvel: np.ndarray, qpos_index: np.ndarray,
+def to_pinocchio(robot: Robot, qpos: np.ndarray, qvel: np.ndarray, qpos_index: np.ndarray,
                  qvel_index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pinocchio's (q, v) of a MuJoCo free-joint state: quaternion (w, x, y, z) -> (x, y, z, w),
     world linear velocity -> trunk axes; leg joints taken from MuJoCo addresses

@@ -1,17 +1,26 @@
 """One gait cycle of the whole robot: joint trajectories, feet, Jacobians, free torques.
 
-:func:`walk` builds a :class:`Trajectory` for a :class:`~dynamics.config.Config`,
-vectorised over samples (no Python loop per sample):
+:func:`walk` builds a :class:`Trajectory` for a :class:`~dynamics.config.Config`, one code
+path for every robot (:class:`~dynamics.robot.Robot`, through its Pinocchio model):
 
-- stance feet move at ``-v`` in the body frame: ``x = hip_x + x_off + S/2 - v ts``,
-  ``y = hip_y ± R0`` (outward), ``z = -h``; joint rates and accelerations by eqs. (7)-(8);
-- swing legs follow the degree-6 joint polynomial (eq. 4) between the lift-off and
-  touch-down postures through the IK of their midpoint raised by the step height;
-- ``free_torques`` is eq. (10) without the contact force, ``M θ̈ + H + G``;
-- ``wrench`` is what the stance feet must supply (docs/conventions.md, "Body wrench").
+- stance feet at their leg's first joint plus the stance offset
+  (:func:`~dynamics.planned_path.stance_offsets`: ``x = hip_x + x_off + S/2 - v ts``,
+  ``y = hip_y ± R0`` outward, ``z = -h``), joint angles by the leg's inverse kinematics
+  (the paper leg's closed form, else damped Newton:
+  :meth:`~dynamics.floating_base.Evaluator.inverse_kinematics`), rates and accelerations
+  by eqs. (7)-(8), ``q̇ = J⁻¹ ṗ`` and ``q̈ = -J⁻¹ J̇ q̇`` with ``ṗ = (-v, 0, 0)`` in the body
+  frame;
+- swing legs on the degree-6 joint polynomial (eq. 4) between the lift-off and touch-down
+  postures through the IK of their midpoint raised by the step height;
+- ``free_torques`` the leg rows of the whole robot's RNEA at the planned state (trunk level
+  at constant velocity v): eq. (10) without the contact force, ``M θ̈ + H + G``;
+- ``wrench`` its trunk rows (``[wrench] model = "floating-base"``) or the weight alone
+  (``"static"``; docs/conventions.md, "Body wrench");
+- ``jacobians`` in each leg's frame (:attr:`~dynamics.robot.Robot.rotations`: the paper
+  leg's frame {0}, the body frame for a URDF robot).
 
-A robot from a URDF walks the same schedule and foot paths through
-:mod:`footforce.dynamics.urdf_gait` (docs/conventions.md, "Real robots").
+The paper's Lagrange-Euler dynamics (:mod:`footforce.dynamics.lagrange_euler`) give the
+same free torques on the DH robot (tested to 1e-12 relative along the whole gait).
 """
 
 from __future__ import annotations
@@ -20,12 +29,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footforce.dynamics import kinematics, lagrange_euler, swing
+from footforce.dynamics import swing
 from footforce.dynamics.config import LEG_NAMES, Config
-from footforce.dynamics.gait import sample_times, schedule
+from footforce.dynamics.floating_base import Evaluator
+from footforce.dynamics.gait import Schedule, sample_times, schedule
 from footforce.dynamics.planned_path import planned_base, stance_offsets
-from footforce.dynamics.urdf import UrdfRobot
-from footforce.dynamics.urdf_gait import urdf_arrays
 from footforce.errors import ConfigError, UnreachableError
 from footforce.jacobians import first_singular
 
@@ -38,8 +46,9 @@ class Trajectory:
     ``jacobians`` (N, 4, 3, 3) leg frame; ``rotations`` (4, 3, 3) leg->body;
     ``free_torques`` (N, 4, 3) [N m]; ``base_position``, ``base_velocity``,
     ``base_acceleration`` (N, 3) the planned trunk (body origin) in the world frame [m, m/s,
-    m/s^2]; ``config`` the scenario it came from. For a URDF robot the leg frames are the
-    body frame: ``rotations`` are identities (docs/conventions.md, "Real robots").
+    m/s^2]; ``config`` the scenario it came from. The leg frames are the robot's
+    (:attr:`~dynamics.robot.Robot.rotations`): the paper leg's frame {0} for the DH robot, the
+    body frame for a URDF robot (``rotations`` identities; docs/conventions.md, "Real robots").
     """
 
     t: np.ndarray
@@ -92,67 +101,111 @@ class Trajectory:
     __repr__ = __str__
 
 
-def _stance_postures(config: Config, stance_time: np.ndarray, legs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Leg-frame stance foot position [m] and its IK q [rad] of leg ``legs`` (indices 0..3)
-    at ``stance_time`` [s] since its touch-down (broadcast shapes)."""
-    robot, gait = config.robot, config.gait
-    p = np.einsum("...ji,...j->...i", robot.rotations[legs], stance_offsets(config, stance_time, legs))
-    try:
-        return p, robot.leg.inverse_kinematics(p, robot.knee)
-    except UnreachableError as exc:
-        raise ConfigError(
-            f"gait.body_height = {gait.body_height} m with gait.foot_lateral_offset = "
-            f"{gait.foot_lateral_offset} m and stroke {gait.stroke:.4g} m is beyond the leg's reach: {exc}"
-        ) from exc
-
-
-def _stance_rates(config: Config, P: np.ndarray, J: np.ndarray, legs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Eqs. (7)-(8): q̇ = J⁻¹ ṗ [rad/s] and q̈ = -J⁻¹ J̇ q̇ [rad/s^2] of stance postures with
-    frames ``P`` and Jacobians ``J`` of leg ``legs``, the foot moving at ṗ = Rᵢᵀ(-v, 0, 0)."""
-    gait = config.gait
+def _stance_rates(evaluator: Evaluator, config: Config, q: np.ndarray, stance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Joint rates and accelerations (..., 4, 3) of postures ``q`` (..., 4, 3) with the
+    feet where ``stance`` (..., 4) moving at (-v, 0, 0) in the body frame (zero elsewhere)."""
+    J = evaluator.feet_and_jacobians(q)[1]
+    J[~stance] = np.eye(3)  # swing legs: any regular matrix, their rates are dropped
     singular = first_singular(J)  # the project's one test (footforce.jacobians)
     if singular is not None:
         raise ConfigError(
-            f"a stance posture is singular ({singular[1]}): the leg is stretched "
-            f"or folded at body_height = {gait.body_height} m, foot_lateral_offset = {gait.foot_lateral_offset} m"
+            f"a stance posture is singular ({singular[1]}): a leg is stretched or folded "
+            f"at gait.body_height = {config.gait.body_height} m, gait.foot_lateral_offset = {config.gait.foot_lateral_offset} m"
         )
-    p_dot = np.einsum("...ji,j->...i", config.robot.rotations[legs], [-gait.body_speed, 0.0, 0.0])
+    p_dot = np.where(stance[..., None], [-config.gait.body_speed, 0.0, 0.0], 0.0)
     qd = np.linalg.solve(J, p_dot[..., None])[..., 0]
-    qdd = np.linalg.solve(J, -np.einsum("...ij,...j->...i", kinematics.jacobian_dot(P, qd), qd)[..., None])[..., 0]
-    return qd, qdd
+    qdd = np.linalg.solve(J, -evaluator.bias_accelerations(q, qd)[..., None])[..., 0]
+    return qd, np.where(stance[..., None], qdd, 0.0)
 
 
-def _swing_coefficients(config: Config) -> np.ndarray:
-    """Degree-6 coefficients per leg and joint, (4, 3, 7)."""
-    gait, leg = config.gait, config.robot.leg
-    ends = np.array([[gait.duty_factor * gait.cycle_time], [0.0]])  # lift-off, touch-down
-    legs = np.broadcast_to(np.arange(4), (2, 4))
-    p, q = _stance_postures(config, ends, legs)
-    P = leg.frames(q)
-    qd, qdd = _stance_rates(config, P, kinematics.foot_and_jacobian(P)[1], legs)
-    p_mid = 0.5 * (p[0] + p[1]) + np.array([0.0, 0.0, gait.step_height])
+def _leg_postures(evaluator: Evaluator, config: Config, sched: Schedule) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Stance joint angles (N, 4, 3) on ``sched`` (zero in swing), the stance path's ends
+    (2, 4, 3: lift-off, touch-down) and each swing's apex posture (4, 3) [rad]: per leg one
+    warm-started sweep along the stance path, its ends and the apex (one knee branch)."""
+    gait, robot = config.gait, config.robot
+    q = np.zeros((len(sched.t), 4, 3))
+    ends = np.array([gait.duty_factor * gait.cycle_time, 0.0])  # lift-off, touch-down
+    q_ends, q_mid = np.zeros((2, 4, 3)), np.zeros((4, 3))
+    for leg in range(4):
+        on = np.nonzero(sched.stance[:, leg])[0]
+        order = on[np.argsort(sched.stance_time[on, leg])]
+        legs = np.full(len(order) + 2, leg)
+        offsets = stance_offsets(config, np.r_[sched.stance_time[order, leg], ends], legs)  # the path, then its ends
+        apex = 0.5 * (offsets[-2] + offsets[-1]) + [0.0, 0.0, gait.step_height]
+        try:
+            solved = evaluator.inverse_kinematics(leg, robot.hips[leg] + np.vstack([offsets, apex]))
+        except UnreachableError as exc:
+            _unreachable(evaluator, config, leg, offsets, exc)
+        q[order, leg], q_ends[:, leg], q_mid[leg] = solved[: len(order)], solved[len(order): -1], solved[-1]
+    return q, q_ends, q_mid
+
+
+def _unreachable(evaluator: Evaluator, config: Config, leg: int, offsets: np.ndarray, exc: UnreachableError):
+    """Raise the ConfigError of leg ``leg``'s sweep that failed with ``exc``: the stance path
+    (``offsets`` from its first joint) out of reach, or only the swing's apex above it."""
+    g, robot = config.gait, config.robot
     try:
-        q_mid = leg.inverse_kinematics(p_mid, config.robot.knee)
-    except UnreachableError as exc:
-        raise ConfigError(f"gait.step_height = {gait.step_height} m lifts the foot out of reach: {exc}") from exc
+        evaluator.inverse_kinematics(leg, robot.hips[leg] + offsets)
+    except UnreachableError:
+        raise ConfigError(
+            f"the {robot.feet[leg]!r} foot cannot follow its stance path: gait.body_height = {g.body_height} m with "
+            f"gait.foot_lateral_offset = {g.foot_lateral_offset} m and stroke {g.stroke:.4g} m is beyond the leg's "
+            f"reach: {exc}"
+        ) from exc
+    raise ConfigError(f"gait.step_height = {g.step_height} m lifts the foot out of reach (the {robot.feet[leg]!r} "
+                      f"foot at mid-swing): {exc}") from exc
+
+
+def _swing_coefficients(evaluator: Evaluator, config: Config, q_ends: np.ndarray, q_mid: np.ndarray) -> np.ndarray:
+    """Degree-6 coefficients (4, 3, 7) of each leg's swing from lift-off ``q_ends[0]``
+    through ``q_mid`` to touch-down ``q_ends[1]`` (``gait.swing_end_rates``: zero end rates,
+    or the stance path's)."""
+    gait = config.gait
+    end_qd, end_qdd = _stance_rates(evaluator, config, q_ends, np.ones((2, 4), bool))
     if gait.swing_end_rates == "zero":
-        qd, qdd = np.zeros_like(qd), np.zeros_like(qdd)
-    return swing.swing_coefficients(q[0], qd[0], qdd[0], q_mid, q[1], qd[1], qdd[1], gait.swing_time)
+        end_qd, end_qdd = np.zeros_like(end_qd), np.zeros_like(end_qdd)
+    return swing.swing_coefficients(q_ends[0], end_qd[0], end_qdd[0], q_mid, q_ends[1], end_qd[1], end_qdd[1],
+                                    gait.swing_time)
 
 
-def _wrench(config: Config, P: np.ndarray) -> np.ndarray:
-    """Body wrench (N, 6) [N, N m] the stance feet supply, for leg frames ``P`` (N, 4, 4, 4, 4)."""
-    robot, spec = config.robot, config.wrench
+def swing_coefficients(config: Config) -> np.ndarray:
+    """The degree-6 swing coefficients (4, 3, 7) :func:`walk` uses for ``config`` (legs, joints,
+    powers of the normalised swing time), for inspection and tests."""
+    gait = config.gait
+    t = sample_times(gait.cycle_time, gait.dt)
+    evaluator = Evaluator(config.robot, config.wrench.gravity)
+    _, q_ends, q_mid = _leg_postures(evaluator, config, schedule(t, gait.cycle_time, gait.duty_factor,
+                                                                 gait.liftoff_phases))
+    return _swing_coefficients(evaluator, config, q_ends, q_mid)
+
+
+def gait_arrays(config: Config, sched: Schedule) -> dict[str, np.ndarray]:
+    """The joint, foot, wrench and torque arrays of ``config``'s robot on schedule ``sched``."""
+    robot, gait = config.robot, config.gait
+    evaluator = Evaluator(robot, config.wrench.gravity)
+    q, q_ends, q_mid = _leg_postures(evaluator, config, sched)
+    qd, qdd = _stance_rates(evaluator, config, q, sched.stance)
+    if gait.duty_factor < 1.0:
+        coefficients = _swing_coefficients(evaluator, config, q_ends, q_mid)
+        off = np.nonzero(~sched.stance)
+        q[off], qd[off], qdd[off] = swing.evaluate(coefficients[off[1]], sched.swing_time[off][:, None], gait.swing_time)
+    feet, jacobians = evaluator.feet_and_jacobians(q)
+    trunk, free_torques = evaluator.inverse_dynamics(q, qd, qdd, [gait.body_speed, 0.0, 0.0], np.zeros(3))
+    return dict(q=q, qd=qd, qdd=qdd, feet=feet, wrench=_wrench(evaluator, config, q, trunk),
+                jacobians=np.einsum("lji,nljk->nlik", robot.rotations, jacobians),  # R_i^T J: leg frames
+                rotations=robot.rotations.copy(), free_torques=free_torques)
+
+
+def _wrench(evaluator: Evaluator, config: Config, q: np.ndarray, trunk: np.ndarray) -> np.ndarray:
+    """The wrench (N, 6) [N, N m] the stance feet supply: the RNEA trunk rows, or the weight."""
+    spec, robot = config.wrench, config.robot
+    if spec.model == "floating-base":
+        return trunk
     mass = robot.total_mass if spec.weight == "total" else robot.trunk_mass
-    W = np.zeros((len(P), 6))
+    W = np.zeros((len(q), 6))
     W[:, 2] = mass * spec.gravity
     if spec.moment_about == "cog" and spec.weight == "total":
-        leg = robot.leg
-        links = P[..., 1:, :, :]  # (N, 4, 3 links, 4, 4)
-        com_leg = np.einsum("...jab,jb->...ja", links[..., :3, :3], leg.link_coms) + links[..., :3, 3]
-        com_body = np.einsum("lab,nljb->nlja", robot.rotations, com_leg) + robot.hips[None, :, None, :]
-        r_cog = np.einsum("nlja,j->na", com_body, leg.link_masses) / mass  # trunk COM at the origin
-        W[:, 3:] = np.cross(r_cog, W[:, :3])
+        W[:, 3:] = np.cross(evaluator.center_of_mass(q), W[:, :3])
     return W
 
 
@@ -160,41 +213,11 @@ def walk(config: Config) -> Trajectory:
     """Sample one gait cycle of ``config`` (see the module docstring): ``config.gait``
     holds at most :data:`~footforce.dynamics.config.MAX_SAMPLES` samples (checked when the
     config is built)."""
-    robot, gait = config.robot, config.gait
+    gait = config.gait
     t = sample_times(gait.cycle_time, gait.dt)
     sched = schedule(t, gait.cycle_time, gait.duty_factor, gait.liftoff_phases)
-    if isinstance(robot, UrdfRobot):
-        arrays = urdf_arrays(config, sched)
-    else:
-        arrays = _dh_arrays(config, sched)
+    arrays = gait_arrays(config, sched)
     arrays.update(planned_base(config, t), t=t, stance=sched.stance)
     for array in arrays.values():
         array.setflags(write=False)
     return Trajectory(config=config, **arrays)
-
-
-def _dh_arrays(config: Config, sched) -> dict[str, np.ndarray]:
-    """The joint, foot, wrench and torque arrays of the DH robot on schedule ``sched``."""
-    robot, gait, leg = config.robot, config.gait, config.robot.leg
-    t = sched.t
-    q, qd, qdd = (np.zeros((len(t), 4, 3)) for _ in range(3))
-    on = np.nonzero(sched.stance)  # (sample, leg) pairs; each is evaluated on its own path only
-    q[on] = _stance_postures(config, sched.stance_time[on], on[1])[1]
-    if gait.duty_factor < 1.0:
-        off = np.nonzero(~sched.stance)
-        coefficients = _swing_coefficients(config)[off[1]]  # (n_swing, 3, 7)
-        q[off], qd[off], qdd[off] = swing.evaluate(coefficients, sched.swing_time[off][:, None], gait.swing_time)
-    P = leg.frames(q)  # the one kinematic chain every array below derives from
-    feet_leg, jacobians = kinematics.foot_and_jacobian(P)
-    qd[on], qdd[on] = _stance_rates(config, P[on], jacobians[on], on[1])
-    gravity_leg = np.einsum("lji,j->li", robot.rotations, [0.0, 0.0, -config.wrench.gravity])
-    return dict(
-        q=q,
-        qd=qd,
-        qdd=qdd,
-        feet=np.einsum("lij,nlj->nli", robot.rotations, feet_leg) + robot.hips,
-        wrench=_wrench(config, P),
-        jacobians=jacobians,
-        rotations=robot.rotations.copy(),
-        free_torques=lagrange_euler.inverse_dynamics(leg, P, qd, qdd, gravity_leg[None]),
-    )

@@ -1,4 +1,4 @@
-"""A quadruped read from a URDF through Pinocchio: its four legs, masses, limits and motors.
+"""A robot read from a URDF through Pinocchio: the URDF builder of :class:`~dynamics.robot.Robot`.
 
 ``[robot] urdf`` is a robot example-robot-data ships, by name (``"go1"``, the stem of its
 ``.urdf`` file; ``"anymal_c_simple_description/anymal"`` where two packages share a stem),
@@ -7,38 +7,34 @@ order. Each leg is the three actuated joints on the path from the root link to i
 frame, trunk to foot, with whatever axes, offsets and mirroring the URDF gives them.
 
 The model is Pinocchio's, with a free-flyer root joint: the body frame is the URDF's root
-link frame (docs/conventions.md, "Real robots"). Nothing here special-cases a robot.
+link frame (docs/conventions.md, "Real robots"). The URDF's ``<collision>`` boxes, cylinders
+and spheres become the robot's :attr:`~dynamics.robot.Robot.collision_shapes` (meshes are
+left out and counted). Nothing here special-cases a robot.
 """
 
 from __future__ import annotations
 
 import difflib
 import importlib.metadata
-from dataclasses import dataclass, field
-from functools import cached_property
+import warnings
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 
-from footforce._optional import require
 from footforce.dynamics.motors import Motors
+from footforce.dynamics.robot import LEG_NAMES, Robot, Shape, pinocchio
 from footforce.errors import ConfigError, MissingDependency
 
 #: where example-robot-data installs its robots, inside its distribution
 ROBOTS_PREFIX = "cmeel.prefix/share/example-robot-data/robots"
-LEG_NAMES = ("LF", "RF", "LH", "RH")
-#: the quadrant (sign of x, sign of y) each leg's first joint must sit in, body frame
-QUADRANTS = ((1, 1), (1, -1), (-1, 1), (-1, -1))
 
+__all__ = ["LEG_NAMES", "ROBOTS_PREFIX", "dropped_meshes", "pinocchio", "resolve_urdf", "shipped_urdfs", "urdf_robot"]
 
-def pinocchio():
-    """The ``pinocchio`` module, or MissingDependency naming ``pip install pin``."""
-    return require("pinocchio", "a robot from a URDF", "pin")
-
-
-def shipped_urdfs() -> dict[str, Path]:
-    """Every URDF example-robot-data ships, by name: the file's stem where it is unique,
-    and always ``<package>/<stem>`` (the package folder under ``robots/``)."""
+def _shipped_by_name() -> dict[str, list[Path]]:
+    """Every URDF example-robot-data ships, under each name it goes by: its file's stem and
+    ``<package>/<stem>`` (the package folder under ``robots/``); a stem two packages share
+    lists both files."""
     try:
         dist = importlib.metadata.distribution("example-robot-data")
     except importlib.metadata.PackageNotFoundError as exc:
@@ -53,7 +49,18 @@ def shipped_urdfs() -> dict[str, Path]:
         full = Path(dist.locate_file(rel))
         by_name.setdefault(rel.stem, []).append(full)
         by_name.setdefault(f"{package}/{rel.stem}", []).append(full)
-    return {name: found[0] for name, found in by_name.items() if len(found) == 1}
+    return by_name
+
+
+def _full_names(by_name: dict[str, list[Path]], files: list[Path]) -> list[str]:
+    """The ``<package>/<stem>`` names of ``files``."""
+    return sorted(name for name, found in by_name.items() if "/" in name and found[0] in files)
+
+
+def shipped_urdfs() -> dict[str, Path]:
+    """Every URDF example-robot-data ships, by name: the file's stem where it is unique,
+    and always ``<package>/<stem>`` (the package folder under ``robots/``)."""
+    return {name: found[0] for name, found in _shipped_by_name().items() if len(found) == 1}
 
 
 def resolve_urdf(value: str) -> Path:
@@ -63,135 +70,103 @@ def resolve_urdf(value: str) -> Path:
         if not path.is_file():
             raise ConfigError(f"robot.urdf = {value!r}: no such file")
         return path
-    shipped = shipped_urdfs()
-    if value not in shipped:
-        close = difflib.get_close_matches(value, shipped, n=5, cutoff=0.5)
-        raise ConfigError(
-            f"robot.urdf = {value!r} is neither a .urdf file nor a robot example-robot-data ships"
-            + (f"; closest: {close}" if close else "")
-        )
-    return shipped[value]
+    by_name = _shipped_by_name()
+    found = by_name.get(value, [])
+    if len(found) == 1:
+        return found[0]
+    if found:
+        names = _full_names(by_name, found)
+        raise ConfigError(f"robot.urdf = {value!r} is ambiguous: example-robot-data ships {len(found)} robots of that "
+                          f"name; name one of {names}")
+    close = []  # a close name two robots share stands for both of their full names
+    for name in difflib.get_close_matches(value, by_name, n=5, cutoff=0.5):
+        close += [name] if len(by_name[name]) == 1 else _full_names(by_name, by_name[name])
+    raise ConfigError(
+        f"robot.urdf = {value!r} is neither a .urdf file nor a robot example-robot-data ships"
+        + (f"; closest: {close}" if close else "")
+    )
 
 
-@dataclass(frozen=True, eq=False)
-class UrdfRobot:
-    """The trunk and four legs of a URDF quadruped, with a Pinocchio free-flyer model.
+def _rpy(rpy) -> np.ndarray:
+    """URDF fixed-axis roll-pitch-yaw: Rz(yaw) Ry(pitch) Rx(roll)."""
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
 
-    ``path``: the URDF file; ``feet``: the four foot frame names (LF RF LH RH);
-    ``motors``: the joints' motors (:class:`~dynamics.motors.Motors`). Legs are not the same leg
-    rotated: each has its own joints, axes and offsets, and body-frame Jacobians, so
-    :attr:`rotations` are identities (docs/conventions.md, "Real robots").
-    """
 
-    path: Path
-    feet: tuple[str, ...]
-    motors: Motors = field(default_factory=Motors)
+def _origin(element) -> tuple[np.ndarray, np.ndarray]:
+    origin = element.find("origin")
+    xyz = np.fromstring(origin.get("xyz", "0 0 0"), sep=" ") if origin is not None else np.zeros(3)
+    rpy = np.fromstring(origin.get("rpy", "0 0 0"), sep=" ") if origin is not None else np.zeros(3)
+    return xyz, _rpy(rpy)
 
-    def __post_init__(self):
-        pin = pinocchio()
-        try:
-            model = pin.buildModelFromUrdf(str(self.path), pin.JointModelFreeFlyer())
-        except (ValueError, RuntimeError) as exc:
-            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise ConfigError(f"robot.urdf = {str(self.path)!r}: Pinocchio cannot parse it: {first}") from exc
-        object.__setattr__(self, "model", model)
-        if len(self.feet) != 4:
-            raise ConfigError(f"robot.feet needs four foot frames (LF RF LH RH), got {len(self.feet)}: {list(self.feet)}")
-        frames = [f.name for f in model.frames]
-        ids, joints = [], []
-        for slot, name in zip(LEG_NAMES, self.feet):
-            if not model.existFrame(name):
-                close = difflib.get_close_matches(name, frames, n=5, cutoff=0.4)
-                raise ConfigError(f"robot.feet: frame {name!r} ({slot}) is not in {self.path.name}; closest frames: {close}")
-            ids.append(model.getFrameId(name))
-            joints.append(self._leg_joints(name, ids[-1]))
-        used = {j for leg in joints for j in leg}
-        extra = [model.names[j] for j in range(2, model.njoints) if j not in used]
-        if extra:
-            raise ConfigError(f"robot.urdf = {self.path.name!r} has actuated joints on no leg: {extra}")
-        object.__setattr__(self, "foot_frames", tuple(ids))
-        object.__setattr__(self, "leg_joints", tuple(tuple(int(j) for j in leg) for leg in joints))
-        self._check_quadrants()
 
-    def _leg_joints(self, foot: str, frame_id: int) -> list[int]:
-        model = self.model
-        chain, j = [], model.frames[frame_id].parentJoint
-        while j > 1:  # 0 the universe, 1 the free flyer
-            chain.append(j)
-            j = model.parents[j]
-        chain.reverse()
-        names = [model.names[j] for j in chain]
-        if len(chain) != 3:
-            raise ConfigError(f"robot.feet: the leg of {foot!r} has {len(chain)} actuated joints {names}, not 3")
-        for j in chain:
-            if model.joints[j].nq != 1 or model.joints[j].nv != 1:
-                raise ConfigError(f"robot.feet: joint {model.names[j]!r} on the leg of {foot!r} is not a 1-DoF revolute "
-                                  f"or prismatic joint ({model.joints[j].shortname()})")
-        return chain
+def _shape_size(kind: str, shape: ET.Element) -> np.ndarray | None:
+    """MuJoCo's size of a URDF geometry element (None: not a box, cylinder or sphere)."""
+    if kind == "box":
+        return np.fromstring(shape.get("size"), sep=" ") / 2
+    if kind == "cylinder":
+        return np.array([float(shape.get("radius")), float(shape.get("length")) / 2])
+    if kind == "sphere":
+        return np.array([float(shape.get("radius"))])
+    return None
 
-    def _check_quadrants(self) -> None:
-        for slot, name, hip, (sx, sy) in zip(LEG_NAMES, self.feet, self.hips, QUADRANTS):
-            if np.sign(hip[0]) != sx or np.sign(hip[1]) != sy:
-                raise ConfigError(
-                    f"robot.feet: {name!r} is given as {slot} but its leg starts at {np.round(hip, 4).tolist()} m in the "
-                    f"body frame; feet go in LF RF LH RH order (x forward, y left)"
-                )
 
-    # ------------------------------------------------------------------ indices and names
-    @cached_property
-    def q_index(self) -> np.ndarray:
-        """Index of each leg joint in Pinocchio's configuration vector, (4, 3)."""
-        return np.array([[self.model.joints[j].idx_q for j in leg] for leg in self.leg_joints])
+def _urdf_collisions(path: Path) -> tuple[dict[str, list[tuple[str, ET.Element, np.ndarray, np.ndarray]]], ET.Element]:
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise ConfigError(f"robot.urdf = {str(path)!r} is not valid XML: {exc}") from exc
+    out: dict[str, list] = {}
+    for link in root.iter("link"):
+        for collision in link.iter("collision"):
+            geometry = collision.find("geometry")
+            shape = next(iter(geometry), None) if geometry is not None else None
+            if shape is not None:
+                out.setdefault(link.get("name"), []).append((shape.tag, shape, *_origin(collision)))
+    return out, root
 
-    @cached_property
-    def v_index(self) -> np.ndarray:
-        """Index of each leg joint in Pinocchio's velocity vector, (4, 3)."""
-        return np.array([[self.model.joints[j].idx_v for j in leg] for leg in self.leg_joints])
 
-    @cached_property
-    def joint_names(self) -> np.ndarray:
-        """The URDF's joint names, (4, 3), legs LF RF LH RH, trunk to foot."""
-        return np.array([[self.model.names[j] for j in leg] for leg in self.leg_joints])
+def collision_shapes(path: Path) -> dict[str, tuple[Shape, ...]]:
+    """Each link's collision boxes, cylinders and spheres (:class:`~dynamics.robot.Shape`,
+    in the link frame) from the URDF at ``path``; meshes are left out (:func:`dropped_meshes`)."""
+    shapes = {}
+    for link, found in _urdf_collisions(path)[0].items():
+        kept = tuple(Shape(kind, pos, rot, size) for kind, element, pos, rot in found
+                     if (size := _shape_size(kind, element)) is not None)
+        if kept:
+            shapes[link] = kept
+    return shapes
 
-    # ------------------------------------------------------------------ geometry and masses
-    @cached_property
-    def hips(self) -> np.ndarray:
-        """Each leg's first joint origin in the body frame, (4, 3) [m] (fixed: nothing
-        actuated sits between it and the trunk)."""
-        return np.array([self.model.jointPlacements[leg[0]].translation for leg in self.leg_joints])
 
-    @cached_property
-    def sides(self) -> np.ndarray:
-        """+1 for left legs, -1 for right legs, (4,)."""
-        return np.array([1.0, -1.0, 1.0, -1.0])
+def dropped_meshes(path: Path, skip: tuple[str, ...] = ()) -> int:
+    """How many mesh collision elements the URDF at ``path`` has on links not in ``skip``."""
+    return sum(kind == "mesh" for link, found in _urdf_collisions(path)[0].items() if link not in skip
+               for kind, *_ in found)
 
-    @cached_property
-    def rotations(self) -> np.ndarray:
-        """Leg->body rotations: identities, the legs' Jacobians being body-frame ones, (4, 3, 3)."""
-        return np.broadcast_to(np.eye(3), (4, 3, 3)).copy()
 
-    @property
-    def total_mass(self) -> float:
-        """Every link of the URDF [kg]."""
-        return float(sum(inertia.mass for inertia in self.model.inertias[1:]))
+def urdf_robot(path: str | Path, feet, motors: Motors | None = None) -> Robot:
+    """The :class:`~dynamics.robot.Robot` of the URDF at ``path`` (a file; see
+    :func:`resolve_urdf` for names) with foot frames ``feet`` (LF RF LH RH) and ``motors``
+    (default :class:`~dynamics.motors.Motors`). Raises ConfigError naming what is wrong."""
+    path = Path(path)
+    pin = pinocchio()
+    try:
+        model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
+    except (ValueError, RuntimeError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise ConfigError(f"robot.urdf = {str(path)!r}: Pinocchio cannot parse it: {first}") from exc
+    return Robot(model, tuple(feet), motors or Motors(), collision_shapes=collision_shapes(path), path=path)
 
-    @property
-    def trunk_mass(self) -> float:
-        """The root link and the links fixed to it [kg]."""
-        return float(self.model.inertias[1].mass)
 
-    @cached_property
-    def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
-        """Lower and upper joint positions, (4, 3) each [rad]."""
-        return self.model.lowerPositionLimit[self.q_index], self.model.upperPositionLimit[self.q_index]
-
-    # ------------------------------------------------------------------ motors
-    @cached_property
-    def torque_limits(self) -> np.ndarray:
-        """|τ| bounds from the URDF's effort limits, (4, 3) [N m]."""
-        return np.array(self.model.effortLimit[self.v_index], dtype=float)
-
-    @property
-    def joule_weights(self) -> np.ndarray:
-        """R / (k_t G)^2 per joint: copper losses per squared joint torque, (4, 3) [W/(N m)^2]."""
-        return self.motors.joule_weights
+def __getattr__(name: str):
+    """``UrdfRobot``, deprecated: every robot is a :class:`~dynamics.robot.Robot` now;
+    ``UrdfRobot(path, feet, motors)`` builds one from a URDF (:func:`urdf_robot`)."""
+    if name == "UrdfRobot":
+        warnings.warn("footforce.dynamics.urdf.UrdfRobot is deprecated: every robot is a footforce.dynamics.Robot; "
+                      "build one from a URDF with footforce.dynamics.urdf.urdf_robot(path, feet, motors)",
+                      DeprecationWarning, stacklevel=2)
+        return urdf_robot
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -228,7 +228,7 @@ def test_swing_of_walk_meets_its_seven_conditions(case):
     config, traj = case
     g, leg = config.gait, config.robot.leg
     duration = (1.0 - g.duty_factor) * g.cycle_time
-    coefficients = trajectory_module._swing_coefficients(config)  # (4, 3, 7)
+    coefficients = trajectory_module.swing_coefficients(config)  # (4, 3, 7)
     got = _poly_conditions(coefficients, duration)
     end_ts = {"lift-off": np.full(4, g.duty_factor * g.cycle_time), "touch-down": np.zeros(4)}
     for (key_q, key_qd, key_qdd), which in ((("q0", "qd0", "qdd0"), "lift-off"), (("q1", "qd1", "qdd1"), "touch-down")):

@@ -200,7 +200,7 @@ def go1_file(tmp_path, robot="", gait=None):
 @pytest.mark.parametrize("robot, message", [
     ('urdf = "missing/robot.urdf"', r"robot\.urdf = '.*missing/robot\.urdf': no such file"),
     ('urdf = "go11"', r"robot\.urdf = 'go11' is neither a \.urdf file nor a robot example-robot-data ships; closest: \[.*'go1'"),
-    ('feet = ["FL_foot", "FR_foot", "RL_foot", "RR_fot"]', r"frame 'RR_fot' \(RH\) is not in go1\.urdf; closest frames: \['RR_foot'"),
+    ('feet = ["FL_foot", "FR_foot", "RL_foot", "RR_fot"]', r"frame 'RR_fot' \(RH\) is not in go1\.urdf; candidate foot frames: \['RR_foot'"),
     ('feet = ["FL_thigh", "FR_foot", "RL_foot", "RR_foot"]', r"the leg of 'FL_thigh' has 2 actuated joints \['FL_hip_joint', 'FL_thigh_joint'\], not 3"),
     ('feet = ["FR_foot", "FL_foot", "RL_foot", "RR_foot"]', r"'FR_foot' is given as LF but its leg starts at .*LF RF LH RH order"),
     ('link_lengths = [0.1, 0.1, 0.1]', r"robot\.link_lengths does not go with robot\.urdf/robot\.feet"),
@@ -222,14 +222,32 @@ def test_unparsable_urdf(tmp_path):
 
 def test_a_stance_foot_out_of_reach_names_the_foot():
     config = dynamics.load_config("go1", {"gait.body_height": 0.5})
-    with pytest.raises(dynamics_errors.ConfigError, match=r"the 'FL_foot' foot is beyond the reach.*body_height = 0\.5 m.*"
+    with pytest.raises(dynamics_errors.ConfigError, match=r"the 'FL_foot' foot cannot follow its stance path.*body_height = 0\.5 m.*"
                                                           r"the LF foot 'FL_foot' cannot reach \[.*\] m \(body frame\)"):
         dynamics.walk(config)
 
 
-def test_floating_base_needs_a_urdf_robot_and_the_plain_wrench():
-    with pytest.raises(dynamics_errors.ConfigError, match=r"wrench\.model = 'floating-base' .* needs a robot from a URDF"):
-        dynamics.load_config("paper", {"wrench.model": "floating-base"}, warn_unphysical=False)
+def test_the_paper_robot_has_a_floating_base_wrench_too():
+    """One robot type: the DH robot's floating-base wrench is Newton's law for its centre of
+    mass, F = m (c'' + g e_z), c from the paper leg's own forward kinematics (not Pinocchio)
+    and c'' by central differences along the cycle (checked away from the contact switches)."""
+    config = dynamics.load_config("paper", {"wrench.model": "floating-base", "gait.dt": 0.001}, warn_unphysical=False)
+    traj = dynamics.walk(config)
+    robot, leg = config.robot, config.robot.leg
+    frames = leg.frames(traj.q)[..., 1:, :, :]  # (N, 4, 3 links, 4, 4) leg frame
+    com_leg = np.einsum("nljab,jb->nlja", frames[..., :3, :3], leg.link_coms) + frames[..., :3, 3]
+    com_body = np.einsum("lab,nljb->nlja", robot.rotations, com_leg) + robot.hips[None, :, None, :]
+    c = np.einsum("nlja,j->na", com_body, leg.link_masses) / robot.total_mass  # trunk COM at the origin
+    dt = config.gait.dt
+    c_dd = (np.roll(c, -1, axis=0) - 2 * c + np.roll(c, 1, axis=0)) / dt**2  # periodic cycle
+    switch = np.any(traj.stance != np.roll(traj.stance, 1, axis=0), axis=1)
+    away = ~np.any([np.roll(switch, k) for k in range(-5, 6)], axis=0)  # 5 ms either side, around the cycle
+    expected = robot.total_mass * (c_dd + [0.0, 0.0, config.wrench.gravity])
+    np.testing.assert_allclose(traj.wrench[away, :3], expected[away], rtol=0, atol=1e-4 * robot.total_mass * 9.81)
+    assert np.abs(traj.wrench[:, 2] - robot.total_mass * 9.81).max() > 1e-3  # the legs' motion is in it
+
+
+def test_floating_base_needs_the_plain_wrench():
     with pytest.raises(dynamics_errors.ConfigError, match=r"wrench\.moment_about = 'cog' applies to wrench\.model = 'static' only"):
         dynamics.load_config("go1", {"wrench.moment_about": "cog"})
 

@@ -45,6 +45,6 @@ def test_zero_columns_and_nans_are_singular_and_the_first_is_named():
 
 def test_allocation_and_dynamics_share_it():
     from footforce.allocation import legs
-    from footforce.dynamics import trajectory, urdf_gait
+    from footforce.dynamics import trajectory
 
-    assert legs.first_singular is trajectory.first_singular is urdf_gait.first_singular is first_singular
+    assert legs.first_singular is trajectory.first_singular is first_singular
