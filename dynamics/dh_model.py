@@ -19,7 +19,9 @@ type"):
 - **Joints** ``<LEG>_q1`` .. ``<LEG>_q3``, unlimited, no effort limit (the paper gives none).
 
 The leg's inverse kinematics stays the closed form of the paper's RRR leg
-(:meth:`LegModel.inverse_kinematics`, knee branch ``knee``).
+(:meth:`LegModel.inverse_kinematics`, knee branch ``knee``) where the twists are the paper's
+(90°, 0, 0); another DH leg takes damped Newton like a URDF leg, started with its knee bent
+towards ``knee``.
 """
 
 from __future__ import annotations
@@ -81,6 +83,12 @@ class ClosedFormIK:
         return self.leg.inverse_kinematics(p_leg, self.knee)
 
 
+def has_closed_form(leg: LegModel) -> bool:
+    """Whether the leg is the paper's kind, whose inverse kinematics has a closed form:
+    link twists (90°, 0, 0) (:func:`~dynamics.kinematics.inverse_kinematics`)."""
+    return bool(np.allclose(leg.link_twists, [np.pi / 2, 0.0, 0.0], atol=1e-12))
+
+
 def dh_robot(leg: LegModel, trunk_mass: float, hip_spacing, mounting: str = "lateral", knee: str = "up",
              motors: Motors | None = None) -> Robot:
     """The :class:`~dynamics.robot.Robot` of four identical DH legs ``leg`` on a trunk of
@@ -115,4 +123,4 @@ def dh_robot(leg: LegModel, trunk_mass: float, hip_spacing, mounting: str = "lat
 
     return Robot(model, tuple(f"{n}_foot" for n in LEG_NAMES), motors or Motors(), rotations=rotations,
                  collision_shapes=shapes, leg=leg, knee=knee, mounting=mounting,
-                 closed_form_ik=ClosedFormIK(leg, hips, rotations, knee))
+                 closed_form_ik=ClosedFormIK(leg, hips, rotations, knee) if has_closed_form(leg) else None)

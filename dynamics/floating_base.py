@@ -107,15 +107,17 @@ class Evaluator:
     def ik_start(self, leg: int) -> np.ndarray:
         """Where leg ``leg``'s Newton iterations start (which picks its knee branch): the
         URDF's zero posture moved inside the joint limits, its last joint bent by -0.5 rad
-        if that leaves the leg stretched. (3,) [rad]"""
+        if that leaves the leg stretched; a DH leg's last joint bent by 0.5 rad towards its
+        knee branch (:attr:`~dynamics.robot.Robot.knee`: "up" -, "down" +). (3,) [rad]"""
         lower, upper = (limit[leg] for limit in self.robot.joint_limits)
         margin = LIMIT_MARGIN * np.where(np.isfinite(upper - lower), upper - lower, 0.0)
         start = np.clip(0.0, lower + margin, upper - margin)
         q = np.zeros((4, 3))
         q[leg] = start
         J = self.feet_and_jacobians(q)[1][leg]
-        if np.linalg.svd(J, compute_uv=False)[-1] < STRETCHED:
-            start[2] = np.clip(start[2] - 0.5, lower[2] + margin[2], upper[2] - margin[2])
+        if self.robot.knee is not None or np.linalg.svd(J, compute_uv=False)[-1] < STRETCHED:
+            bend = 0.5 if self.robot.knee == "down" else -0.5
+            start[2] = np.clip(start[2] + bend, lower[2] + margin[2], upper[2] - margin[2])
         return start
 
     def inverse_kinematics(self, leg: int, targets: np.ndarray) -> np.ndarray:

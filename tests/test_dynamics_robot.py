@@ -19,6 +19,8 @@ CASES = {
     "paper-match": {"gait.swing_end_rates": "match"},
     "paper-knee-down": {"robot.knee": "down"},
     "paper-trot": {"gait.duty_factor": 0.5, "gait.liftoff_phases": [0.0, 0.5, 0.5, 0.0], "gait.dt": 0.004},
+    # another DH leg, with no closed-form IK: damped Newton, knee branch from robot.knee
+    "twisted-knee-down": {"robot.link_twists_deg": [90.0, 0.0, 5.0], "robot.knee": "down", "gait.dt": 0.004},
 }
 
 
@@ -49,9 +51,11 @@ def test_free_torques_are_eq_10_along_the_whole_gait(walked):
 
 
 def test_feet_and_jacobians_are_the_dh_ones(walked):
-    """Feet (body frame) and leg-frame Jacobians = the DH forward kinematics and eq. (9)."""
+    """Feet (body frame) and leg-frame Jacobians = the DH forward kinematics and eq. (9); the
+    knee on the configured branch."""
     config, traj = walked
     robot = config.robot
+    assert np.all(np.sign(traj.q[..., 2]) == (1 if robot.knee == "down" else -1))
     p_leg, J_leg = robot.leg.foot_and_jacobian(traj.q)
     np.testing.assert_allclose(traj.feet, np.einsum("lij,nlj->nli", robot.rotations, p_leg) + robot.hips, atol=1e-15)
     np.testing.assert_allclose(traj.jacobians, J_leg, atol=1e-15)
