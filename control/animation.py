@@ -3,12 +3,12 @@
 :func:`animate` takes a :class:`~footforce.control.simulation.SimulationResult` (or its ``steps``
 DataFrame) and draws, per frame, a side view (x-z) and a top view (x-y) of the robot:
 
-- the trunk box (hip spacing ``Lx x Ly`` by :data:`footforce.control.mujoco_model.TRUNK_THICKNESS`,
-  as in the MuJoCo model), placed by the logged trunk pose ``x_m .. yaw_deg``;
-- each leg as hip -> joint 2 -> knee -> foot, from our forward kinematics
-  (:func:`dynamics.kinematics.frames`) of the logged joint angles ``L_q1_rad .. L_q3_rad``,
-  mounted at its hip with the leg->body rotation of the config (a URDF robot: Pinocchio's
-  joint origins and foot frame, the trunk box spanning its legs' first joints);
+- the trunk box spanning the legs' first joints (``Lx x Ly``, the paper robot's hip
+  spacing) by :data:`footforce.control.mujoco_model.TRUNK_THICKNESS` (the paper robot's
+  MuJoCo trunk box), placed by the logged trunk pose ``x_m .. yaw_deg``;
+- each leg as its three joints' origins and its foot frame (hip -> joint 2 -> knee ->
+  foot), Pinocchio's forward kinematics of the robot's model at the logged joint angles
+  ``L_q1_rad .. L_q3_rad``;
 - feet in contact with the floor (measured, ``L_contact``) as filled dots, swing feet as
   open circles.
 
@@ -42,10 +42,9 @@ import numpy as np
 import pandas as pd
 from scipy.spatial.transform import Rotation
 
-from footforce.dynamics import kinematics
 from footforce.dynamics.config import LEG_NAMES, Config
 from footforce.control.mujoco_model import TRUNK_THICKNESS
-from footforce.dynamics.urdf import UrdfRobot, pinocchio
+from footforce.dynamics.robot import Robot, pinocchio
 from footforce.errors import ConfigError
 from footforce.files import check_writable, write_atomic
 
@@ -85,13 +84,8 @@ def stick_figure(steps: pd.DataFrame, config: Config, trunk_thickness: float = T
     pos = steps[["x_m", "y_m", "z_m"]].to_numpy(float)
     R = _trunk_rotations(steps).as_matrix()
     q = np.stack([steps[joint_columns(n)].to_numpy(float) for n in LEG_NAMES], axis=1)  # (T, 4, 3)
-    if isinstance(robot, UrdfRobot):
-        chain_body = _urdf_chains(robot, q)
-        lx, ly = 2 * np.abs(robot.hips[:, :2]).max(axis=0)  # the box the legs' first joints span
-    else:
-        chain_leg = kinematics.frames(robot.leg, q)[..., :3, 3]  # (T, 4, 4 points, 3), leg frames
-        chain_body = np.einsum("lij,tlkj->tlki", robot.rotations, chain_leg) + robot.hips[None, :, None, :]
-        lx, ly = (float(v) for v in robot.hip_spacing)
+    chain_body = _leg_chains(robot, q)
+    lx, ly = 2 * np.abs(robot.hips[:, :2]).max(axis=0)  # the box the legs' first joints span
     legs = np.einsum("tij,tlkj->tlki", R, chain_body) + pos[:, None, None, :]
     half = np.array([lx, ly, float(trunk_thickness)]) / 2
     corners = np.array([[(c >> k & 1) * 2 - 1 for k in range(3)] for c in range(8)]) * half  # (8, 3)
@@ -99,8 +93,8 @@ def stick_figure(steps: pd.DataFrame, config: Config, trunk_thickness: float = T
     return trunk, legs
 
 
-def _urdf_chains(robot: UrdfRobot, q: np.ndarray) -> np.ndarray:
-    """Body-frame points (T, 4, 4, 3) [m] of a URDF robot's legs: the origins of each leg's
+def _leg_chains(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """Body-frame points (T, 4, 4, 3) [m] of the robot's legs: the origins of each leg's
     three joints and its foot frame, for leg angles ``q`` (T, 4, 3), through Pinocchio."""
     pin = pinocchio()
     model = robot.model
@@ -274,14 +268,8 @@ def _render_mujoco(sub: pd.DataFrame, config: Config, path: Path, fps: float, mu
     from footforce.control.mujoco_model import import_mujoco, load_model
 
     mujoco = import_mujoco()
-    if isinstance(config.robot, UrdfRobot):
-        from footforce.control.mujoco_model import load_urdf_model
-
-        model = load_urdf_model(config, mu)[0]
-        names = config.robot.joint_names.ravel()
-    else:
-        model = load_model(config, mu, warn_unphysical=False)
-        names = [model.joint(j).name for j in range(1, model.njnt)]  # the DH legs, LF RF LH RH
+    model = load_model(config, mu, warn_unphysical=False)
+    names = config.robot.joint_names.ravel()
     joints = np.array([model.joint(str(n)).qposadr[0] for n in names])  # logged order -> qpos
     data = mujoco.MjData(model)
     width, height = (int(v) for v in size)

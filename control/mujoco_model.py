@@ -59,7 +59,6 @@ from __future__ import annotations
 
 import math
 import warnings
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -73,11 +72,11 @@ from footforce.dynamics.leg import (
     nearest_physical_inertia,
     shift_inertia,
 )
-from footforce.dynamics.urdf import pinocchio
+from footforce.dynamics.dh_model import FOOT_RADIUS, TRUNK_THICKNESS  # noqa: F401 (the paper robot's, named here before)
+from footforce.dynamics.robot import pinocchio
+from footforce.dynamics.urdf import dropped_meshes
 from footforce.errors import ConfigError
 
-TRUNK_THICKNESS = 0.03  # [m], the paper robot's trunk box (not in the config)
-FOOT_RADIUS = 0.005  # [m], the paper robot's feet
 TIMESTEP = 5e-4  # [s]
 CONTACT_TIMECONST = 4e-3  # [s]
 IMPRATIO = 10.0  # MuJoCo's frictional-to-normal impedance ratio
@@ -234,62 +233,13 @@ def preamble(config: Config, mu: float, *, foot_radius: float, timestep: float, 
 
 
 # ---------------------------------------------------------------------------- the robot's geometry
-def _rpy(rpy) -> np.ndarray:
-    """URDF fixed-axis roll-pitch-yaw: Rz(yaw) Ry(pitch) Rx(roll)."""
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
-
-
-def _origin(element) -> tuple[np.ndarray, np.ndarray]:
-    origin = element.find("origin")
-    xyz = np.fromstring(origin.get("xyz", "0 0 0"), sep=" ") if origin is not None else np.zeros(3)
-    rpy = np.fromstring(origin.get("rpy", "0 0 0"), sep=" ") if origin is not None else np.zeros(3)
-    return xyz, _rpy(rpy)
-
-
-def _mjcf_size(kind: str, shape: ET.Element) -> np.ndarray | None:
-    """MJCF ``size`` of a URDF collision shape (None: a kind MuJoCo gets no geom for)."""
-    if kind == "box":
-        return np.fromstring(shape.get("size"), sep=" ") / 2
-    if kind == "cylinder":
-        return np.array([float(shape.get("radius")), float(shape.get("length")) / 2])
-    if kind == "sphere":
-        return np.array([float(shape.get("radius"))])
-    return None
-
-
-def _urdf_collisions(robot) -> tuple[dict[str, list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]], int]:
-    """Each link's collision boxes, cylinders and spheres as (kind, position (3,),
-    rotation (3, 3) in the link frame, MJCF size), and how many mesh shapes were left out."""
-    try:
-        root = ET.parse(robot.path).getroot()
-    except ET.ParseError as exc:
-        raise ConfigError(f"robot.urdf = {str(robot.path)!r} is not valid XML: {exc}") from exc
-    out: dict[str, list] = {}
-    meshes = 0
-    for link in root.iter("link"):
-        for collision in link.iter("collision"):
-            geometry = collision.find("geometry")
-            shape = next(iter(geometry), None) if geometry is not None else None
-            if shape is None:
-                continue
-            size = _mjcf_size(shape.tag, shape)
-            if size is None:
-                meshes += shape.tag == "mesh"
-                continue
-            out.setdefault(link.get("name"), []).append((shape.tag, *_origin(collision), size))
-    return out, meshes
-
-
-def robot_foot_radius(robot, shapes=None) -> tuple[float, str]:
+def robot_foot_radius(robot) -> tuple[float, str]:
     """The contact sphere radius of the feet [m] and where it came from (see the module
-    docstring): ``"urdf"``, the largest sphere among the foot frames' collision shapes, else
-    ``"reach"``, :data:`FOOT_RADIUS_SHARE` of the mean leg reach."""
-    shapes = _urdf_collisions(robot)[0] if shapes is None else shapes
-    radii = [float(size[0]) for foot in robot.feet for kind, _, _, size in shapes.get(foot, ()) if kind == "sphere"]
+    docstring): ``"urdf"``, the largest sphere among the foot frames' collision shapes
+    (``robot.collision_shapes``: a URDF's, the DH robot's 5 mm), else ``"reach"``,
+    :data:`FOOT_RADIUS_SHARE` of the mean leg reach."""
+    shapes = robot.collision_shapes
+    radii = [float(s.size[0]) for foot in robot.feet for s in shapes.get(foot, ()) if s.kind == "sphere"]
     if radii:
         return max(radii), "urdf"
     pin = pinocchio()
@@ -401,9 +351,10 @@ def build_model(
     Raises :class:`~footforce.errors.ConfigError` for a non-positive ``mu`` or size or a bad setting.
     """
     robot = config.robot
-    shapes, dropped = _robot_shapes(robot)
+    shapes = robot.collision_shapes
+    dropped = dropped_meshes(robot.path, skip=tuple(robot.feet)) if robot.path is not None else 0
     if foot_radius is None:
-        radius, source = robot_foot_radius(robot, shapes)
+        radius, source = robot_foot_radius(robot)
     else:
         radius, source = foot_radius, "option"
     _check_options(mu, radius, timestep, impratio, contact_timeconst, torque_limit, trunk_thickness)
@@ -420,14 +371,14 @@ def build_model(
     for frame in model.frames:
         if str(frame.type) != "BODY" or frame.name not in shapes or frame.name in robot.feet:
             continue
-        for n, (kind, pos, rot, size) in enumerate(shapes[frame.name]):
-            size = np.array(size, dtype=float)
-            if trunk_thickness is not None and kind == "box" and frame.name == root:
+        for n, shape in enumerate(shapes[frame.name]):
+            size = np.array(shape.size, dtype=float)
+            if trunk_thickness is not None and shape.kind == "box" and frame.name == root:
                 size[2] = trunk_thickness / 2
-            p = frame.placement.translation + frame.placement.rotation @ pos
-            R = frame.placement.rotation @ rot
+            p = frame.placement.translation + frame.placement.rotation @ shape.position
+            R = frame.placement.rotation @ shape.rotation
             extras[frame.parentJoint].append(
-                f'<geom name="{frame.name}_collision{n}" type="{kind}" size="{_vec(size)}" pos="{_vec(p)}" '
+                f'<geom name="{frame.name}_collision{n}" type="{shape.kind}" size="{_vec(size)}" pos="{_vec(p)}" '
                 f'quat="{_quat(R)}" contype="1" conaffinity="0" {friction}/>')
     for frame_id, name in zip(robot.foot_frames, robot.feet):
         frame = model.frames[frame_id]
@@ -482,144 +433,13 @@ def build_model(
     return MujocoModel("\n".join(out) + "\n", radius, source, dropped, robot.joint_names.copy(), report)
 
 
-def _xyaxes(R: np.ndarray) -> str:
-    """MJCF ``xyaxes`` of a child->parent rotation: its x and y axes in parent coordinates."""
-    return _vec(np.asarray(R)[:, :2].T)
-
-
-def _box_inertia(mass: float, size) -> np.ndarray:
-    lx, ly, lz = size
-    return mass / 12.0 * np.array([ly**2 + lz**2, lx**2 + lz**2, lx**2 + ly**2])
-
-
-def _build_dh_mjcf(
-    config: Config,
-    mu: float = 0.6,
-    *,
-    weld_trunk: bool = False,
-    foot_radius: float = FOOT_RADIUS,
-    trunk_thickness: float | None = TRUNK_THICKNESS,
-    timestep: float = TIMESTEP,
-    impratio: float = IMPRATIO,
-    contact_timeconst: float = CONTACT_TIMECONST,
-    noslip_iterations: int = 0,
-    torque_limit: float | None = None,
-    trunk_height: float | None = None,
-    warn_unphysical: bool = True,
-) -> str:
-    """MJCF text of the robot of ``config`` standing on a floor (see the module docstring).
-
-    Parameters
-    ----------
-    config:
-        The scenario; robot geometry, inertials, mounting and ``wrench.gravity`` are used.
-    mu:
-        Coulomb friction coefficient of feet and floor (> 0).
-    weld_trunk:
-        Fix the trunk to the world (no free joint), e.g. to check leg dynamics.
-    foot_radius:
-        Radius of the spherical feet [m]; the floor lies at ``z = -foot_radius``.
-    trunk_thickness:
-        Height of the trunk box [m] (length and width are the hip spacing).
-    timestep:
-        MuJoCo time step [s].
-    impratio:
-        MuJoCo's frictional-to-normal impedance ratio (elliptic cones).
-    contact_timeconst:
-        Time constant [s] of the foot-floor contact (MuJoCo ``solref``, critically damped);
-        at least twice ``timestep``. The default 4 ms gives ~0.1 mm static penetration
-        (MuJoCo's default 20 ms sinks the feet ~2 mm, a third of the step height).
-    noslip_iterations:
-        MuJoCo's no-slip post-solver iterations (0 = off): removes the creep of soft
-        friction constraints, so that a foot inside its friction cone does not slide.
-    torque_limit:
-        Symmetric actuator control limit [N m]; None = unlimited.
-    trunk_height:
-        Initial (or, welded, fixed) height of the trunk origin [m]; default the body
-        height h, i.e. standing with foot centres at world z = 0.
-    warn_unphysical:
-        Emit a :class:`~dynamics.leg.PhysicalConsistencyWarning` for each link inertia
-        replaced (False for callers that report ``sim_inertials(leg).report`` otherwise).
-
-    A link inertia that no rigid body can have is replaced by the nearest physical tensor
-    (see :func:`sim_inertials`).
-    Raises :class:`~footforce.errors.ConfigError` for a non-positive ``mu`` or size.
-    """
-    _check_options(mu, foot_radius, timestep, impratio, contact_timeconst, torque_limit, trunk_thickness)
-    robot, gait = config.robot, config.gait
-    leg = robot.leg
-    inertials = sim_inertials(leg)
-    if warn_unphysical:
-        for line in inertials.report:
-            warnings.warn(f"MuJoCo model of {config.name!r}: {line}", PhysicalConsistencyWarning, stacklevel=2)
-    height = gait.body_height if trunk_height is None else float(trunk_height)
-    lx, ly = (float(x) for x in robot.hip_spacing)
-    trunk_size = (lx, ly, float(TRUNK_THICKNESS if trunk_thickness is None else trunk_thickness))
-    fixed = leg.link_transforms(np.zeros(3))  # ^{j-1}T_j at θ = 0: the fixed Tz(d) Tx(a) Rx(α) of each DH row
-
-    out = preamble(config, mu, foot_radius=foot_radius, timestep=timestep, impratio=impratio,
-                   contact_timeconst=contact_timeconst, noslip_iterations=noslip_iterations)
-    w = out.append
-    w(f'    <body name="trunk" pos="0 0 {_num(height)}">')
-    if not weld_trunk:
-        w('      <freejoint name="trunk"/>')
-    w('      ' + _inertial(robot.trunk_mass, (0, 0, 0), np.diag(_box_inertia(robot.trunk_mass, trunk_size))))
-    w(f'      <geom name="trunk" type="box" size="{_vec(np.array(trunk_size) / 2)}" contype="1" conaffinity="0" '
-      f'friction="{_num(mu)} 0.005 0.0001" rgba="0.25 0.35 0.6 1"/>')
-    w('      <site name="imu" pos="0 0 0" size="0.005"/>')
-    for i, name in enumerate(LEG_NAMES):
-        w(f'      <body name="{name}_hip" pos="{_vec(robot.hips[i])}" xyaxes="{_xyaxes(robot.rotations[i])}">')
-        indent = "        "
-        parent_pos, parent_rot = np.zeros(3), np.eye(3)  # pose of frame {j-1} in the parent body
-        for j in range(3):
-            # body frame = DH frame {j} turned by θ_{j+1}; fixed part of row j+1 -> frame {j+1}
-            fixed_rot, fixed_pos = fixed[j, :3, :3], fixed[j, :3, 3]
-            w(f'{indent}<body name="{name}_link{j + 1}" pos="{_vec(parent_pos)}" xyaxes="{_xyaxes(parent_rot)}">')
-            w(f'{indent}  <joint name="{name}_q{j + 1}" pos="0 0 0" axis="0 0 1"/>')
-            com = fixed_pos + fixed_rot @ leg.link_coms[j]
-            I_body = fixed_rot @ inertials.com_inertias[j] @ fixed_rot.T
-            w(f'{indent}  ' + _inertial(leg.link_masses[j], com, I_body))
-            radius = 0.004 if j else 0.006
-            if np.linalg.norm(fixed_pos) > 1e-9:
-                w(f'{indent}  <geom name="{name}_link{j + 1}" type="capsule" fromto="0 0 0 {_vec(fixed_pos)}" size="{_num(radius)}"/>')
-            if j == 2:
-                w(f'{indent}  <geom name="{name}_foot" type="sphere" pos="{_vec(fixed_pos)}" size="{_num(foot_radius)}" '
-                  f'contype="1" conaffinity="0" condim="3" friction="{_num(mu)} 0.005 0.0001" rgba="0.15 0.15 0.15 1"/>')
-                w(f'{indent}  <site name="{name}_foot" pos="{_vec(fixed_pos)}" size="0.002"/>')
-            indent += "  "
-            parent_pos, parent_rot = fixed_pos, fixed_rot
-        for j in reversed(range(3)):
-            indent = indent[:-2]
-            w(f"{indent}</body>")
-        w("      </body>")
-    w("    </body>")
-    w("  </worldbody>")
-    w("  <actuator>")
-    ctrl = f' ctrllimited="true" ctrlrange="{_num(-torque_limit)} {_num(torque_limit)}"' if torque_limit else ''
-    for name in LEG_NAMES:
-        for j in range(3):
-            w(f'    <motor name="{name}_tau{j + 1}" joint="{name}_q{j + 1}"{ctrl}/>')
-    w("  </actuator>")
-    w("</mujoco>")
-    return "\n".join(out) + "\n"
-
-
-def _robot_shapes(robot) -> tuple[dict, int]:
-    """The robot's collision shapes by body frame (:func:`build_model`) and the mesh shapes left out."""
-    return _urdf_collisions(robot)
-
-
 def build_mjcf(config: Config, mu: float = 0.6, **options) -> str:
     """The MJCF text of :func:`build_model` (the name of earlier releases)."""
-    if getattr(config.robot, "model", None) is None:
-        return _build_dh_mjcf(config, mu, **options)
     return build_model(config, mu, **options).xml
 
 
 def load_model(config: Config, mu: float = 0.6, **options):
     """Compile :func:`build_model` into a ``mujoco.MjModel`` (needs ``mujoco``)."""
-    if getattr(config.robot, "model", None) is None:
-        return MujocoModel(_build_dh_mjcf(config, mu, **options), 0.0, "", 0, np.array(())).compile(f"config {config.name!r}")
     return build_model(config, mu, **options).compile(f"config {config.name!r}")
 
 
@@ -653,7 +473,7 @@ def to_pinocchio(robot, qpos: np.ndarray, qvel: np.ndarray, qpos_index: np.ndarr
     return q, v
 
 
-#: Names in the paper robot's model, for users of :func:`load_model`.
+#: Names in the paper robot's model (its Pinocchio joints and foot frames), for users of :func:`load_model`.
 JOINT_NAMES = tuple(f"{leg}_q{j + 1}" for leg in LEG_NAMES for j in range(3))
 FOOT_GEOMS = tuple(f"{leg}_foot" for leg in LEG_NAMES)
 FOOT_SITES = FOOT_GEOMS

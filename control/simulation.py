@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
@@ -48,23 +49,10 @@ import pandas as pd
 from scipy.spatial.transform import Rotation
 
 from footforce import dynamics
-from footforce.allocation import AllocationProblem
-from footforce.allocation import get_allocator, parse_spec
-from footforce.dynamics.config import LEG_NAMES, Config, gait_names
-from footforce.control.mujoco_model import (
-    CONTACT_TIMECONST,
-    FOOT_GEOMS,
-    FOOT_RADIUS,
-    FOOT_SITES,
-    IMPRATIO,
-    TIMESTEP,
-    build_model,
-    import_mujoco,
-    load_model,
-    sim_inertials,
-    to_pinocchio,
-)
+from footforce.allocation import AllocationProblem, get_allocator, parse_spec
+from footforce.control.mujoco_model import CONTACT_TIMECONST, IMPRATIO, TIMESTEP, build_model, import_mujoco, to_pinocchio
 from footforce.control.trunk_controller import TrunkController, TrunkGains
+from footforce.dynamics.config import LEG_NAMES, Config, gait_names
 from footforce.dynamics.gait import schedule
 from footforce.errors import ConfigError, ProblemError
 from footforce.files import write_atomic
@@ -109,18 +97,16 @@ def push_recovered(push_N: float, fell: bool, distance_ratio: float) -> bool | f
 
 @dataclass(frozen=True)
 class Gains:
-    """Controller gains (SI). Trunk PD acts on the wrench, joint PD on the torques.
+    """Deprecated (goes in the next release): the gains of the paper robot's own controller
+    of earlier releases (trunk PD on the wrench, joint PD: ``kp_pos``/``kd_pos`` [N/m, N s/m],
+    ``kp_rot``/``kd_rot`` [N m/rad, N m s/rad], ``kp_joint``/``kd_joint`` and
+    ``kp_joint_stance``/``kd_joint_stance`` [N m/rad, N m s/rad]).
 
-    ``kp_pos``/``kd_pos`` [N/m, N s/m] per axis x, y, z (world); ``kp_rot``/``kd_rot``
-    [N m/rad, N m s/rad] per axis roll, pitch, yaw; ``kp_joint``/``kd_joint`` [N m/rad,
-    N m s/rad] per joint 1..3 of a swing leg, ``kp_joint_stance``/``kd_joint_stance`` of a
-    (planned) stance leg (None: the swing gains), the same for every leg.
-
-    The knee gains are small because the paper's link 3 has its centre of mass 3 mm from
-    the knee: the knee of a swinging leg has an inertia of only 7.3e-6 kg m^2, and a
-    joint PD sampled at 1 kHz is unstable above kd ~ 2 I / dt = 0.015 N m s/rad (and
-    kp ~ 4 I / dt^2 = 29 N m/rad, in practice far less). A loaded stance leg tolerates
-    about twice the swing gains (``kp3 = 10`` diverges on the paper preset).
+    What it does now: nothing but warn. Every robot, the paper's too, walks on the trunk
+    controller (:class:`~footforce.control.trunk_controller.TrunkGains`: natural
+    frequencies and a damping ratio, the gains following from the robot's mass and
+    inertia); ``simulate(gains=...)`` still takes one, with a DeprecationWarning, and walks
+    on ``trunk_gains``.
     """
 
     kp_pos: tuple[float, float, float] = (150.0, 150.0, 400.0)
@@ -131,6 +117,11 @@ class Gains:
     kd_joint: tuple[float, float, float] = (0.1, 0.1, 0.004)
     kp_joint_stance: tuple[float, float, float] | None = (10.0, 10.0, 5.0)
     kd_joint_stance: tuple[float, float, float] | None = (0.1, 0.1, 0.01)
+
+    def __post_init__(self):
+        warnings.warn("Gains tunes nothing since every robot walks on the trunk controller: use "
+                      "footforce.control.trunk_controller.TrunkGains (Gains goes in the next release)",
+                      DeprecationWarning, stacklevel=3)
 
 
 @dataclass(frozen=True)
@@ -327,7 +318,7 @@ def simulate(
     push : a lateral push [N] (world +y; negative: -y) on the trunk for 0.1 s
         (:data:`PUSH_DURATION`) from the middle of the run; 0: none. The summary's
         ``push_recovered`` says whether the robot survived it (:func:`push_recovered`).
-    gains : :class:`Gains` of the DH robot's controller; ``trunk_gains``:
+    gains : deprecated, tunes nothing (:class:`Gains`); ``trunk_gains``:
         :class:`~footforce.control.trunk_controller.TrunkGains` of the trunk controller
         (:mod:`footforce.control.trunk_controller`); ``options``: :class:`SimOptions`
         (defaults when None).
@@ -357,23 +348,16 @@ def simulate(
     mujoco = import_mujoco()
     physics = dict(timestep=options.timestep, impratio=options.impratio, contact_timeconst=options.contact_timeconst,
                    noslip_iterations=options.noslip_iterations)
+    if gains is not None:
+        warnings.warn("simulate(gains=Gains(...)) tunes nothing since every robot, the paper's too, walks on the trunk "
+                      "controller: give trunk_gains=footforce.control.trunk_controller.TrunkGains(...) "
+                      "(gains goes in the next release)", DeprecationWarning, stacklevel=2)
     radius = options.foot_radius if options.foot_radius is not None else options.urdf_foot_radius
-    if getattr(config.robot, "model", None) is None:  # the DH robot of a tree without its Pinocchio model
-        model = load_model(config, mu, foot_radius=radius or FOOT_RADIUS, warn_unphysical=False, **physics)
-        data = mujoco.MjData(model)
-        runner = _DhRunner(config, trajectory, model, data, mujoco, alloc, gains or Gains(), options, mu, dt_control,
-                           radius or FOOT_RADIUS)
-        report = sim_inertials(config.robot.leg).report
-    else:
-        if gains is not None:
-            raise ConfigError(f"gains tune the DH robot's controller: {config.name!r} walks on the trunk controller, "
-                              "whose gains are trunk_gains")
-        built = build_model(config, mu, foot_radius=radius, warn_unphysical=False, **physics)
-        model = built.compile(f"config {config.name!r}")
-        data = mujoco.MjData(model)
-        runner = _Runner(config, trajectory, built, model, data, mujoco, alloc, trunk_gains or TrunkGains(), options, mu,
-                         dt_control)
-        report = built.report
+    built = build_model(config, mu, foot_radius=radius, warn_unphysical=False, **physics)  # reported in model_report
+    model = built.compile(f"config {config.name!r}")
+    data = mujoco.MjData(model)
+    runner = _Runner(config, trajectory, built, model, data, mujoco, alloc, trunk_gains or TrunkGains(), options, mu,
+                     dt_control)
     try:
         runner.start(np.random.default_rng(seed))
     except ProblemError as exc:
@@ -404,7 +388,7 @@ def simulate(
     wall = time.perf_counter() - wall
     steps = runner.steps_frame()
     summary = runner.summary(steps, alloc_name, cycles, seed, wall)
-    return SimulationResult(steps, summary, config, report)
+    return SimulationResult(steps, summary, config, built.report)
 
 
 class _Runner:
@@ -413,17 +397,14 @@ class _Runner:
     joints by the robot's own names, and the run's measurement log."""
 
     def __init__(self, config, trajectory, built, model, data, mujoco, allocator, trunk_gains, options, mu, dt_control):
-        self._setup(config, trajectory, model, data, mujoco, allocator, options, mu, dt_control, built.foot_radius)
         self.controller = TrunkController(trajectory, trunk_gains)
-
-    def _setup(self, config, trajectory, model, data, mujoco, allocator, options, mu, dt_control, foot_radius):
         self.config, self.traj, self.model, self.data, self.mj = config, trajectory, model, data, mujoco
         self.allocator, self.options, self.mu, self.dt = allocator, options, float(mu), dt_control
         self.mu_allocation = options.friction_margin * self.mu  # what the problems are told
         # the problems' fz bounds and torque limits (the robot's own for "robot"), once
         robot = config.robot
         self.bounds = options.bounds.problem_options(robot_limits=robot.torque_limits)
-        self.h, self.v = config.gait.body_height, config.gait.body_speed
+        self.h = config.gait.body_height
         self.mass = robot.total_mass if config.wrench.weight == "total" else robot.trunk_mass
         self.g = config.wrench.gravity
         self.n_sub = int(round(dt_control / options.timestep))
@@ -437,7 +418,7 @@ class _Runner:
         self.leg_of_geom = {model.geom(n).id: leg for leg, n in enumerate(foot_geoms)}
         self.foot_sites = np.array([model.site(n).id for n in foot_sites])
         self.floor = model.geom("floor").id
-        self.sole_offset = np.array([0.0, 0.0, -foot_radius])  # foot centre -> lowest point [m]
+        self.sole_offset = np.array([0.0, 0.0, -built.foot_radius])  # foot centre -> lowest point [m]
         self.q_adr, self.v_adr = self._joint_addresses()  # (4, 3) into qpos, qvel
         self.trunk_body = 1  # the free-floating trunk: MuJoCo's first body after the world
         self.push_window = (math.inf, math.inf)  # [s] start, end of the push
@@ -446,7 +427,6 @@ class _Runner:
         self.trunk_rotation: Rotation | None = None  # trunk rotation of the current state, see _trunk
         self.fell_at: float | None = None
         self.failure = ""
-        self.walking = False
         self.origin = np.zeros(2)
         self.stance_slip = np.zeros(4)  # slip of the current stance per leg [m]
         self.stance_slips: list[float] = []  # slip of each finished stance [m]
@@ -512,7 +492,6 @@ class _Runner:
         self.origin = np.array([pos[0], pos[1]])
         self.sole = self._soles()
         self.prev_stance = self.traj.stance[0].copy()
-        self.walking = True
 
     def _advance(self) -> None:
         """One control period of MuJoCo steps (a new state: the cached trunk rotation goes)."""
@@ -752,84 +731,5 @@ class _Runner:
         swing_time = np.zeros(4) if i is None else self.swing_times[i]
         swing = ctl.swing_torques(feet, J, qd_legs, planned_feet, qd_ref, swing_time, R @ v[:3] - base_velocity)
         tau[~stance] += swing[~stance]
-        self.data.ctrl[:] = tau.ravel()
-        return allocation
-
-
-class _DhRunner(_Runner):
-    """The DH robot's own controller (:class:`Gains`: PD on the trunk's pose, joint PD), on
-    the model of :func:`~footforce.control.mujoco_model.build_mjcf`."""
-
-    def __init__(self, config, trajectory, model, data, mujoco, allocator, gains, options, mu, dt_control, foot_radius):
-        robot = config.robot
-        self.leg, self.hips, self.R_leg = robot.leg, robot.hips, robot.rotations
-        self._setup(config, trajectory, model, data, mujoco, allocator, options, mu, dt_control, foot_radius)
-        self.gains = gains
-        self.kp_pos, self.kd_pos = np.array(gains.kp_pos), np.array(gains.kd_pos)
-        self.kp_rot, self.kd_rot = np.array(gains.kp_rot), np.array(gains.kd_rot)
-        kp_sw, kd_sw = np.array(gains.kp_joint, float), np.array(gains.kd_joint, float)
-        kp_st = kp_sw if gains.kp_joint_stance is None else np.array(gains.kp_joint_stance, float)
-        kd_st = kd_sw if gains.kd_joint_stance is None else np.array(gains.kd_joint_stance, float)
-        self.kp_j, self.kd_j = np.stack([kp_sw, kp_st]), np.stack([kd_sw, kd_st])  # [swing, stance]
-
-    def _feet(self) -> tuple[tuple[str, ...], tuple[str, ...]]:
-        return FOOT_GEOMS, FOOT_SITES
-
-    def _joint_addresses(self) -> tuple[np.ndarray, np.ndarray]:
-        return np.arange(7, 19).reshape(4, 3), np.arange(6, 18).reshape(4, 3)
-
-    def planned_distance(self, cycles: int) -> float:
-        """How far the plan takes the trunk in ``cycles`` cycles [m]."""
-        return self.v * cycles * self.config.gait.cycle_time
-
-    def _measure(self):
-        """Trunk position, orientation (rotation vector [rad], matrix), linear and angular
-        velocity (world), joint angles and rates (4, 3)."""
-        d = self.data
-        rotation = self._trunk()
-        R = rotation.as_matrix()
-        return (d.qpos[:3].copy(), rotation.as_rotvec(), R, d.qvel[:3].copy(), R @ d.qvel[3:6],
-                d.qpos[7:].reshape(4, 3).copy(), d.qvel[6:].reshape(4, 3).copy())
-
-    def _settle_command(self):
-        """The command that holds the t = 0 posture on four feet while settling (a callable)."""
-        stance = np.ones(4, bool)
-        q_ref, qd_ref = self.traj.q[0], np.zeros((4, 3))
-        gravity_leg = np.einsum("lji,j->li", self.R_leg, [0.0, 0.0, -self.g])
-        free = self.leg.gravity_torques(q_ref, gravity_leg)
-        return lambda: self._control(0.0, stance, q_ref, qd_ref, free)
-
-    def _command(self, t: float, i: int):
-        """Control step at time t [s] on planned sample i; returns its :class:`~allocation.Allocation`."""
-        traj = self.traj
-        return self._control(t, traj.stance[i], traj.q[i], traj.qd[i], traj.free_torques[i], i)
-
-    def _control(self, t, stance, q_ref, qd_ref, free, i=None):
-        pos, tilt, R, vel, omega, q, qd = self._measure()
-        # feet and Jacobians from our forward kinematics of the measured q
-        p_leg, J = self.leg.foot_and_jacobian(q)
-        feet_body = np.einsum("lij,lj->li", self.R_leg, p_leg) + self.hips
-        A = R if self.options.frame == "level" else np.eye(3)
-        feet = feet_body @ A.T
-        rotations = A @ self.R_leg
-        # wrench: weight + trunk PD, world axes, moments about the trunk origin
-        speed = self.v if self.walking else 0.0  # settling: t = 0, standing still
-        target = np.array([self.origin[0] + speed * t, self.origin[1], self.h])
-        force = self.kp_pos * (target - pos) + self.kd_pos * (np.array([speed, 0.0, 0.0]) - vel)
-        force[2] += self.mass * self.g
-        moment = -self.kp_rot * tilt - self.kd_rot * omega
-        if self.options.frame == "body":
-            force, moment = R.T @ force, R.T @ moment
-        W = self.asked_wrench = np.concatenate([force, moment])
-        idx = np.flatnonzero(stance)
-        problem = AllocationProblem(
-            feet[idx], W, jacobians=J[idx], rotations=rotations[idx], joint_rates=qd[idx],
-            free_torques=free[idx], mu=self.mu_allocation, **self._problem_bounds(i, idx),
-        )
-        allocation = self.allocator.allocate(problem)
-        tau = np.array(free, dtype=float, copy=True)
-        tau[idx] = allocation.joint_torques()  # free - J^T R^T F (the problem has the Jacobians)
-        st = stance.astype(int)
-        tau += self.kp_j[st] * (q_ref - q) + self.kd_j[st] * (qd_ref - qd)
         self.data.ctrl[:] = tau.ravel()
         return allocation

@@ -1,5 +1,5 @@
 """Kinematics, inverse kinematics and floating-base inverse dynamics of a
-:class:`~dynamics.urdf.UrdfRobot`, batched over samples through Pinocchio.
+:class:`~dynamics.robot.Robot`, batched over samples through Pinocchio.
 
 States are leg joint arrays ``q, qd, qdd`` of shape (..., 4, 3) [rad, rad/s, rad/s^2]
 (legs LF RF LH RH, joints trunk to foot) and, for the dynamics, the trunk's linear
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from footforce.dynamics.urdf import LEG_NAMES, UrdfRobot, pinocchio
+from footforce.dynamics.robot import LEG_NAMES, Robot, pinocchio
 from footforce.errors import UnreachableError
 
 #: inverse kinematics: converged when the foot is this close to its target [m]
@@ -31,7 +31,7 @@ LIMIT_MARGIN = 0.05
 class Evaluator:
     """One Pinocchio ``Data`` for a robot; each method loops over samples in C++ calls."""
 
-    def __init__(self, robot: UrdfRobot, gravity: float = 9.81):
+    def __init__(self, robot: Robot, gravity: float = 9.81):
         self.pin = pinocchio()
         self.robot = robot
         self.model = robot.model.copy()
@@ -107,22 +107,28 @@ class Evaluator:
     def ik_start(self, leg: int) -> np.ndarray:
         """Where leg ``leg``'s Newton iterations start (which picks its knee branch): the
         URDF's zero posture moved inside the joint limits, its last joint bent by -0.5 rad
-        if that leaves the leg stretched. (3,) [rad]"""
+        if that leaves the leg stretched; a DH leg's last joint bent by 0.5 rad towards its
+        knee branch (:attr:`~dynamics.robot.Robot.knee`: "up" -, "down" +). (3,) [rad]"""
         lower, upper = (limit[leg] for limit in self.robot.joint_limits)
         margin = LIMIT_MARGIN * np.where(np.isfinite(upper - lower), upper - lower, 0.0)
         start = np.clip(0.0, lower + margin, upper - margin)
         q = np.zeros((4, 3))
         q[leg] = start
         J = self.feet_and_jacobians(q)[1][leg]
-        if np.linalg.svd(J, compute_uv=False)[-1] < STRETCHED:
-            start[2] = np.clip(start[2] - 0.5, lower[2] + margin[2], upper[2] - margin[2])
+        if self.robot.knee is not None or np.linalg.svd(J, compute_uv=False)[-1] < STRETCHED:
+            bend = 0.5 if self.robot.knee == "down" else -0.5
+            start[2] = np.clip(start[2] + bend, lower[2] + margin[2], upper[2] - margin[2])
         return start
 
     def inverse_kinematics(self, leg: int, targets: np.ndarray) -> np.ndarray:
         """Joint angles (n, 3) [rad] putting foot ``leg``'s frame at ``targets`` (n, 3) [m,
-        body frame], each solve warm-started from the previous one (targets along a path).
-        Damped Newton to :data:`IK_TOLERANCE`; raises UnreachableError naming the foot."""
+        body frame]: the leg's closed form where it has one (the paper's leg,
+        :attr:`~dynamics.robot.Robot.closed_form_ik`), else damped Newton to
+        :data:`IK_TOLERANCE`, each solve warm-started from the previous one (targets along a
+        path). Raises UnreachableError naming the foot."""
         pin, model, data, robot = self.pin, self.model, self.data, self.robot
+        if robot.closed_form_ik is not None:
+            return robot.closed_form_ik(leg, targets)
         frame, columns = robot.foot_frames[leg], robot.v_index[leg]
         q_legs = np.zeros((4, 3))
         q_legs[leg] = self.ik_start(leg)

@@ -14,7 +14,8 @@ import pytest
 
 from footforce import dynamics
 from footforce.dynamics.leg import PhysicalConsistencyWarning
-from footforce.control.mujoco_model import FOOT_GEOMS, JOINT_NAMES, build_mjcf, load_model, sim_inertials
+from footforce.control.mujoco_model import FOOT_GEOMS, JOINT_NAMES, build_mjcf, build_model, load_model, physical_model, sim_inertials
+from footforce.dynamics.config import LEG_NAMES
 from footforce.errors import ConfigError
 from footforce_testing.urdf_configs import anymal_c
 
@@ -45,11 +46,12 @@ def test_paper_mjcf_loads_free_floating(config):
 
 
 def test_unphysical_link_inertia_is_reported(config):
-    with pytest.warns(PhysicalConsistencyWarning, match="link 3.*nearest physical"):
+    with pytest.warns(PhysicalConsistencyWarning, match="joint LF_q3.*nearest physical"):
         build_mjcf(config)
     with warnings.catch_warnings():
         warnings.simplefilter("error", PhysicalConsistencyWarning)
-        build_mjcf(config, warn_unphysical=False)
+        built = build_model(config, warn_unphysical=False)
+    assert [line.split(":")[0] for line in built.report] == [f"body of joint {leg}_q3" for leg in LEG_NAMES]
     report = sim_inertials(config.robot.leg)
     assert report.substituted == (2,)
     assert all(np.linalg.eigvalsh(I)[0] > 0 for I in report.com_inertias)
@@ -116,23 +118,30 @@ def test_mass_matrix_matches(config):
 
 
 # ---------------------------------------------------------------------------- URDF robots
-@pytest.fixture(scope="module", params=["go1", "a1", "solo12", "anymal_c"])
+@pytest.fixture(scope="module", params=["paper", "go1", "a1", "solo12", "anymal_c"])
 def urdf_model(request, tmp_path_factory):
+    """Every robot's MuJoCo model, from the one builder (the URDF robots through its old name)."""
     from footforce.control.mujoco_model import load_urdf_model
 
     if request.param == "anymal_c":
         config = anymal_c(tmp_path_factory.mktemp("anymal"))
     else:
-        config = dynamics.load_config(request.param)
-    model, built = load_urdf_model(config, 0.6, timestep=5e-4, impratio=10.0, contact_timeconst=4e-3)
+        config = dynamics.load_config(request.param, warn_unphysical=False)
+    model, built = load_urdf_model(config, 0.6, timestep=5e-4, impratio=10.0, contact_timeconst=4e-3,
+                                   warn_unphysical=False)
     return config, model, built
 
 
 def _reference(config):
-    """Pinocchio read straight from the file (no footforce model), free-flyer root."""
+    """Pinocchio read straight from the URDF file (no footforce model), free-flyer root; the
+    paper's robot, which has no file, by its own Pinocchio model with the physical inertias
+    MuJoCo gets (its link 3 is not physical; eq. (10) checks its legs independently above)."""
     import pinocchio as pin
 
-    model = pin.buildModelFromUrdf(str(config.robot.path), pin.JointModelFreeFlyer())
+    if config.robot.path is None:
+        model = physical_model(config.robot.model)[0]
+    else:
+        model = pin.buildModelFromUrdf(str(config.robot.path), pin.JointModelFreeFlyer())
     model.gravity.linear = np.array([0.0, 0.0, -config.wrench.gravity])
     return pin, model, model.createData()
 
@@ -143,7 +152,10 @@ def test_urdf_model_has_the_robot(urdf_model):
     assert model.nq == 7 + 12 and model.nv == 6 + 12 and model.nu == 12
     assert model.body_subtreemass[1] == pytest.approx(robot.total_mass, rel=1e-12)
     for name, limit in zip(robot.joint_names.ravel(), robot.torque_limits.ravel()):
-        assert model.actuator(name).ctrlrange[1] == pytest.approx(limit)
+        if np.isfinite(limit):  # the URDFs' effort limits
+            assert model.actuator(name).ctrlrange[1] == pytest.approx(limit)
+        else:  # the paper's robot has none
+            assert not model.actuator(name).ctrllimited[0]
     for foot in robot.feet:
         assert model.geom(foot).size[0] == built.foot_radius
     assert model.geom("floor").pos[2] == -built.foot_radius
