@@ -22,7 +22,7 @@ pytestmark = [pytest.mark.sim, pytest.mark.slow, pytest.mark.filterwarnings("err
 
 @pytest.fixture(scope="module")
 def result():
-    return simulate("paper", "min-force", cycles=1, mu=0.6, progress=False)
+    return simulate("paper", "qp-force", cycles=1, mu=0.6, progress=False)
 
 
 def test_steps_log_joint_angles(result):

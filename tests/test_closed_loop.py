@@ -1,5 +1,6 @@
-"""Closed loop in MuJoCo: the paper preset walks on any allocator, and friction matters;
-URDF robots trot and walk on the trunk controller, and take a push.
+"""Closed loop in MuJoCo, one runner and one trunk controller for every robot: the paper
+preset walks its wave gait on the friction-constrained allocators, and friction matters;
+URDF robots trot and walk, and take a push.
 
 Each 3-cycle run is 12 000 control steps at 1 kHz (MuJoCo at 0.5 ms); runs are shared
 between tests through a module-level cache so every (allocator, mu) is simulated once
@@ -38,13 +39,16 @@ def _run(allocator: str, mu: float, seed: int = 0) -> SimulationResult:
 run = lru_cache(maxsize=None)(_run)
 
 
-@pytest.mark.parametrize("allocator", ["min-force", "qp-force"])
+@pytest.mark.parametrize("allocator", ["qp-force", "qp-torque"])
 def test_walks_three_cycles(allocator):
+    """The paper robot on the trunk controller (gains from its mass and inertia, as every
+    robot's): >= 95 % of the planned distance, no fall, the trunk within 5 degrees of level
+    (3 cycles, mu = 0.6, seed 0: qp-force 100.3 %, qp-torque 100.3 %)."""
     result = run(allocator, 0.6)
     s = result.summary
     assert not s["fell"], s["failure"]
     assert s["steps"] == CYCLES * 4000
-    assert s["distance_m"] >= 0.9 * s["planned_distance_m"], s
+    assert s["distance_m"] >= 0.95 * s["planned_distance_m"], s
     assert s["roll_max_deg"] < 5.0 and s["pitch_max_deg"] < 5.0, s
     assert s["height_error_max_m"] < 0.01, s
     steps = result.steps
@@ -53,26 +57,28 @@ def test_walks_three_cycles(allocator):
 
 
 def test_same_seed_same_run():
-    first, second = run("min-force", 0.6), _run("min-force", 0.6)
+    first, second = run("qp-force", 0.6), _run("qp-force", 0.6)
     a = pd.Series({k: v for k, v in first.summary.items() if k not in TIMING_KEYS})
     b = pd.Series({k: v for k, v in second.summary.items() if k not in TIMING_KEYS})
     assert a.equals(b), pd.concat([a, b], axis=1)[a.ne(b) & ~(a.isna() & b.isna())]  # NaN == NaN here
     pd.testing.assert_frame_equal(first.steps.drop(columns="alloc_us"), second.steps.drop(columns="alloc_us"))
 
 
-def test_friction_constrained_allocator_slips_less_at_low_friction():
-    """At mu = 0.3 the friction constraint halves the slip (3 cycles, seed 0: qp-torque
-    33.9 mm, min-torque 73.2 mm). At mu = 0.5 slip does not tell them apart: seed 0
-    36.30 vs 36.72 mm, seed 1 40.05 vs 40.50, seed 2 39.99 vs 35.67 (touch-down slip of the
-    paper's instant load transfer dominates); see the next test for what holds there."""
+def test_friction_constrained_allocator_walks_where_the_closed_form_slides_and_falls():
+    """At mu = 0.3 the friction constraint is what keeps the paper robot up (3 cycles, seed
+    0): qp-torque walks (100.3 %, 109 mm of slip), min-torque, the same objective without
+    friction or fz >= 0, uses the whole friction cone (measured forces reach mu), slides
+    (over 1 m of slip) and falls. (On the trunk controller the closed forms fall on the
+    paper's wave gait at mu = 0.6 too: the gait has no stability margin, a stance foot is
+    left nearly unloaded on the support diagonal, and one that ignores fz >= 0 asks it to
+    pull; docs/closed-loop.md.)"""
     mu = 0.3
     free, constrained = run("min-torque", mu), run("qp-torque", mu)
-    for result in (free, constrained):
-        assert not result.summary["fell"], result.summary["failure"]
-    # the unconstrained closed form uses the whole friction cone (measured forces reach mu)
+    assert not constrained.summary["fell"], constrained.summary["failure"]
+    assert constrained.summary["distance_m"] >= 0.95 * constrained.summary["planned_distance_m"]
     assert free.summary["max_friction_ratio"] >= 0.95 * mu
     slip_free, slip_qp = free.summary["slip_total_m"], constrained.summary["slip_total_m"]
-    assert slip_qp <= slip_free, (
+    assert free.summary["fell"] or slip_qp <= slip_free, (
         f"mu = {mu}: qp-torque slipped {slip_qp * 1e3:.2f} mm, min-torque {slip_free * 1e3:.2f} mm"
     )
 
@@ -95,7 +101,8 @@ def recorded(allocator: str, mu: float) -> tuple[SimulationResult, Recorder]:
     options = {"cone": "pyramid", "fallback": "soft"} if allocator.startswith("qp-") else {}
     recorder = Recorder(get_allocator(allocator, **options))
     result = simulate("paper", recorder, cycles=1, mu=mu, progress=False)
-    assert not result.summary["fell"], result.summary["failure"]
+    if allocator.startswith("qp-"):  # the closed forms may fall (test above): their commands still count
+        assert not result.summary["fell"], result.summary["failure"]
     return result, recorder
 
 
@@ -142,11 +149,11 @@ def test_feet_push_the_allocated_forces():
 
 
 def test_write(tmp_path):
-    result = run("min-force", 0.6)
+    result = run("qp-force", 0.6)
     files = result.write(tmp_path / "sim")
     assert sorted(p.name for p in files) == ["steps.csv", "summary.csv"]
     summary = pd.read_csv(tmp_path / "sim" / "summary.csv")
-    assert len(summary) == 1 and summary["allocator"][0] == "min-force"
+    assert len(summary) == 1 and summary["allocator"][0] == "qp-force"
     assert math.isclose(summary["distance_m"][0], result.summary["distance_m"], rel_tol=1e-12)
     steps = pd.read_csv(tmp_path / "sim" / "steps.csv")
     assert len(steps) == len(result.steps)

@@ -44,3 +44,11 @@ def test_from_import_works_and_unknown_names_fail():
         with pytest.raises(AttributeError, match="no_such_name"):
             module.no_such_name  # noqa: B018
     assert "build_mjcf" in dir(module)
+
+
+def test_the_dh_controllers_gains_are_a_deprecated_name_that_tunes_nothing():
+    from footforce.control.simulation import Gains
+
+    with pytest.warns(DeprecationWarning, match="TrunkGains"):
+        gains = Gains(kp_pos=(1.0, 1.0, 1.0))
+    assert gains.kp_pos == (1.0, 1.0, 1.0)
