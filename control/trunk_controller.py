@@ -1,4 +1,5 @@
-"""A trunk controller for a URDF robot in MuJoCo: it asks the allocator for a wrench.
+"""The trunk controller every robot walks on in MuJoCo (the paper's DH robot and the URDF
+robots alike): it asks the allocator for a wrench.
 
 Each control step, from the measured state (MuJoCo's, converted to Pinocchio's by
 :func:`control.mujoco_model.to_pinocchio`):
@@ -9,7 +10,8 @@ Each control step, from the measured state (MuJoCo's, converted to Pinocchio's b
    orientation and angular velocity around the planned motion
    (``Trajectory.base_position``/``base_velocity``, level, no yaw):
    ``F += m (wp^2 e_p + 2 zeta wp e_v)``, ``M += I (wr^2 e_R + 2 zeta wr e_w)``, with m the
-   robot's mass, I its locked rotational inertia about the trunk origin (world axes), e_R
+   robot's mass, I its locked rotational inertia about the trunk origin (world axes; both of
+   the robot MuJoCo simulates, :func:`~footforce.control.mujoco_model.physical_model`), e_R
    the rotation vector of the orientation error, and an integral term on the horizontal
    position error, ``F_xy += m wp^2 wi int(e_p) dt`` (``wi`` =
    :attr:`TrunkGains.integral`; its share of the force bounded by
@@ -33,7 +35,8 @@ Each control step, from the measured state (MuJoCo's, converted to Pinocchio's b
    torques as feedforward, the position error that of the foot (planned body-frame foot
    path read in world axes, minus the measured foot) mapped to the joints by the Jacobian;
    gains ``kp = m_jj ws^2``, ``kd = 2 zeta ws m_jj`` from each
-   joint's own inertia m_jj (joint-space mass matrix at the planned stance posture). The
+   joint's own inertia m_jj (joint-space mass matrix of the simulated robot at the planned
+   stance posture: a non-physical link inertia can make it negative, the paper's knee). The
    foothold takes the trunk's velocity error into account (Raibert): the foot's target is
    moved by ``k (v - v_planned)`` (horizontal, world axes, k = :attr:`TrunkGains.raibert`
    [s]; None: ``sqrt(h / g)``), blended in over the swing (0 at lift-off, 1 at touch-down)
