@@ -157,3 +157,31 @@ def test_moved_modules_are_aliases_of_an_existing_home():
         assert old in MODULES and new in MODULES, (old, new)
         assert GRAPH[old] == {"footforce._moved"}, f"{old} imports {GRAPH[old]}: an alias imports only footforce._moved"
 
+
+
+#: the modules that build robots: the only ones that may ask which kind a robot is
+ROBOT_BUILDERS = {"footforce.dynamics.robot", "footforce.dynamics.urdf", "footforce.dynamics.dh_model", "footforce.dynamics.config"}
+
+
+def robot_kind_checks(path: Path) -> list[int]:
+    """Lines of ``isinstance(x, Robot | UrdfRobot | ...)`` calls in ``path``."""
+    kinds = {"Robot", "UrdfRobot"}
+    lines = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "isinstance" and len(node.args) == 2:
+            names = {n.id if isinstance(n, ast.Name) else getattr(n, "attr", None) for n in ast.walk(node.args[1])}
+            if names & kinds:
+                lines.append(node.lineno)
+    return lines
+
+
+def test_no_robot_kind_checks_outside_the_robot_builders():
+    found = {name: lines for name, path in MODULES.items() if name not in ROBOT_BUILDERS
+             and (lines := robot_kind_checks(path))}
+    assert not found, f"isinstance on the robot's kind outside {sorted(ROBOT_BUILDERS)}: {found}"
+
+
+def test_the_kind_check_finds_one(tmp_path):
+    source = tmp_path / "m.py"
+    source.write_text("def f(robot):\n    return isinstance(robot, dynamics.UrdfRobot)\n")
+    assert robot_kind_checks(source) == [2]
