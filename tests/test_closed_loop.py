@@ -332,9 +332,10 @@ def test_bench_closed_loop_rows_are_the_summaries_and_resume(tmp_path):
     assert list(table["gait"]) == ["trot", "wave"] and not table[CACHED].any() and (table["error"] == "").all()
     for row in table.itertuples(index=False):
         result = simulate("solo12", "qp-force", cycles=1, gait=row.gait, progress=False)
-        expected = pd.Series({c: result.summary[c] for c in SUMMARY_COLUMNS})
-        got = pd.Series({c: getattr(row, c) for c in SUMMARY_COLUMNS})
-        assert got.astype(object).equals(expected.astype(object)), pd.concat([got, expected], axis=1)
+        missing = lambda v: None if pd.isna(v) else v  # noqa: E731 -- NaN (summary) and <NA> (a boolean column) alike
+        expected = pd.Series({c: missing(result.summary[c]) for c in SUMMARY_COLUMNS}, dtype=object)
+        got = pd.Series({c: missing(getattr(row, c)) for c in SUMMARY_COLUMNS}, dtype=object)
+        assert got.equals(expected), pd.concat([got, expected], axis=1)
         shortfall = result.steps[[f"shortfall_{a}_{u}" for a, u in (("fx", "N"), ("fy", "N"), ("fz", "N"))]]
         if row.gait == "wave":
             assert shortfall[result.steps["alloc_ok"]].to_numpy().max() < 1e-9
@@ -436,3 +437,14 @@ def test_reachable_wrench_is_the_allocators_weighted_projection():
     assert weighted.status is Status.OUT_OF_REACH and asked.status is Status.OPTIMAL, (weighted.reason, asked.reason)
     np.testing.assert_allclose(weighted.forces, asked.forces, atol=1e-9)
     np.testing.assert_allclose(weighted.wrench_error, reachable - wrench, atol=1e-9)
+
+
+def test_push_recovered_is_the_documented_rule():
+    """docs/closed-loop.md: a push counts as survived only with no fall and >= 90 % of the
+    planned distance; no push, no verdict (NaN). The summary and bench closed-loop use it."""
+    from footforce.control.simulation import PUSH_RECOVERY_SHARE, push_recovered
+
+    assert PUSH_RECOVERY_SHARE == 0.9
+    assert math.isnan(push_recovered(0.0, False, 1.0))
+    assert push_recovered(40.0, False, 0.9) is True and push_recovered(-40.0, False, 1.2) is True
+    assert push_recovered(40.0, False, 0.899) is False and push_recovered(40.0, True, 1.0) is False
