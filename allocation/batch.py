@@ -233,11 +233,12 @@ class BatchAllocation:
         return self.batch.joint_torques(self.forces)
 
     def power(self) -> np.ndarray:
-        """(N,) sum over stance joints of |tau_j qd_j| [W]."""
+        """(N,) the paper's eq. (20) per instant: sum_j |tau_j qd_j| over every joint of
+        every leg, swing legs included (their torque is the free torque: they carry no
+        force) [W]; its mean over a cycle is the reports' ``power_W``."""
         if self.batch.joint_rates is None:
             raise ProblemError("power needs joint_rates; the batch has none")
-        p = np.abs(self.joint_torques() * self.batch.joint_rates)
-        return (p * self.batch.stance[..., None]).sum(axis=(1, 2))
+        return np.abs(self.joint_torques() * self.batch.joint_rates).sum(axis=(1, 2))
 
 
 @functools.cache

@@ -10,7 +10,10 @@ over x = (F, s), solved by HiGHS' dual simplex through ``highspy``. At the optim
 s_j = |tau_j qd_j|, so the objective is the instant's power with the full joint torque;
 it lower-bounds every other allocator's power under the same constraints. The minimiser
 is typically not unique (an LP vertex is returned). With the default normals (+z) the
-normal-force bounds are bounds on the fz columns, with others rows N F.
+normal-force bounds are bounds on the fz columns, with others rows N F. A wrench out of
+the feet's reach (two feet, collinear feet) is replaced by its reachable part, its
+least-squares projection onto C's range (the QPs' with their default wrench weights:
+:func:`reach`), and the answer is OUT_OF_REACH with its forces, as the QPs'.
 
 OPTIMAL means optimal, whatever the units: HiGHS solves the LP normalised
 (:func:`normalise`: F in units of the problem's force scale, s and the objective in units
@@ -49,8 +52,9 @@ import numpy as np
 from footforce.allocation.batch import BatchAllocation, BatchProblem
 from footforce.allocation.constraints import (POLYHEDRAL, block_diagonal_index, check_cone,
                                               normal_rows, pyramid_rows, torque_bounds)
-from footforce.allocation.problem import AllocationProblem, require_batch, require_problem
-from footforce.allocation.result import REPLAY_HINT, Allocation, Status
+from footforce.allocation.problem import (AllocationProblem, dependent_rows, reachable_part,
+                                         require_batch, require_problem)
+from footforce.allocation.result import REPLAY_HINT, Allocation, Status, worst_axis
 from footforce.allocation.solvers.base import TIME_LIMIT, TINY
 
 #: the certificate's tolerance (:func:`certify`): primal and dual feasibility and the
@@ -64,6 +68,8 @@ MAX_ITER = 10000
 _M = highspy.HighsModelStatus
 _COLWISE, _MINIMISE = int(highspy.MatrixFormat.kColwise), int(highspy.ObjSense.kMinimize)
 _INF = highspy.kHighsInf
+#: the metric of the wrench's reachable part (:func:`reach`): the QPs' default weights
+_UNIT_WEIGHTS = np.ones(6)
 
 
 class LP(NamedTuple):
@@ -126,6 +132,20 @@ def _reach(sides: np.ndarray) -> np.ndarray:
 def _unit_of_x(s: np.ndarray) -> np.ndarray:
     """:func:`~footforce.allocation.solvers.base.unit_of_x` of each of ``s``."""
     return np.where((0.0 < s) & (s < np.inf), s, 1.0)
+
+
+def reach(problem: AllocationProblem, rows_tested: bool = False) -> tuple[np.ndarray, float]:
+    """(the wrench the LP's equilibrium rows ask for, the part of W left out
+    ||W - P W||_inf [N or N m]): P W, W's least-squares projection onto C's range (the
+    QPs' with their default wrench weights,
+    :func:`~footforce.allocation.problem.reachable_part`), for fewer than three feet or,
+    with ``rows_tested``, collinear ones (C's rows dependent: checked only after an
+    infeasible LP); else W itself and 0."""
+    C, W = problem.equilibrium_matrix(), problem.wrench
+    if problem.n_feet < 3 or rows_tested and dependent_rows(C):
+        left_out = reachable_part(C, W, _UNIT_WEIGHTS)[1]
+        return W - left_out, float(np.abs(left_out).max())
+    return W, 0.0
 
 
 def certify(lp: LP, x: np.ndarray, duals: np.ndarray) -> tuple[Status, str]:
@@ -204,10 +224,12 @@ class MinAbsPowerAllocator:
             if n == 0:
                 continue
             for group in self._torque_patterns(instants, problems):
-                stack = normalise(self._programs([problems[k] for k in group], cone), 3 * n)
+                targets = [reach(problems[k]) for k in group.tolist()]
+                stack = normalise(self._programs([problems[k] for k in group], cone,
+                                                 [target for target, _ in targets]), 3 * n)
                 share = (time.perf_counter() - start) / len(group)
                 for g, k in enumerate(group.tolist()):
-                    lps[k] = (one_of(stack, g), share)
+                    lps[k] = (one_of(stack, g), share, targets[g][1])
                 start = time.perf_counter()
         allocations = []
         for problem, built in zip(problems, lps):
@@ -215,11 +237,15 @@ class MinAbsPowerAllocator:
             if built is None:  # no stance feet
                 allocations.append(Allocation.zeros(problem, Status.OPTIMAL, self.solver, 0.0))
             else:
-                allocations.append(self._allocation(problem, built[0], cone, begin - built[1]))
+                allocations.append(self._allocation(problem, built[0], cone, begin - built[1],
+                                                    built[2]))
         return BatchAllocation.from_allocations(batch, allocations)
 
     def allocate(self, problem: AllocationProblem) -> Allocation:
-        """The power-minimal forces of ``problem`` (or a failure status, zero forces)."""
+        """The power-minimal forces of ``problem``: OPTIMAL; OUT_OF_REACH where the wrench
+        is out of the feet's reach (two feet, collinear feet), with the power-minimal
+        forces that meet its least-squares projection P W exactly (:func:`reach`); or a
+        failure status and zero forces."""
         start = time.perf_counter()
         require_problem(problem, self.name)
         problem.require_joint_rates()
@@ -227,8 +253,9 @@ class MinAbsPowerAllocator:
         if problem.n_feet == 0:
             return Allocation.zeros(problem, Status.OPTIMAL, self.solver,
                                     time.perf_counter() - start)
-        lp = one_of(normalise(self._programs([problem], cone), 3 * problem.n_feet), 0)
-        return self._allocation(problem, lp, cone, start)
+        target, gap = reach(problem)
+        lp = one_of(normalise(self._programs([problem], cone, [target]), 3 * problem.n_feet), 0)
+        return self._allocation(problem, lp, cone, start, gap)
 
     def _cone(self, legs) -> str:
         """The friction model of ``legs`` (a problem or batch): its own, else this
@@ -238,16 +265,32 @@ class MinAbsPowerAllocator:
             check_cone(cone, POLYHEDRAL)
         return cone
 
-    def _allocation(self, problem: AllocationProblem, lp: LP, cone: str, start: float
-                    ) -> Allocation:
-        """``problem``'s allocation from its normalised ``lp``, timed from ``start``."""
+    def _allocation(self, problem: AllocationProblem, lp: LP, cone: str, start: float,
+                    gap: float) -> Allocation:
+        """``problem``'s allocation from its normalised ``lp``, timed from ``start``;
+        ``gap``: the part of the wrench its equilibrium rows leave out (:func:`reach`).
+        An infeasible LP of three or more feet is solved again over P W where C's rows
+        are dependent (collinear feet)."""
         x, status, reason = self._solve(lp)
+        m = 3 * problem.n_feet
+        if status is Status.INFEASIBLE and not gap and problem.n_feet >= 3:
+            target, gap = reach(problem, rows_tested=True)
+            if gap:
+                lp = one_of(normalise(self._programs([problem], cone, [target]), m), 0)
+                x, status, reason = self._solve(lp)
         if status is not Status.OPTIMAL:
             return Allocation.zeros(problem, status, self.solver, time.perf_counter() - start,
                                     f"{self.name}/{reason}; {REPLAY_HINT}")
-        m = 3 * problem.n_feet
-        return Allocation(problem, (x[:m] * lp.unit[:m]).reshape(-1, 3), status, self.solver,
-                          time.perf_counter() - start, cone=cone)
+        forces = (x[:m] * lp.unit[:m]).reshape(-1, 3)
+        reason = ""
+        if gap > TOLERANCE * float(np.abs(problem.wrench).max()):
+            status = Status.OUT_OF_REACH
+            error = problem.equilibrium_matrix() @ forces.ravel() - problem.wrench
+            reason = (f"{self.name}/{self.solver}: wrench out of reach of {problem.n_feet} "
+                      "stance feet (its reachable part met: the least-squares projection); "
+                      f"{worst_axis(error)}")
+        return Allocation(problem, forces, status, self.solver, time.perf_counter() - start,
+                          reason, cone=cone)
 
     @staticmethod
     def _torque_patterns(instants: np.ndarray, problems: list) -> list[np.ndarray]:
@@ -261,10 +304,11 @@ class MinAbsPowerAllocator:
         return [instants[pattern.ravel() == p] for p in np.unique(pattern)]
 
     @staticmethod
-    def _programs(problems: list[AllocationProblem], cone: str) -> LP:
+    def _programs(problems: list[AllocationProblem], cone: str, wrenches: list) -> LP:
         """The LPs (lead axis G) over x = (F, s) in the problems' units, of G problems
         with the same number of feet (and the same joints with finite torque limits):
-        the two sides of |qd tau| <= s, the equilibrium, the friction pyramid ``cone``
+        the two sides of |qd tau| <= s, the equilibrium C F = ``wrenches`` (each
+        problem's W, or its reachable part: :func:`reach`), the friction pyramid ``cone``
         (with mu), the normal-force bounds (scalars or per foot; columns with the
         default normals, else rows), the finite torque limits."""
         first = problems[0]
@@ -275,7 +319,7 @@ class MinAbsPowerAllocator:
 
         qd = stacked(lambda p: p.joint_rates).reshape(G, m)
         free = stacked(lambda p: p.free_torques).reshape(G, m)
-        wrench = stacked(lambda p: p.wrench)
+        wrench = np.array(wrenches)
         B = np.zeros((G, m, m))
         rows_, cols_ = block_diagonal_index(n)
         B[:, rows_, cols_] = stacked(AllocationProblem.contact_map)

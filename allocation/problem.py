@@ -28,9 +28,9 @@ from footforce.allocation.arrays import as_array, read_only
 from footforce.allocation.legs import LegData, check_scalars, cross
 from footforce.errors import ProblemError
 
-__all__ = ["AllocationProblem", "QPStructure", "check_scalars", "cross",
-           "equilibrium_matrices", "read_only", "require_batch", "require_problem",
-           "wrench_residuals"]
+__all__ = ["AllocationProblem", "QPStructure", "check_scalars", "cross", "dependent_rows",
+           "equilibrium_matrices", "reachable_part", "read_only", "require_batch",
+           "require_problem", "wrench_residuals"]
 
 
 def wrench_residuals(feet: np.ndarray, forces: np.ndarray, wrench: np.ndarray) -> np.ndarray:
@@ -43,6 +43,31 @@ def wrench_residuals(feet: np.ndarray, forces: np.ndarray, wrench: np.ndarray) -
 #: singular values of C below this times the largest are dependent equilibrium
 #: directions (one or two feet, collinear or coincident feet)
 RANK_RTOL = 1e-9
+
+
+def dependent_rows(C: np.ndarray) -> bool:
+    """True if the six rows of C (6, 3n) are linearly dependent (fewer than three,
+    collinear or coincident feet): its smallest singular value not above ``RANK_RTOL``
+    times its largest."""
+    singular_values = np.linalg.svd(C, compute_uv=False)
+    return len(singular_values) < 6 or bool(singular_values[-1] <= RANK_RTOL * singular_values[0])
+
+
+def reachable_part(C: np.ndarray, W: np.ndarray, root_weights: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """(R, W - P W): the independent rows R (r, 6) of the equilibrium C F = W and the
+    part of the wrench they leave out (6,) [N, N m], in the metric diag(S), S =
+    ``root_weights``^2 the wrench weights (Fx, Fy, Fz, Mx, My, Mz).
+
+    With diag(S)^(1/2) C = U Sigma V^T and U_r its numerical range (the singular values
+    above ``RANK_RTOL`` times the largest), R = U_r^T diag(S)^(1/2): R C F = R W holds
+    exactly where C F = P W, W's projection onto C's range in the metric diag(S) (the
+    least-squares wrench: (C F - W)^T diag(S) (C F - W) least); the part left out is 0
+    where W is in the feet's reach."""
+    U, singular_values, _ = np.linalg.svd(root_weights[:, None] * C)
+    span = U[:, :int((singular_values > RANK_RTOL * singular_values[0]).sum())]
+    weighted = root_weights * W
+    return span.T * root_weights, (weighted - span @ (span.T @ weighted)) / root_weights
 
 
 def equilibrium_matrices(feet: np.ndarray) -> np.ndarray:

@@ -13,9 +13,11 @@ model and torque limits, at the backend's tolerance -- so OPTIMAL forces are adm
 (the grade of :mod:`footforce.allocation.admissible`, without paying for it twice); an
 answer that fails is SOLVER_ERROR; one that is feasible but not certified optimal
 (stationarity, complementarity: :func:`~footforce.allocation.solvers.base.certify`) is
-INACCURATE. A certified answer that misses the wrench -- hard, a wrench out of the feet's
-reach (its reachable part met exactly); soft, a residual beyond the backend's tolerance x
-``problem.scale`` -- is OUT_OF_REACH with its forces, the reason naming the worst axis.
+INACCURATE. A certified answer is OPTIMAL -- with a soft equilibrium too, whatever its
+residual (the trade-off asked for; ``Allocation.wrench_error``) -- unless the wrench is
+out of the feet's reach (two feet, collinear feet): then it is OUT_OF_REACH with its
+forces (hard: the reachable part met exactly; soft: the soft optimum), the reason
+naming the worst axis.
 A failure is a status with a reason and zero forces, or -- with ``fallback`` -- the
 fallback's forces under a FALLBACK_* status (never ``ok``).
 """
@@ -31,9 +33,10 @@ from footforce.allocation.arrays import as_array, as_scalar
 from footforce.allocation.closed_form import ClosedFormAllocator
 from footforce.allocation.constraints import POLYHEDRAL, check_cone, cone_matrices
 from footforce.allocation.objectives import Objective, check_eps, named_objective
-from footforce.allocation.problem import RANK_RTOL, AllocationProblem, require_problem
+from footforce.allocation.problem import (AllocationProblem, dependent_rows, reachable_part,
+                                         require_problem)
 from footforce.allocation.qp_form import QPForm
-from footforce.allocation.result import REPLAY_HINT, Allocation, Status
+from footforce.allocation.result import REPLAY_HINT, Allocation, Status, worst_axis
 from footforce.allocation.solvers import (QP, exact_cone_solver, make_backend, one_sided,
                                          solve_certified)
 from footforce.allocation.solvers.base import normalised_cones
@@ -42,8 +45,6 @@ from footforce.errors import NoSolution, ProblemError
 
 FALLBACKS = ("raise", "soft", "previous", "closed-form", None)
 EQUILIBRIA = ("hard", "soft")
-#: the wrench's axes and their units, for a shortfall's reason
-AXES = (("Fx", "N"), ("Fy", "N"), ("Fz", "N"), ("Mx", "N m"), ("My", "N m"), ("Mz", "N m"))
 
 
 def check_choice(name: str, value, choices: tuple) -> None:
@@ -58,11 +59,11 @@ class QPAllocator:
     "power" (``eps``: the power weights' floor) or "joule".
 
     Options (keyword-only, defaults in the signature): see ``OPTION_DOCS``. OPTIMAL
-    means the QP solved, certified, and the wrench met: with ``equilibrium="soft"`` its
-    residual within the backend's tolerance x ``problem.scale`` (else OUT_OF_REACH with
-    the soft forces); with ``"hard"`` and a wrench out of the feet's reach (two feet,
-    collinear feet), OUT_OF_REACH with forces meeting its reachable part exactly (its
-    projection in the metric diag(wrench_weights)).
+    means the QP asked for solved and certified: with ``equilibrium="hard"`` C F = W met,
+    with ``"soft"`` the soft objective's optimum, whatever its residual
+    (``Allocation.wrench_error``). A wrench out of the feet's reach (two feet, collinear
+    feet) is OUT_OF_REACH in both modes, with forces meeting its reachable part exactly
+    (hard: its projection in the metric diag(wrench_weights)) or the soft optimum.
 
     The friction model is the problem's ``cone`` where it has one (it wins over the
     ``cone=`` option, which is the default for problems without one). The exact cone is
@@ -119,6 +120,7 @@ class QPAllocator:
         wrench_weight = as_scalar("wrench_weight", wrench_weight, above=0.0)
         weights = check_wrench_weights(wrench_weights)
         self.wrench_weights = tuple(weights.tolist())
+        self._root_weights = np.sqrt(weights)
         self.force_weight = as_scalar("force_weight", force_weight, at_least=0.0)
         self.smoothing = as_scalar("smoothing", smoothing, at_least=0.0)
         self.eps = check_eps(eps)
@@ -197,7 +199,8 @@ class QPAllocator:
                                     perf_counter() - start, cone=cone)
         refined = self._refines(problem, cone)
         qp, x, status, reason = self._solve(self._form, problem, refined)
-        if status is not Status.OPTIMAL and qp.n_eq == 6 and _dependent_rows(problem):
+        if status is not Status.OPTIMAL and qp.n_eq == 6 and dependent_rows(
+                problem.equilibrium_matrix()):
             # dependent rows of C (collinear feet) stall active-set solvers: retry over
             # the independent ones
             qp, x, status, reason = self._solve(self._form, problem, refined,
@@ -213,28 +216,31 @@ class QPAllocator:
         return self._fail(problem, status, f"{self.name}/{self.solver}: {reason}", start, cone)
 
     def _shortfall(self, problem: AllocationProblem, qp: QP, x: np.ndarray) -> str:
-        """Why the certified answer ``x`` of ``qp`` misses the wrench ("" if it meets it):
-        hard, a wrench part outside the feet's reach (``qp.wrench_gap``) beyond the
-        tolerance x ||W||_inf; soft, a residual beyond the tolerance x ``problem.scale``.
-        The reason names the worst axis of C F - W."""
+        """Why the certified answer ``x`` of ``qp`` is OUT_OF_REACH ("" if it is not): a
+        part of the wrench outside the feet's reach beyond the tolerance x ||W||_inf --
+        hard, the part the independent rows leave out (``qp.wrench_gap``); soft, the same
+        part, looked for only where the residual is beyond the tolerance x
+        ``problem.scale`` and C's rows are dependent (fewer than three or collinear
+        feet). The reason names the worst axis of C F - W."""
         if self._form.soft:
-            error = problem.equilibrium_matrix() @ x - problem.wrench
-            limit = self._tolerance * problem.scale
-            if not np.abs(error).max() > limit:
+            C = problem.equilibrium_matrix()
+            error = C @ x - problem.wrench
+            if not np.abs(error).max() > self._tolerance * problem.scale or not dependent_rows(C):
                 return ""
-            what = (f"wrench not met by the soft equilibrium (residual beyond "
-                    f"{limit:.1e}, the tolerance x problem.scale; a larger wrench_weight "
-                    "tracks it closer)")
+            gap = np.abs(reachable_part(C, problem.wrench, self._root_weights)[1]).max()
+            what = "the soft equilibrium's optimum returned"
         else:  # wrench_gap is 0.0 for three or more feet (the hot path: no numpy here)
-            if not qp.wrench_gap or qp.wrench_gap <= self._tolerance * float(
-                    np.abs(problem.wrench).max()):
+            if not qp.wrench_gap:
                 return ""
+            gap, what = qp.wrench_gap, ("its reachable part met: the projection in the "
+                                        "metric diag(wrench_weights)")
+            error = None
+        if not gap > self._tolerance * float(np.abs(problem.wrench).max()):
+            return ""
+        if error is None:
             error = problem.equilibrium_matrix() @ x - problem.wrench
-            what = (f"wrench out of reach of {problem.n_feet} stance feet (its reachable "
-                    "part met: the projection in the metric diag(wrench_weights))")
-        worst = int(np.abs(error).argmax())
-        axis, unit = AXES[worst]
-        return f"{what}; worst axis {axis}: C F - W = {error[worst]:+.3e} {unit}"
+        return (f"wrench out of reach of {problem.n_feet} stance feet ({what}); "
+                f"{worst_axis(error)}")
 
     def _refines(self, problem: AllocationProblem, cone: str) -> bool:
         """True if ``problem``'s exact cone is held by tangent planes (no cones in the
@@ -305,10 +311,3 @@ def check_wrench_weights(value) -> np.ndarray:
             raise ProblemError(f"wrench_weights must be 6 numbers > 0 (in a spec separated "
                                f"by '/', e.g. 1/1/1/10/10/10), got {value!r}") from None
     return as_array("wrench_weights", value, (6,), above=0.0)
-
-
-def _dependent_rows(problem: AllocationProblem) -> bool:
-    """True if C's six rows are linearly dependent (collinear or coincident feet), by the
-    rank test of :meth:`QPForm.build`; checked only after a failed solve."""
-    singular_values = np.linalg.svd(problem.equilibrium_matrix(), compute_uv=False)
-    return bool(singular_values[-1] <= RANK_RTOL * singular_values[0])

@@ -51,7 +51,7 @@ from footforce.allocation.constraints import (
     torque_bounds,
 )
 from footforce.allocation.objectives import Objective
-from footforce.allocation.problem import RANK_RTOL, AllocationProblem, QPStructure
+from footforce.allocation.problem import AllocationProblem, QPStructure, reachable_part
 from footforce.allocation.solvers import QP
 from footforce.allocation.solvers.base import normalised_cones, reach, row_norms, unit_of_x
 
@@ -196,19 +196,11 @@ class QPForm:
         return reach(unit)
 
     def _reachable(self, C: np.ndarray, W: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-        """The independent rows (R C, R W) of the equilibrium and the wrench's part they
-        leave out: with diag(S)^(1/2) C = U Sigma V^T and U_r its numerical range (the
-        singular values above ``RANK_RTOL`` times the largest), R = U_r^T diag(S)^(1/2),
-        so R C F = R W holds exactly where C F is W's projection onto C's range in the
-        metric diag(S) -- the least-squares wrench (C F - W)^T diag(S) (C F - W) -- and
-        the part left out is ||W - that projection||_inf [N or N m] (0 where W is in
-        reach)."""
-        root = self._root_weights
-        U, singular_values, _ = np.linalg.svd(root[:, None] * C)
-        span = U[:, :int((singular_values > RANK_RTOL * singular_values[0]).sum())]
-        weighted = root * W
-        left_out = (weighted - span @ (span.T @ weighted)) / root
-        rows = span.T * root
+        """The independent rows (R C, R W) of the equilibrium and the part of the wrench
+        they leave out, ||W - P W||_inf [N or N m] (0 where W is in reach): R and P W of
+        :func:`~footforce.allocation.problem.reachable_part` in this form's wrench
+        weights' metric."""
+        rows, left_out = reachable_part(C, W, self._root_weights)
         return rows @ C, rows @ W, float(np.abs(left_out).max())
 
     def _objective(self, problem: AllocationProblem, template: _Template) -> float:

@@ -17,12 +17,24 @@ from footforce.allocation.problem import AllocationProblem
 #: what a failed allocation's reason ends with: how to keep its problem for a replay
 REPLAY_HINT = ("replay it: result.problem.save('failed.npz'), then "
                "AllocationProblem.load('failed.npz')")
+#: the wrench's axes and their units, for a shortfall's reason
+AXES = (("Fx", "N"), ("Fy", "N"), ("Fz", "N"), ("Mx", "N m"), ("My", "N m"), ("Mz", "N m"))
+
+
+def worst_axis(error: np.ndarray) -> str:
+    """The worst axis of a wrench error C F - W (6,) [N, N m], in words:
+    ``worst axis My: C F - W = -3.880e-02 N m``."""
+    worst = int(np.abs(error).argmax())
+    axis, unit = AXES[worst]
+    return f"worst axis {axis}: C F - W = {error[worst]:+.3e} {unit}"
 
 
 class Status(enum.Enum):
-    """How an allocation ended. Only ``OPTIMAL`` is ``ok``: the allocator's objective
-    met, the equilibrium met and the forces admissible (within the problem's fz bounds,
-    friction model and torque limits). Every other status carries a reason."""
+    """How an allocation ended. Only ``OPTIMAL`` is ``ok``: the allocator's problem
+    solved -- its objective, and the equilibrium C F = W met (hard) or traded off against
+    it by the soft term, certified optimal (soft: the residual is ``wrench_error``) --
+    and the forces admissible (within the problem's fz bounds, friction model and torque
+    limits). Every other status carries a reason."""
 
     OPTIMAL = "optimal"
     #: The allocator met its own objective and the equilibrium, but the forces break the
@@ -37,13 +49,14 @@ class Status(enum.Enum):
     #: AlmostSolved, OSQP's solved-inaccurate), or its answer failed the optimality
     #: check (stationarity, complementarity against the QP): not certified optimal.
     INACCURATE = "inaccurate"
-    #: The wrench was not met: out of the stance feet's reach (two feet, collinear feet) or,
-    #: with a soft equilibrium, traded off beyond the allocator's tolerance x
-    #: ``problem.scale``. The forces are returned -- least-squares forces (the closed
-    #: forms; a QP's meet the reachable part exactly, in its wrench weights' metric) or
-    #: the soft QP's, which keep the constraints -- and the reason names the worst axis
-    #: and its shortfall (``Allocation.wrench_error`` gives all six). Not ``ok``, not
-    #: ``solved``.
+    #: The wrench is out of the stance feet's reach: outside the range of the equilibrium
+    #: matrix C (two feet, collinear feet; not a matter of the constraints, which is
+    #: INFEASIBLE). The forces are returned and meet its reachable part -- least-squares
+    #: forces (the closed forms), the least-squares projection met exactly (the QPs and
+    #: the LP, in their wrench weights' metric), or a soft QP's optimum -- and the reason
+    #: names the worst axis and its shortfall (``Allocation.wrench_error`` gives all
+    #: six). Not ``ok``, not ``solved``. A soft equilibrium's trade-off of a wrench in
+    #: reach is OPTIMAL (its residual is ``wrench_error``).
     OUT_OF_REACH = "out_of_reach"
     FALLBACK_SOFT = "fallback_soft"
     FALLBACK_PREVIOUS = "fallback_previous"
@@ -166,8 +179,10 @@ class Allocation:
         """Full stance joint torques tau = free - tau_c (n, 3) [N m] (eq. 10)."""
         return self.problem.joint_torques(self.forces)
 
-    def power(self) -> float:
-        """Instantaneous mechanical power sum_j |tau_j qd_j| over stance joints [W]."""
+    def stance_power(self) -> float:
+        """Instantaneous mechanical power sum_j |tau_j qd_j| over the stance joints [W],
+        tau the full torque (the problem holds the stance legs only: the paper's eq. (20)
+        over all joints, swing legs included, is ``BatchAllocation.power()``)."""
         qd = self.problem.require_joint_rates()
         return float(np.abs(self.joint_torques() * qd).sum())
 

@@ -188,7 +188,7 @@ def reference(problem: AllocationProblem, allocator: str, cone: str
 def objective_value(allocation, allocator: str) -> float:
     """The allocator's objective of its forces."""
     if allocator == "min-abs-power":
-        return allocation.power()
+        return allocation.stance_power()
     p = allocation.problem
     if allocator == "qp-force":
         return float((allocation.forces ** 2).sum())

@@ -144,7 +144,11 @@ def test_batched_closed_form_equals_per_instant(make_instant, name):
     assert result.solved_mask.sum() == len(batch) - 1
     assert 0 < result.ok_mask.sum() < len(batch) - 1  # random instants: some pull or slip
     np.testing.assert_allclose(result.wrench_residual()[result.solved_mask], 0.0, atol=1e-6)
-    np.testing.assert_allclose(result.power(), [single.power() for single in singles], rtol=1e-9)
+    # eq. (20): every joint, the swing legs' torque the free torque (no force on them)
+    swing = np.abs(batch.free_torques * batch.joint_rates * ~batch.stance[..., None])
+    np.testing.assert_allclose(result.power(), [single.stance_power() + swing[k].sum()
+                                                for k, single in enumerate(singles)], rtol=1e-9)
+    assert (swing.sum(axis=(1, 2)) > 0).any()  # the swing legs count
 
 
 def _weight_factor(name, arrays, eps=1e-8):

@@ -154,7 +154,7 @@ def test_grading_is_computed_from_the_problem():
     assert a.unilateral_violation() == pytest.approx(1.0)  # 7 - 6 (and 1 - 0.5 = 0.5)
     np.testing.assert_allclose(a.joint_torques(), 0.5 - F)
     assert a.torque_violation() == pytest.approx(6.5 - 1.0)
-    assert a.power() == pytest.approx(np.abs((0.5 - F) * 2.0).sum())
+    assert a.stance_power() == pytest.approx(np.abs((0.5 - F) * 2.0).sum())
     assert not a.is_feasible()
     free = AllocationProblem(FEET, W)
     b = Allocation(free, F, Status.OPTIMAL, None, 0.0)

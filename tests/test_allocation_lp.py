@@ -78,11 +78,11 @@ def test_min_abs_power_is_the_minimum(make_instant, seed, mu):
     best = get_allocator("min-abs-power").allocate(problem)
     assert best.status is Status.OPTIMAL and best.reason == ""
     assert best.is_feasible(1e-7, cone="pyramid")
-    assert best.power() == pytest.approx(reference_power(problem), rel=1e-6, abs=1e-9)
+    assert best.stance_power() == pytest.approx(reference_power(problem), rel=1e-6, abs=1e-9)
     for name in OTHERS:
         other = get_allocator(name).allocate(problem)
         if other.is_feasible(1e-9, cone="pyramid"):  # same constraints -> never below
-            assert best.power() <= other.power() + 1e-9, name
+            assert best.stance_power() <= other.stance_power() + 1e-9, name
 
 
 def test_min_abs_power_with_torque_limits_and_infeasible(make_instant):
@@ -93,7 +93,7 @@ def test_min_abs_power_with_torque_limits_and_infeasible(make_instant):
     best = get_allocator("min-abs-power").allocate(problem)
     assert best.status is Status.OPTIMAL
     assert best.torque_violation() <= 1e-7
-    assert best.power() == pytest.approx(reference_power(problem), rel=1e-6)
+    assert best.stance_power() == pytest.approx(reference_power(problem), rel=1e-6)
     down = AllocationProblem(**dict(arrays, wrench=np.array([0, 0, -5.0, 0, 0, 0])))
     failed = get_allocator("min-abs-power").allocate(down)
     assert failed.status is Status.INFEASIBLE and "highs" in failed.reason
@@ -114,12 +114,12 @@ def test_min_abs_power_is_optimal_at_any_scale(make_instant, seed, cone, kind):
     best = get_allocator("min-abs-power", cone=cone).allocate(problem)
     assert best.status is Status.OPTIMAL, best.reason
     assert relative_violation(best, cone) <= 1e-7
-    assert best.power() == pytest.approx(reference_power(problem, cone), rel=1e-6)
+    assert best.stance_power() == pytest.approx(reference_power(problem, cone), rel=1e-6)
     if kind in ("tiny wrench", "huge wrench"):  # a scaled copy of the instant
         factor = np.abs(problem.wrench).max() / np.abs(arrays["wrench"]).max()
         unscaled = get_allocator("min-abs-power", cone=cone).allocate(
             AllocationProblem(**arrays, mu=0.5))
-        assert best.power() == pytest.approx(factor * unscaled.power(), rel=1e-9)
+        assert best.stance_power() == pytest.approx(factor * unscaled.stance_power(), rel=1e-9)
 
 
 def test_certificate_rejects_suboptimal_and_infeasible_answers(make_instant):
@@ -129,7 +129,7 @@ def test_certificate_rejects_suboptimal_and_infeasible_answers(make_instant):
     problem = AllocationProblem(**make_instant(np.random.default_rng(3), 4), mu=0.5)
     allocator = MinAbsPowerAllocator()
     m = 3 * problem.n_feet
-    lp = one_of(normalise(allocator._programs([problem], "pyramid"), m), 0)
+    lp = one_of(normalise(allocator._programs([problem], "pyramid", [problem.wrench]), m), 0)
     assert allocator._solve(lp)[1] is Status.OPTIMAL
     solution = allocator._highs.getSolution()
     x = np.array(solution.col_value)
@@ -163,7 +163,7 @@ def test_warm_starts_give_the_answers_of_fresh_allocators(make_instant):
         fresh = MinAbsPowerAllocator().allocate(problem)
         assert (warm.status, warm.reason) == (fresh.status, fresh.reason)
         if fresh.status is Status.OPTIMAL:
-            assert warm.power() == pytest.approx(fresh.power(), rel=1e-9, abs=1e-12)
+            assert warm.stance_power() == pytest.approx(fresh.stance_power(), rel=1e-9, abs=1e-12)
             np.testing.assert_allclose(warm.forces, fresh.forces, rtol=0,
                                        atol=1e-7 * problem.scale)
     assert allocator._basis is not None
@@ -203,4 +203,4 @@ def test_a_batch_is_its_instants_one_by_one():
     assert {Status.OPTIMAL, Status.INFEASIBLE} <= set(result.status)
     for k in np.flatnonzero(result.ok_mask)[::10]:  # the minimum, as a fresh allocator's
         fresh = MinAbsPowerAllocator().allocate(batch.instant(k))
-        assert allocations[k].power() == pytest.approx(fresh.power(), rel=1e-9)
+        assert allocations[k].stance_power() == pytest.approx(fresh.stance_power(), rel=1e-9)

@@ -114,13 +114,13 @@ def test_min_abs_power_honours_each_foots_bounds(make_instant, seed):
     allocation = get_allocator("min-abs-power").allocate(problem)
     assert allocation.status is Status.OPTIMAL, allocation.reason
     reference = cvxpy_power(problem)
-    assert allocation.power() == pytest.approx(reference, rel=1e-6, abs=1e-9)
+    assert allocation.stance_power() == pytest.approx(reference, rel=1e-6, abs=1e-9)
     assert allocation.unilateral_violation() <= 1e-7 * problem.scale
     assert allocation.forces[1, 2] <= problem.fz_max[1] + 1e-7 * problem.scale
     assert allocation.forces[3, 2] >= problem.fz_min[3] - 1e-7 * problem.scale
     unbounded = AllocationProblem(**{name: getattr(problem, name) for name in (
         "feet", "wrench", "jacobians", "rotations", "joint_rates", "free_torques", "mu")})
-    assert reference > get_allocator("min-abs-power").allocate(unbounded).power() + 1e-4
+    assert reference > get_allocator("min-abs-power").allocate(unbounded).stance_power() + 1e-4
 
 
 def instant_without(make_instant, seed, foot):

@@ -107,7 +107,8 @@ def test_the_soft_equilibrium_matches_the_tangent_planes_and_clarabel(make_insta
     problem = slipping_problem(make_instant, 2, objective)
     options = dict(cone="cone", equilibrium="soft", wrench_weight=100.0)
     exact = get_allocator(f"qp-{objective}", solver="qoco", **options).allocate(problem)
-    assert exact.status is Status.OUT_OF_REACH, exact.reason  # w = 100 trades the wrench off
+    assert exact.status is Status.OPTIMAL, exact.reason  # the soft optimum, in reach
+    assert exact.wrench_residual() > 1e-4 * problem.scale  # w = 100 trades the wrench off
     assert exact.friction_violation(cone="cone") <= 1e-6
     planes = get_allocator(f"qp-{objective}", solver="daqp", **options).allocate(problem)
     assert planes.status is exact.status

@@ -80,8 +80,13 @@ def test_soft_qp_with_weights_regularisation_smoothing_and_foot_weights(make_ins
                    force_weight=0.3, smoothing=0.7)
     allocation = get_allocator(f"qp-{objective}", solver=solver, **options).allocate(problem)
     expected = reference(problem, objective, soft=True, w=20.0, weights=S, alpha=0.3, beta=0.7)
-    assert allocation.status is Status.OUT_OF_REACH, allocation.reason  # w = 20 trades off
+    # the soft problem asked for, certified: OPTIMAL, though w = 20 trades the wrench off
+    assert allocation.status is Status.OPTIMAL, allocation.reason
     assert_close(allocation.forces, expected)
+    np.testing.assert_allclose(allocation.wrench_error,
+                               C_of(problem.feet) @ expected.ravel() - problem.wrench,
+                               atol=1e-5 * problem.scale)
+    assert allocation.wrench_residual() > 1e-3 * problem.scale
 
 
 @pytest.mark.parametrize("solver", EXACT)
@@ -195,20 +200,27 @@ def test_two_feet_soft_mode_tracks_the_same_weights(make_instant):
 # ------------------------------------------------------------ honest soft statuses
 
 
-def test_soft_is_optimal_only_within_the_tolerance(make_instant):
+def test_soft_is_optimal_whatever_its_residual_where_the_wrench_is_in_reach(make_instant):
+    """OPTIMAL is the certified optimum of the soft problem asked for: a tight and a loose
+    wrench_weight both, the residual in wrench_error; OUT_OF_REACH only where the wrench
+    is out of the feet's reach (two feet), with the worst axis named."""
     problem = instant(make_instant, seed=8)
     tight = get_allocator("qp-force", equilibrium="soft", wrench_weight=1e9).allocate(problem)
     assert tight.status is Status.OPTIMAL, tight.reason
     assert tight.wrench_residual() <= 1e-6 * problem.scale
     loose = get_allocator("qp-force", equilibrium="soft", wrench_weight=1e2).allocate(problem)
-    assert loose.status is Status.OUT_OF_REACH and not loose.status.ok
-    error = loose.wrench_error
+    assert loose.status is Status.OPTIMAL and loose.status.ok and loose.reason == ""
+    assert loose.wrench_residual() > 1e-3 * problem.scale
+    assert loose.friction_violation() <= 1e-6 and loose.unilateral_violation() <= 1e-6
+    feet = AllocationProblem(problem.feet[:2], problem.wrench, mu=0.5)
+    two = get_allocator("qp-force", equilibrium="soft", wrench_weight=1e2).allocate(feet)
+    assert two.status is Status.OUT_OF_REACH and not two.status.ok
+    error = two.wrench_error
     worst = int(np.abs(error).argmax())
-    assert np.abs(error).max() > 1e-6 * problem.scale
     axis, unit = [("Fx", "N"), ("Fy", "N"), ("Fz", "N"), ("Mx", "N m"), ("My", "N m"),
                   ("Mz", "N m")][worst]
-    assert f"worst axis {axis}: C F - W = {error[worst]:+.3e} {unit}" in loose.reason
-    assert loose.friction_violation() <= 1e-6 and loose.unilateral_violation() <= 1e-6
+    assert f"worst axis {axis}: C F - W = {error[worst]:+.3e} {unit}" in two.reason
+    assert "out of reach of 2 stance feet" in two.reason
 
 
 def test_wrench_error_is_c_f_minus_w(make_instant):
