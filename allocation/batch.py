@@ -249,11 +249,34 @@ def all_stance(n: int) -> np.ndarray:
     return stance
 
 
-def allocate_sequentially(allocator, batch: BatchProblem) -> BatchAllocation:
+def allocate_sequentially(allocator, batch: BatchProblem, chain_previous: bool = False
+                          ) -> BatchAllocation:
     """Solve the instants of ``batch`` one after the other with ``allocator``, so each
-    solve warm-starts from the previous instant's (the same allocations as
-    ``allocator.allocate(batch.instant(k))`` for k in order)."""
+    solve warm-starts from the previous instant's: the same allocations as
+    ``allocator.allocate(batch.instant(k))`` for k in order. With ``chain_previous``
+    (an allocator that reads ``previous_forces``, e.g. a QP's ``smoothing``) instant k's
+    problem has as ``previous_forces`` the forces allocated at instant k - 1 on its
+    stance legs (zero on a leg that was in swing; none at instant 0)."""
     require_batch(batch, allocator.name)
     allocate = allocator.allocate
-    return BatchAllocation.from_allocations(
-        batch, [allocate(problem) for problem in batch.instants()])
+    problems = batch.instants()
+    if not chain_previous:
+        return BatchAllocation.from_allocations(batch, [allocate(p) for p in problems])
+    allocations, previous = [], None
+    for k, problem in enumerate(problems):
+        stance = batch.stance[k]
+        if previous is not None:
+            problem = with_previous_forces(problem, previous[stance])
+        allocations.append(allocate(problem))
+        previous = np.zeros((batch.n_legs, 3))
+        previous[stance] = allocations[-1].forces
+    return BatchAllocation.from_allocations(batch, allocations)
+
+
+def with_previous_forces(problem: AllocationProblem, forces: np.ndarray) -> AllocationProblem:
+    """``problem`` with ``previous_forces`` = ``forces`` (n, 3) [N], finite forces an
+    allocation returned (not validated again); the caches it has built are kept."""
+    copy = object.__new__(AllocationProblem)
+    copy.__dict__.update(problem.__dict__)
+    copy.__dict__["previous_forces"] = read_only(forces)
+    return copy

@@ -152,8 +152,11 @@ class QPAllocator:
         self._previous = None
 
     def allocate_batch(self, batch: BatchProblem) -> BatchAllocation:
-        """Solve the instants in order, each warm-started from the previous one."""
-        return allocate_sequentially(self, batch)
+        """Solve the instants in order, each warm-started from the previous one: the
+        allocations :meth:`allocate` gives instant by instant, with ``smoothing`` the
+        term towards the previous instant's forces (on its stance legs; zero on a leg
+        that was in swing, none at instant 0: :func:`~.batch.allocate_sequentially`)."""
+        return allocate_sequentially(self, batch, chain_previous=self.smoothing > 0)
 
     def friction_model(self, problem: AllocationProblem) -> str:
         """The friction model ``problem`` is solved under: its ``cone``, else this
