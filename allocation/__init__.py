@@ -23,7 +23,9 @@ one objective object (:mod:`footforce.allocation.objectives`).
 ``allocator_options(name)`` lists each one's options (defaults, units); ``parse_spec``
 reads the ``NAME:KEY=VALUE,...`` specs the command line takes (and
 ``MODULE:ATTRIBUTE:KEY=VALUE,...`` for a class or factory of one's own);
-``register_allocator(name, factory)`` adds one under a name. A :class:`BatchProblem`
+``register_allocator(name, factory)`` adds one under a name; ``controller_allocator()``
+is ``qp-force`` with the settings recommended in a control loop (``fallback="soft"``:
+admissible forces on an infeasible tick, not zeros). A :class:`BatchProblem`
 holds a whole trajectory; ``allocate_batch`` solves it (vectorised for the closed forms,
 with the statuses of ``allocate``). This package knows nothing of
 :mod:`footforce.dynamics`.
@@ -33,9 +35,11 @@ from footforce.allocation.batch import BatchAllocation, BatchProblem
 from footforce.allocation.problem import AllocationProblem
 from footforce.allocation.protocol import Allocator
 from footforce.allocation.registry import (
+    CONTROLLER_OPTIONS,
     AllocatorOption,
     allocator_options,
     available_allocators,
+    controller_allocator,
     get_allocator,
     parse_spec,
     register_allocator,
@@ -49,10 +53,12 @@ __all__ = [
     "AllocatorOption",
     "BatchAllocation",
     "BatchProblem",
+    "CONTROLLER_OPTIONS",
     "Status",
     "allocator_options",
     "available_allocators",
     "available_solvers",
+    "controller_allocator",
     "get_allocator",
     "parse_spec",
     "register_allocator",

@@ -120,7 +120,8 @@ def _matches(got: tuple, want: tuple) -> bool:
 
 
 def _shape_text(shape: tuple) -> str:
-    return "(" + ", ".join("*" if s is None else str(s) for s in shape) + ")"
+    """A shape as Python writes it, ``*`` for any length: ``()``, ``(3,)``, ``(*, 3)``."""
+    return "(" + ", ".join("*" if s is None else str(s) for s in shape) + ("," if len(shape) == 1 else "") + ")"
 
 
 def _first(mask: np.ndarray) -> tuple[int, ...]:

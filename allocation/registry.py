@@ -1,6 +1,7 @@
 """Allocators by name or spec: ``get_allocator("qp-force:cone=cone")``,
-``available_allocators()``, ``allocator_options(name)``, ``parse_spec(text)``, and
-``register_allocator(name, factory)`` for one's own.
+``available_allocators()``, ``allocator_options(name)``, ``parse_spec(text)``,
+``register_allocator(name, factory)`` for one's own, and ``controller_allocator(spec)``
+with the settings recommended in a control loop (:data:`CONTROLLER_OPTIONS`).
 
 A spec is one of
 
@@ -179,6 +180,38 @@ def get_allocator(spec: str, **options) -> Allocator:
                            f"{', '.join(missing)}; an allocator has {', '.join(_METHODS)} "
                            "(footforce.allocation.Allocator)")
     return allocator
+
+
+#: the options recommended for an allocator in a control loop (docs/allocation.md, "In a
+#: controller"): on a tick whose wrench the constraints cannot meet, the soft-equilibrium
+#: QP's forces -- admissible (fz bounds, friction, torque limits kept), the wrench met as
+#: closely as they allow, status FALLBACK_SOFT -- instead of zero forces (the default
+#: ``None``, which reports and benchmarks keep so that a failure is seen), the last good
+#: forces (``previous``: stale, and none when the stance changes) or the closed form
+#: (``closed-form``: constraints ignored, the feet may pull or slip)
+CONTROLLER_OPTIONS = {"fallback": "soft"}
+
+
+def controller_allocator(spec: str = "qp-force", **options) -> Allocator:
+    """A new allocator for a control loop: ``get_allocator(spec, **options)`` with
+    :data:`CONTROLLER_OPTIONS` (``fallback="soft"``) where neither the spec nor
+    ``options`` sets them, e.g. ``controller_allocator()`` or
+    ``controller_allocator("qp-torque:cone=cone", solver="qoco")``.
+
+    Raises :class:`ProblemError` for an allocator without a ``fallback`` option (the
+    closed forms, whose forces ignore the constraints, and ``min-abs-power``), and what
+    :func:`get_allocator` raises.
+    """
+    name, spec_options = parse_spec(spec) if isinstance(spec, str) else (spec, {})
+    listed = {option.name for option in allocator_options(name)}
+    missing = sorted(set(CONTROLLER_OPTIONS) - listed)
+    if missing:
+        raise ProblemError(f"controller_allocator({spec!r}): {name!r} has no option "
+                           f"{', '.join(map(repr, missing))}, which a control loop needs; "
+                           "give a qp-* allocator (qp-force, qp-torque, qp-power, qp-joule)")
+    given = spec_options.keys() | options.keys()
+    return get_allocator(spec, **{key: value for key, value in CONTROLLER_OPTIONS.items()
+                                  if key not in given}, **options)
 
 
 def _lookup(name: str):

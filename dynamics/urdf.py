@@ -39,6 +39,12 @@ def pinocchio():
 def shipped_urdfs() -> dict[str, Path]:
     """Every URDF example-robot-data ships, by name: the file's stem where it is unique,
     and always ``<package>/<stem>`` (the package folder under ``robots/``)."""
+    return {name: found[0] for name, found in _shipped_by_name().items() if len(found) == 1}
+
+
+def _shipped_by_name() -> dict[str, list[Path]]:
+    """Each name of :func:`shipped_urdfs` -> the files it names (more than one: a stem
+    two packages share)."""
     try:
         dist = importlib.metadata.distribution("example-robot-data")
     except importlib.metadata.PackageNotFoundError as exc:
@@ -53,7 +59,7 @@ def shipped_urdfs() -> dict[str, Path]:
         full = Path(dist.locate_file(rel))
         by_name.setdefault(rel.stem, []).append(full)
         by_name.setdefault(f"{package}/{rel.stem}", []).append(full)
-    return {name: found[0] for name, found in by_name.items() if len(found) == 1}
+    return by_name
 
 
 def resolve_urdf(value: str) -> Path:
@@ -63,6 +69,11 @@ def resolve_urdf(value: str) -> Path:
         if not path.is_file():
             raise ConfigError(f"robot.urdf = {value!r}: no such file")
         return path
+    by_name = _shipped_by_name()
+    if len(by_name.get(value, ())) > 1:
+        names = sorted(name for name in by_name if name.endswith(f"/{value}"))
+        raise ConfigError(f"robot.urdf = {value!r} is ambiguous: example-robot-data ships "
+                          f"{len(by_name[value])} robots of that name; give one of {names}")
     shipped = shipped_urdfs()
     if value not in shipped:
         close = difflib.get_close_matches(value, shipped, n=5, cutoff=0.5)
@@ -71,6 +82,35 @@ def resolve_urdf(value: str) -> Path:
             + (f"; closest: {close}" if close else "")
         )
     return shipped[value]
+
+
+def _tokens(name: str) -> set[str]:
+    """The lower-case words of a frame name: split at non-alphanumerics and at lower-to-upper
+    case changes ("LF_FOOT", "lfFoot" -> {"lf", "foot"})."""
+    spaced = "".join(f" {c}" if c.isupper() and i and name[i - 1].islower() else c for i, c in enumerate(name))
+    return {word for word in "".join(c if c.isalnum() else " " for c in spaced).lower().split()}
+
+
+def _closest_frames(name: str, frames: list[str], n: int = 8) -> list[str]:
+    """Up to ``n`` frames like ``name``: close spellings ignoring case, then the frames sharing
+    the most of its words (:func:`_tokens`), the closer spelt first."""
+    lower = {frame.lower(): frame for frame in frames}
+    close = [lower[c] for c in difflib.get_close_matches(name.lower(), lower, n=n, cutoff=0.6)]
+    words = _tokens(name)
+
+    def rank(frame):
+        return (-len(words & _tokens(frame)), -difflib.SequenceMatcher(None, name.lower(), frame.lower()).ratio())
+
+    sharing = sorted((frame for frame in frames if words & _tokens(frame)), key=rank)
+    return list(dict.fromkeys(close + sharing))[:n]
+
+
+def _leg_end_frames(model) -> list[str]:
+    """The last frame on each joint without child joints (a leg chain's end: its foot, on the
+    robots example-robot-data ships), in model order."""
+    leaves = set(range(2, model.njoints)) - {int(p) for p in model.parents[2:]}
+    last = {int(frame.parentJoint): frame.name for frame in model.frames if frame.parentJoint in leaves}
+    return [last[j] for j in sorted(last)]
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,8 +141,10 @@ class UrdfRobot:
         ids, joints = [], []
         for slot, name in zip(LEG_NAMES, self.feet):
             if not model.existFrame(name):
-                close = difflib.get_close_matches(name, frames, n=5, cutoff=0.4)
-                raise ConfigError(f"robot.feet: frame {name!r} ({slot}) is not in {self.path.name}; closest frames: {close}")
+                close = _closest_frames(name, frames)
+                raise ConfigError(f"robot.feet: frame {name!r} ({slot}) is not in {self.path.name}; "
+                                  + (f"closest frames: {close}; " if close else "")
+                                  + f"the frames at the end of each leg: {_leg_end_frames(model)}")
             ids.append(model.getFrameId(name))
             joints.append(self._leg_joints(name, ids[-1]))
         used = {j for leg in joints for j in leg}

@@ -19,7 +19,7 @@ W = np.array([0, 0, 14.6, 0, 0, 0.0])
     (dict(wrench=[0, 0, np.nan, 0, 0, 0]), r"wrench is not finite at index \(2,\): nan"),
     (dict(wrench=[0, 0, np.inf, 0, 0, 0]), r"wrench is not finite .*inf"),
     (dict(feet=FEET[:, :2]), r"feet has shape \(3, 2\), expected \(\*, 3\)"),
-    (dict(wrench=W[:5]), r"wrench has shape \(5,\), expected \(6\)"),
+    (dict(wrench=W[:5]), r"wrench has shape \(5,\), expected \(6,\)"),
     (dict(jacobians=np.zeros((2, 3, 3))), r"jacobians has shape \(2, 3, 3\), expected \(3, 3, 3\)"),
     (dict(joint_rates=np.zeros((3, 2))), r"joint_rates has shape \(3, 2\), expected \(3, 3\)"),
     (dict(mu=0.0), r"mu must be .* > 0 .*got 0.0"),
@@ -29,6 +29,9 @@ W = np.array([0, 0, 14.6, 0, 0, 0.0])
     (dict(jacobians=np.tile(np.eye(3), (3, 1, 1)), torque_limits=[1.0, -2.0, 1.0]),
      r"torque_limits must be >= 0 .*got -2.0"),
     (dict(torque_limits=1.0), r"torque_limits need jacobians"),
+    # a robot's twelve limits flat: the shapes as Python writes them, (3,) not (3)
+    (dict(jacobians=np.tile(np.eye(3), (3, 1, 1)), torque_limits=np.ones(12)),
+     r"torque_limits has shape \(12,\), expected \(\) or \(3,\) or \(3, 3\)$"),
 ])
 def test_bad_problem_raises_problem_error_naming_value(kwargs, match):
     arrays = dict(feet=FEET, wrench=W)

@@ -140,7 +140,7 @@ def test_batched_min_joule_equals_per_instant_with_per_instant_weights(make_inst
     (0.0, r"joule_weights must be > 0, got 0.0"),
     ([1.0, -2.0, 1.0], r"joule_weights must be > 0, got -2.0 at index \(1,\)"),
     ([1.0, math.inf, 1.0], r"joule_weights is not finite at index \(1,\): inf"),
-    (np.ones((2, 3)), r"joule_weights has shape \(2, 3\), expected \(\) or \(3\) or \(3, 3\)"),
+    (np.ones((2, 3)), r"joule_weights has shape \(2, 3\), expected \(\) or \(3,\) or \(3, 3\)"),
     ("heavy", r"joule_weights is not a numeric array: 'heavy'"),
 ])
 def test_bad_joule_weights_are_named(weights, match):

@@ -80,8 +80,8 @@ def test_nested_lists_and_integer_arrays_for_the_arrays():
     ("mu", np.inf, r"mu must be a finite number > 0 or None, got inf"),
     ("mu", np.array(0.0), r"mu must be .* > 0 .*got array\(0.\)"),
     # one value in a 1-d array is a per-foot mu of the wrong length, not a scalar
-    ("mu", np.array([0.6]), r"mu has shape \(1,\), expected \(\) or \(4\)"),
-    ("mu", [0.6], r"mu has shape \(1,\), expected \(\) or \(4\)"),
+    ("mu", np.array([0.6]), r"mu has shape \(1,\), expected \(\) or \(4,\)"),
+    ("mu", [0.6], r"mu has shape \(1,\), expected \(\) or \(4,\)"),
     ("mu", "0.6", r"mu must be .*got '0.6'"),
     ("mu", 0.6 + 0j, r"mu must be .*got \(0.6\+0j\)"),
     ("fz_min", np.int64(-1), r"fz_min must be a finite number >= 0, got np.int64\(-1\)"),

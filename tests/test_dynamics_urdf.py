@@ -201,6 +201,13 @@ def go1_file(tmp_path, robot="", gait=None):
     ('urdf = "missing/robot.urdf"', r"robot\.urdf = '.*missing/robot\.urdf': no such file"),
     ('urdf = "go11"', r"robot\.urdf = 'go11' is neither a \.urdf file nor a robot example-robot-data ships; closest: \[.*'go1'"),
     ('feet = ["FL_foot", "FR_foot", "RL_foot", "RR_fot"]', r"frame 'RR_fot' \(RH\) is not in go1\.urdf; closest frames: \['RR_foot'"),
+    ('urdf = "anymal"', r"robot\.urdf = 'anymal' is ambiguous: example-robot-data ships 2 robots of that name; give "
+                        r"one of \['anymal_b_simple_description/anymal', 'anymal_c_simple_description/anymal'\]$"),
+    # another robot's naming: the frames sharing a word, and the legs' end frames
+    ('feet = ["LF_FOOT", "RF_FOOT", "LH_FOOT", "RH_FOOT"]', r"frame 'LF_FOOT' \(LF\) is not in go1\.urdf; closest frames: "
+     r"\[('\w\w_foot', ){3}'\w\w_foot', .*\]; the frames at the end of each leg: \['FL_foot', 'FR_foot', 'RL_foot', 'RR_foot'\]$"),
+    ('feet = ["toe", "FR_foot", "RL_foot", "RR_foot"]', r"frame 'toe' \(LF\) is not in go1\.urdf; the frames at the end of each "
+     r"leg: \['FL_foot', 'FR_foot', 'RL_foot', 'RR_foot'\]$"),
     ('feet = ["FL_thigh", "FR_foot", "RL_foot", "RR_foot"]', r"the leg of 'FL_thigh' has 2 actuated joints \['FL_hip_joint', 'FL_thigh_joint'\], not 3"),
     ('feet = ["FR_foot", "FL_foot", "RL_foot", "RR_foot"]', r"'FR_foot' is given as LF but its leg starts at .*LF RF LH RH order"),
     ('link_lengths = [0.1, 0.1, 0.1]', r"robot\.link_lengths does not go with robot\.urdf/robot\.feet"),
