@@ -267,7 +267,7 @@ def test_per_foot_bounds_round_trip(make_instant, tmp_path, kind):
 
 
 @pytest.mark.parametrize("kind, bounds, message", [
-    ("problem", dict(fz_min=[0, 1, 2]), r"fz_min has shape \(3,\), expected \(\) or \(4\)"),
+    ("problem", dict(fz_min=[0, 1, 2]), r"fz_min has shape \(3,\), expected \(\) or \(4,\)"),
     ("problem", dict(fz_max=[[1, 2, 3, 4]]), r"fz_max has shape \(1, 4\), expected"),
     ("problem", dict(fz_min=[0, -1, 0, 0]), r"fz_min must be >= 0, got -1.0 at index \(1,\)"),
     ("problem", dict(fz_min=[0, 0, np.inf, 0]), r"fz_min is not finite at index \(2,\)"),

@@ -304,7 +304,7 @@ def test_options_through_a_spec():
 
 
 @pytest.mark.parametrize("fields, match", [
-    (dict(foot_weights=[1.0, 2.0]), r"foot_weights has shape \(2,\), expected \(4\)"),
+    (dict(foot_weights=[1.0, 2.0]), r"foot_weights has shape \(2,\), expected \(4,\)"),
     (dict(foot_weights=[1.0, 2.0, 0.0, 1.0]), r"foot_weights must be > 0, got 0.0 at index \(2,\)"),
     (dict(foot_weights=[1.0, 2.0, math.nan, 1.0]), r"foot_weights is not finite"),
     (dict(previous_forces=np.zeros((4, 2))), r"previous_forces has shape \(4, 2\)"),
