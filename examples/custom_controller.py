@@ -55,7 +55,9 @@ def leg_jacobian(foot_in_hip: np.ndarray) -> np.ndarray:
 
 def main() -> None:
     # Allocators keep warm-start state per instance: make one per controller and reuse it.
-    allocator = allocation.get_allocator("qp-force", solver="daqp", cone="pyramid", fallback="soft")
+    # controller_allocator: qp-force with the recommended fallback="soft" (admissible forces
+    # on an infeasible tick, not zeros).
+    allocator = allocation.controller_allocator("qp-force", solver="daqp", cone="pyramid")
     worst_residual, failures, elapsed = 0.0, 0, []
     for tick in range(TICKS):
         t = tick / RATE_HZ
