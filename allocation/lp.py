@@ -13,7 +13,7 @@ is typically not unique (an LP vertex is returned). With the default normals (+z
 normal-force bounds are bounds on the fz columns, with others rows N F. A wrench out of
 the feet's reach (two feet, collinear feet) is replaced by its reachable part, its
 least-squares projection onto C's range (the QPs' with their default wrench weights:
-:func:`reach`), and the answer is OUT_OF_REACH with its forces, as the QPs'.
+:func:`reachable_wrench`), and the answer is OUT_OF_REACH with its forces, as the QPs'.
 
 OPTIMAL means optimal, whatever the units: HiGHS solves the LP normalised
 (:func:`normalise`: F in units of the problem's force scale, s and the objective in units
@@ -68,7 +68,8 @@ MAX_ITER = 10000
 _M = highspy.HighsModelStatus
 _COLWISE, _MINIMISE = int(highspy.MatrixFormat.kColwise), int(highspy.ObjSense.kMinimize)
 _INF = highspy.kHighsInf
-#: the metric of the wrench's reachable part (:func:`reach`): the QPs' default weights
+#: the metric of the wrench's reachable part (:func:`reachable_wrench`): the QPs' default
+#: wrench weights
 _UNIT_WEIGHTS = np.ones(6)
 
 
@@ -134,7 +135,8 @@ def _unit_of_x(s: np.ndarray) -> np.ndarray:
     return np.where((0.0 < s) & (s < np.inf), s, 1.0)
 
 
-def reach(problem: AllocationProblem, rows_tested: bool = False) -> tuple[np.ndarray, float]:
+def reachable_wrench(problem: AllocationProblem, rows_tested: bool = False
+                     ) -> tuple[np.ndarray, float]:
     """(the wrench the LP's equilibrium rows ask for, the part of W left out
     ||W - P W||_inf [N or N m]): P W, W's least-squares projection onto C's range (the
     QPs' with their default wrench weights,
@@ -224,7 +226,7 @@ class MinAbsPowerAllocator:
             if n == 0:
                 continue
             for group in self._torque_patterns(instants, problems):
-                targets = [reach(problems[k]) for k in group.tolist()]
+                targets = [reachable_wrench(problems[k]) for k in group.tolist()]
                 stack = normalise(self._programs([problems[k] for k in group], cone,
                                                  [target for target, _ in targets]), 3 * n)
                 share = (time.perf_counter() - start) / len(group)
@@ -244,8 +246,8 @@ class MinAbsPowerAllocator:
     def allocate(self, problem: AllocationProblem) -> Allocation:
         """The power-minimal forces of ``problem``: OPTIMAL; OUT_OF_REACH where the wrench
         is out of the feet's reach (two feet, collinear feet), with the power-minimal
-        forces that meet its least-squares projection P W exactly (:func:`reach`); or a
-        failure status and zero forces."""
+        forces that meet its least-squares projection P W exactly
+        (:func:`reachable_wrench`); or a failure status and zero forces."""
         start = time.perf_counter()
         require_problem(problem, self.name)
         problem.require_joint_rates()
@@ -253,7 +255,7 @@ class MinAbsPowerAllocator:
         if problem.n_feet == 0:
             return Allocation.zeros(problem, Status.OPTIMAL, self.solver,
                                     time.perf_counter() - start)
-        target, gap = reach(problem)
+        target, gap = reachable_wrench(problem)
         lp = one_of(normalise(self._programs([problem], cone, [target]), 3 * problem.n_feet), 0)
         return self._allocation(problem, lp, cone, start, gap)
 
@@ -268,13 +270,14 @@ class MinAbsPowerAllocator:
     def _allocation(self, problem: AllocationProblem, lp: LP, cone: str, start: float,
                     gap: float) -> Allocation:
         """``problem``'s allocation from its normalised ``lp``, timed from ``start``;
-        ``gap``: the part of the wrench its equilibrium rows leave out (:func:`reach`).
+        ``gap``: the part of the wrench its equilibrium rows leave out
+        (:func:`reachable_wrench`).
         An infeasible LP of three or more feet is solved again over P W where C's rows
         are dependent (collinear feet)."""
         x, status, reason = self._solve(lp)
         m = 3 * problem.n_feet
         if status is Status.INFEASIBLE and not gap and problem.n_feet >= 3:
-            target, gap = reach(problem, rows_tested=True)
+            target, gap = reachable_wrench(problem, rows_tested=True)
             if gap:
                 lp = one_of(normalise(self._programs([problem], cone, [target]), m), 0)
                 x, status, reason = self._solve(lp)
@@ -308,9 +311,9 @@ class MinAbsPowerAllocator:
         """The LPs (lead axis G) over x = (F, s) in the problems' units, of G problems
         with the same number of feet (and the same joints with finite torque limits):
         the two sides of |qd tau| <= s, the equilibrium C F = ``wrenches`` (each
-        problem's W, or its reachable part: :func:`reach`), the friction pyramid ``cone``
-        (with mu), the normal-force bounds (scalars or per foot; columns with the
-        default normals, else rows), the finite torque limits."""
+        problem's W, or its reachable part: :func:`reachable_wrench`), the friction
+        pyramid ``cone`` (with mu), the normal-force bounds (scalars or per foot; columns
+        with the default normals, else rows), the finite torque limits."""
         first = problems[0]
         G, n, m = len(problems), first.n_feet, 3 * first.n_feet
 
