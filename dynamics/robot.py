@@ -96,8 +96,10 @@ class Robot:
         ids, joints = [], []
         for slot, name in zip(LEG_NAMES, self.feet):
             if not model.existFrame(name):
+                close = _closest_frames(name, [f.name for f in model.frames])
                 raise ConfigError(f"robot.feet: frame {name!r} ({slot}) is not in {source}; "
-                                  f"candidate foot frames: {foot_frame_candidates(model, name)}")
+                                  + (f"closest frames: {close}; " if close else "")
+                                  + f"the frames at the end of each leg: {_leg_end_frames(model)}")
             ids.append(model.getFrameId(name))
             joints.append(self._leg_joints(name, ids[-1]))
         used = {j for leg in joints for j in leg}
@@ -194,13 +196,30 @@ class Robot:
         return self.motors.joule_weights
 
 
-def foot_frame_candidates(model, name: str, n: int = 8) -> list[str]:
-    """Frames a mistyped foot frame ``name`` may have meant: close spellings first, then the
-    frames at the ends of the kinematic tree (on joints with no child joint), which is where
-    feet sit."""
-    frames = [f.name for f in model.frames]
-    close = difflib.get_close_matches(name, frames, n=n, cutoff=0.4)
-    parents = set(model.parents[2:])
-    leaves = [f.name for f in model.frames if f.parentJoint > 1 and f.parentJoint not in parents
-              and str(f.type) in ("BODY", "OP_FRAME", "FIXED_JOINT")]
-    return list(dict.fromkeys(close + leaves))[:n]
+def _tokens(name: str) -> set[str]:
+    """The lower-case words of a frame name: split at non-alphanumerics and at lower-to-upper
+    case changes ("LF_FOOT", "lfFoot" -> {"lf", "foot"})."""
+    spaced = "".join(f" {c}" if c.isupper() and i and name[i - 1].islower() else c for i, c in enumerate(name))
+    return {word for word in "".join(c if c.isalnum() else " " for c in spaced).lower().split()}
+
+
+def _closest_frames(name: str, frames: list[str], n: int = 8) -> list[str]:
+    """Up to ``n`` frames like ``name``: close spellings ignoring case, then the frames sharing
+    the most of its words (:func:`_tokens`), the closer spelt first."""
+    lower = {frame.lower(): frame for frame in frames}
+    close = [lower[c] for c in difflib.get_close_matches(name.lower(), lower, n=n, cutoff=0.6)]
+    words = _tokens(name)
+
+    def rank(frame):
+        return (-len(words & _tokens(frame)), -difflib.SequenceMatcher(None, name.lower(), frame.lower()).ratio())
+
+    sharing = sorted((frame for frame in frames if words & _tokens(frame)), key=rank)
+    return list(dict.fromkeys(close + sharing))[:n]
+
+
+def _leg_end_frames(model) -> list[str]:
+    """The last frame on each joint without child joints (a leg chain's end: its foot, on the
+    robots example-robot-data ships), in model order."""
+    leaves = set(range(2, model.njoints)) - {int(p) for p in model.parents[2:]}
+    last = {int(frame.parentJoint): frame.name for frame in model.frames if frame.parentJoint in leaves}
+    return [last[j] for j in sorted(last)]
