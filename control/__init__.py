@@ -4,3 +4,7 @@ problem builders from MuJoCo and Pinocchio models, the MuJoCo closed loop.
 Layer: uses :mod:`footforce.allocation` and :mod:`footforce.dynamics`; used by
 :mod:`footforce.benchmarks`; imports nothing upward.
 """
+
+from footforce.control.mpc import ConvexMPC, HorizonProblem, MPCResult
+
+__all__ = ["ConvexMPC", "HorizonProblem", "MPCResult"]
