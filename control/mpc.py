@@ -62,7 +62,7 @@ from footforce.control.mpc_warm import WarmStart
 from footforce.errors import NoSolution, ProblemError
 
 __all__ = ["DEFAULT_FORCE_WEIGHT", "DEFAULT_STEPS", "DEFAULT_WEIGHTS", "FALLBACKS",
-           "ConvexMPC", "HorizonProblem", "MPCResult", "default_dt"]
+           "ConvexMPC", "HorizonProblem", "MPCResult", "default_dt", "predict"]
 
 #: N, the default number of steps
 DEFAULT_STEPS = 10
@@ -119,6 +119,16 @@ class MPCResult:
     solver: str
     solve_time: float
     fallback_from: Status | None = None
+
+
+def predict(problem: HorizonProblem, plan) -> np.ndarray:
+    """The states (N + 1, 12) the model predicts for ``problem`` under the forces ``plan``
+    (N, L, 3) [N] (its swing cells are not read): x_0, then the end of each step."""
+    plan = as_array("plan", plan, problem.feet.shape)
+    cells = mpc_qp.stance_cells(problem.stance)
+    x0, Phi, Gamma = mpc_qp.dynamics(problem, cells)
+    U = plan[cells[:, 0], cells[:, 1]].ravel()
+    return np.vstack((problem.state, (Phi @ x0 + Gamma @ U)[:, :12]))
 
 
 class ConvexMPC:

@@ -90,27 +90,34 @@ def cells_problem(problem: HorizonProblem, cells: np.ndarray) -> AllocationProbl
         normals=pick(problem.normals), cone=problem.cone)
 
 
+def dynamics(problem: HorizonProblem, cells: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(x_0 (13,), Phi, Gamma) of ``problem`` over its stance ``cells`` (M, 2)
+    (:func:`~.mpc_model.condense`): x_{k+1} = Phi_k x_0 + Gamma_k U. Step k is linearised
+    about the measured yaw (k = 0) or the reference's at its start (k >= 1)."""
+    steps = cells[:, 0]
+    yaw = np.concatenate(([problem.state[2]], problem.reference[:-1, 2]))
+    A = step_matrices(yaw, problem.dt)
+    B = input_blocks(yaw[steps], problem.feet[cells[:, 0], cells[:, 1]], problem.mass,
+                     problem.inertia, problem.dt)
+    return (np.append(problem.state, -problem.gravity),) + condense(A, B, steps)
+
+
 def build(problem: HorizonProblem, objective: Objective, weights: np.ndarray,
           force_weight: float, cone: str) -> HorizonQP:
     """The condensed QP of ``problem`` for the state ``weights`` Q (12,) >= 0, the force
     term ``force_weight`` alpha > 0 times ``objective``, under the friction model
     ``cone`` ("pyramid" or "inner-pyramid": the problem's, else the controller's)."""
     cells = stance_cells(problem.stance)
-    steps = cells[:, 0]
-    yaw = np.concatenate(([problem.state[2]], problem.reference[:-1, 2]))
-    A = step_matrices(yaw, problem.dt)
-    B = input_blocks(yaw[steps], problem.feet[cells[:, 0], cells[:, 1]], problem.mass,
-                     problem.inertia, problem.dt)
-    Phi, Gamma = condense(A, B, steps)
-    x0 = np.append(problem.state, -problem.gravity)
+    x0, Phi, Gamma = dynamics(problem, cells)
+    if not len(cells):  # a flight phase: no forces, the prediction is ballistic
+        return HorizonQP(None, cells, x0, Phi, Gamma, 0, None, None)
     weighted = np.flatnonzero(weights)
     root = np.sqrt(weights[weighted])
     G = (Gamma[:, weighted] * root[:, None]).reshape(-1, Gamma.shape[-1])
     error = ((Phi @ x0)[:, weighted] - problem.reference[:, weighted]) * root
     P = 2.0 * (G.T @ G)
     q = 2.0 * (G.T @ error.ravel())
-    if not len(cells):  # a flight phase: no forces, the prediction is ballistic
-        return HorizonQP(None, cells, x0, Phi, Gamma, 0, None, None)
     contact = cells_problem(problem, cells)
     m = 3 * len(cells)
     hessian, linear, _ = objective.quadratic(contact)
