@@ -126,9 +126,9 @@ def predict(problem: HorizonProblem, plan) -> np.ndarray:
     (N, L, 3) [N] (its swing cells are not read): x_0, then the end of each step."""
     plan = as_array("plan", plan, problem.feet.shape)
     cells = mpc_qp.stance_cells(problem.stance)
-    x0, Phi, Gamma = mpc_qp.dynamics(problem, cells)
+    _, free, Gamma = mpc_qp.dynamics(problem, cells)
     U = plan[cells[:, 0], cells[:, 1]].ravel()
-    return np.vstack((problem.state, (Phi @ x0 + Gamma @ U)[:, :12]))
+    return np.vstack((problem.state, (free + Gamma @ U)[:, :12]))
 
 
 class ConvexMPC:
@@ -271,7 +271,7 @@ class ConvexMPC:
         plan = np.zeros((problem.horizon, problem.n_legs, 3))
         plan[horizon.cells[:, 0], horizon.cells[:, 1]] = x.reshape(-1, 3)
         states = np.vstack((problem.state, horizon.states(x) if len(x) else
-                            (horizon.Phi @ horizon.x0)[:, :12]))
+                            horizon.free[:, :12]))
         return MPCResult(problem, plan[0].copy(), plan, states, status, reason, self.solver,
                          perf_counter() - start, fallback_from)
 

@@ -19,7 +19,8 @@ dt^2 / 2: A_k = I + A_c dt + A_c^2 dt^2/2, B_k = B_c dt + A_c B_c dt^2/2 -- the 
 solution of the linearised model over the step, not an Euler approximation.
 
 Condensed: X = (x_1, ..., x_N) = Phi x_0 + Gamma U over the stance cells' forces U (the
-(step, foot) cells in step-major order; swing forces are zero and not variables).
+(step, foot) cells in step-major order; swing forces are zero and not variables), with
+the products of the A_k written out (:func:`condense`).
 """
 
 from __future__ import annotations
@@ -49,17 +50,6 @@ def skew(r: np.ndarray) -> np.ndarray:
     return S
 
 
-def step_matrices(yaw: np.ndarray, dt: float) -> np.ndarray:
-    """A_k (N, 13, 13) of the steps linearised about ``yaw`` (N,) [rad], step ``dt`` [s]."""
-    N = len(yaw)
-    A = np.broadcast_to(np.eye(13), (N, 13, 13)).copy()
-    A[:, THETA, OMEGA] = yaw_rotations(yaw).swapaxes(-1, -2) * dt
-    A[:, POSITION, VELOCITY] = np.eye(3) * dt
-    A[:, 11, GRAVITY] = dt
-    A[:, 5, GRAVITY] = 0.5 * dt * dt
-    return A
-
-
 def input_blocks(yaw: np.ndarray, feet: np.ndarray, mass: float, inertia: np.ndarray,
                  dt: float) -> np.ndarray:
     """B blocks (M, 13, 3) of M cells: the effect over one step ``dt`` [s] of a force held
@@ -77,21 +67,36 @@ def input_blocks(yaw: np.ndarray, feet: np.ndarray, mass: float, inertia: np.nda
     return B
 
 
-def condense(A: np.ndarray, B: np.ndarray, steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(Phi (N, 13, 13), Gamma (N, 13, 3M)) with x_{k+1} = Phi_k x_0 + Gamma_k U for steps
-    x_{k+1} = A_k x_k + B_k u_k: ``A`` (N, 13, 13), ``B`` (M, 13, 3) the cells' blocks
-    and ``steps`` (M,) their steps, non-decreasing (so each step's columns follow the
-    earlier steps')."""
-    N, M = len(A), len(B)
-    Phi = np.empty((N, 13, 13))
-    Gamma = np.zeros((N, 13, 3 * M))
-    ends = 3 * np.searchsorted(steps, np.arange(N), side="right")  # columns of steps <= k
-    previous, start = np.eye(13), 0
-    for k in range(N):
-        Phi[k] = A[k] @ previous
-        previous, end = Phi[k], ends[k]
-        if k and start:
-            Gamma[k, :, :start] = A[k] @ Gamma[k - 1, :, :start]
-        Gamma[k, :, start:end] = B[start // 3:end // 3].transpose(1, 0, 2).reshape(13, -1)
-        start = end
-    return Phi, Gamma
+def condense(yaw: np.ndarray, dt: float, x0: np.ndarray, B: np.ndarray,
+             steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(free (N, 13), Gamma (N, 13, 3M)) with x_{k+1} = free_k + Gamma_k U: the steps
+    x_{k+1} = A_k x_k + B_k u_k linearised about ``yaw`` (N,) [rad], of ``dt`` [s], from
+    ``x0`` (13,), for M cells with blocks ``B`` (M, 13, 3) (:func:`input_blocks`) at
+    ``steps`` (M,).
+
+    The products of the A_k are written out: A_k adds dt Rz(psi_k)^T omega to Theta, dt v
+    + dt^2/2 (-g) e_z to p and dt (-g) e_z to v, and keeps omega, v's other components
+    and -g. So omega is constant and v, p the ballistic ones, while Theta sums the
+    rotated rates: with S_k = sum_{l <= k} dt Rz(psi_l)^T, a cell of step j moves x_{k+1}
+    (k >= j) by its own block plus (S_k - S_j) times its omega block (Theta) and (k - j)
+    dt times its v block (p)."""
+    N, M = len(yaw), len(B)
+    S = np.cumsum(yaw_rotations(yaw).swapaxes(-1, -2) * dt, axis=0)  # (N, 3, 3)
+    time = dt * np.arange(1, N + 1)  # the ends of the steps
+    g = x0[GRAVITY]
+    free = np.empty((N, 13))
+    free[:, THETA] = x0[THETA] + S @ x0[OMEGA]
+    free[:, POSITION] = x0[POSITION] + time[:, None] * x0[VELOCITY]
+    free[:, 5] += 0.5 * g * time * time
+    free[:, OMEGA] = x0[OMEGA]
+    free[:, VELOCITY] = x0[VELOCITY]
+    free[:, 11] += g * time
+    free[:, GRAVITY] = g
+    lag = np.arange(N)[:, None] - steps  # (N, M): steps since the cell's
+    G = np.zeros((N, M, 13, 3))
+    G[:, :, THETA] = B[:, THETA] + (S[:, None] - S[steps]) @ B[:, OMEGA]
+    G[:, :, POSITION] = B[:, POSITION] + (lag * dt)[..., None, None] * B[:, VELOCITY]
+    G[:, :, OMEGA] = B[:, OMEGA]
+    G[:, :, VELOCITY] = B[:, VELOCITY]
+    G[lag < 0] = 0.0  # a force acts from its own step on
+    return free, G.transpose(0, 2, 1, 3).reshape(N, 13, 3 * M)

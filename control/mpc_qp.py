@@ -2,8 +2,8 @@
 the condensed form (the states eliminated; :mod:`footforce.control.mpc` says why).
 
 Variables U = the forces F_c [N] of the M stance cells c = (step k, foot i), step-major
-(:func:`stance_cells`). With X = Phi x_0 + Gamma U (:func:`~.mpc_model.condense`), the
-cost
+(:func:`stance_cells`). With X = free + Gamma U (:func:`~.mpc_model.condense`; free =
+Phi x_0, the motion without forces), the cost
 
     sum_k (x_k - x_ref,k)^T diag(Q) (x_k - x_ref,k)  +  alpha sum_c J(F_c)
 
@@ -12,7 +12,7 @@ over k = 1..N, J an :class:`~footforce.allocation.objectives.Objective`'s quadra
 
     P = 2 Gamma_Q^T Gamma_Q + alpha blockdiag(H_c),   q = 2 Gamma_Q^T e + alpha g,
 
-Gamma_Q = diag(Q)^(1/2) Gamma and e = diag(Q)^(1/2) (Phi x_0 - X_ref) over the weighted
+Gamma_Q = diag(Q)^(1/2) Gamma and e = diag(Q)^(1/2) (free - X_ref) over the weighted
 rows. The rows are the allocators' contact model over the cells
 (:mod:`footforce.allocation.constraints`, on one
 :class:`~footforce.allocation.AllocationProblem` whose "feet" are the M cells): fz_min
@@ -32,7 +32,7 @@ from footforce.allocation.constraints import (block_diagonal_index, normal_rows,
 from footforce.allocation.objectives import Objective
 from footforce.allocation.problem import AllocationProblem
 from footforce.allocation.solvers import QP
-from footforce.control.mpc_model import condense, input_blocks, step_matrices
+from footforce.control.mpc_model import condense, input_blocks
 from footforce.control.mpc_problem import HorizonProblem
 
 _NO_WRENCH = read_only(np.zeros(6))
@@ -48,8 +48,8 @@ class HorizonQP:
     cells: np.ndarray
     #: (13,) x_0 with the gravity state
     x0: np.ndarray
-    #: (N, 13, 13) and (N, 13, 3M): x_{k+1} = Phi_k x_0 + Gamma_k U
-    Phi: np.ndarray
+    #: (N, 13) and (N, 13, 3M): x_{k+1} = free_k + Gamma_k U (free = Phi x_0)
+    free: np.ndarray
     Gamma: np.ndarray
     #: the rows of each kind: a cell's normal row is ``normal + c``, its friction rows
     #: ``friction + 4c .. friction + 4c + 3``, its torque rows ``torque + 3c ..`` (or None)
@@ -59,7 +59,7 @@ class HorizonQP:
 
     def states(self, U: np.ndarray) -> np.ndarray:
         """The predicted states x_1 .. x_N (N, 12) of forces U (3M,) [N]."""
-        return (self.Phi @ self.x0 + self.Gamma @ U)[:, :12]
+        return (self.free + self.Gamma @ U)[:, :12]
 
 
 def stance_cells(stance: np.ndarray) -> np.ndarray:
@@ -92,15 +92,15 @@ def cells_problem(problem: HorizonProblem, cells: np.ndarray) -> AllocationProbl
 
 def dynamics(problem: HorizonProblem, cells: np.ndarray
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(x_0 (13,), Phi, Gamma) of ``problem`` over its stance ``cells`` (M, 2)
-    (:func:`~.mpc_model.condense`): x_{k+1} = Phi_k x_0 + Gamma_k U. Step k is linearised
+    """(x_0 (13,), free, Gamma) of ``problem`` over its stance ``cells`` (M, 2)
+    (:func:`~.mpc_model.condense`): x_{k+1} = free_k + Gamma_k U. Step k is linearised
     about the measured yaw (k = 0) or the reference's at its start (k >= 1)."""
     steps = cells[:, 0]
     yaw = np.concatenate(([problem.state[2]], problem.reference[:-1, 2]))
-    A = step_matrices(yaw, problem.dt)
     B = input_blocks(yaw[steps], problem.feet[cells[:, 0], cells[:, 1]], problem.mass,
                      problem.inertia, problem.dt)
-    return (np.append(problem.state, -problem.gravity),) + condense(A, B, steps)
+    x0 = np.append(problem.state, -problem.gravity)
+    return (x0,) + condense(yaw, problem.dt, x0, B, steps)
 
 
 def build(problem: HorizonProblem, objective: Objective, weights: np.ndarray,
@@ -109,13 +109,13 @@ def build(problem: HorizonProblem, objective: Objective, weights: np.ndarray,
     term ``force_weight`` alpha > 0 times ``objective``, under the friction model
     ``cone`` ("pyramid" or "inner-pyramid": the problem's, else the controller's)."""
     cells = stance_cells(problem.stance)
-    x0, Phi, Gamma = dynamics(problem, cells)
+    x0, free, Gamma = dynamics(problem, cells)
     if not len(cells):  # a flight phase: no forces, the prediction is ballistic
-        return HorizonQP(None, cells, x0, Phi, Gamma, 0, None, None)
+        return HorizonQP(None, cells, x0, free, Gamma, 0, None, None)
     weighted = np.flatnonzero(weights)
     root = np.sqrt(weights[weighted])
     G = (Gamma[:, weighted] * root[:, None]).reshape(-1, Gamma.shape[-1])
-    error = ((Phi @ x0)[:, weighted] - problem.reference[:, weighted]) * root
+    error = (free[:, weighted] - problem.reference[:, weighted]) * root
     P = 2.0 * (G.T @ G)
     q = 2.0 * (G.T @ error.ravel())
     contact = cells_problem(problem, cells)
@@ -144,4 +144,4 @@ def build(problem: HorizonProblem, objective: Objective, weights: np.ndarray,
     l = np.concatenate([np.broadcast_to(b, (c,)) for b, c in zip(lower, counts)])
     u = np.concatenate([np.broadcast_to(b, (c,)) for b, c in zip(upper, counts)])
     qp = QP(P=P, q=q, A=rows, l=l, u=u, n_eq=0)
-    return HorizonQP(qp, cells, x0, Phi, Gamma, 0, friction, torque)
+    return HorizonQP(qp, cells, x0, free, Gamma, 0, friction, torque)
