@@ -51,11 +51,6 @@ class HorizonQP:
     #: (N, 13) and (N, 13, 3M): x_{k+1} = free_k + Gamma_k U (free = Phi x_0)
     free: np.ndarray
     Gamma: np.ndarray
-    #: the rows of each kind: a cell's normal row is ``normal + c``, its friction rows
-    #: ``friction + 4c .. friction + 4c + 3``, its torque rows ``torque + 3c ..`` (or None)
-    normal: int
-    friction: int | None
-    torque: int | None
 
     def states(self, U: np.ndarray) -> np.ndarray:
         """The predicted states x_1 .. x_N (N, 12) of forces U (3M,) [N]."""
@@ -111,7 +106,7 @@ def build(problem: HorizonProblem, objective: Objective, weights: np.ndarray,
     cells = stance_cells(problem.stance)
     x0, free, Gamma = dynamics(problem, cells)
     if not len(cells):  # a flight phase: no forces, the prediction is ballistic
-        return HorizonQP(None, cells, x0, free, Gamma, 0, None, None)
+        return HorizonQP(None, cells, x0, free, Gamma)
     weighted = np.flatnonzero(weights)
     root = np.sqrt(weights[weighted])
     G = (Gamma[:, weighted] * root[:, None]).reshape(-1, Gamma.shape[-1])
@@ -125,14 +120,11 @@ def build(problem: HorizonProblem, objective: Objective, weights: np.ndarray,
     if linear is not None:
         q += force_weight * linear.ravel()
     blocks, lower, upper = [normal_rows(contact)], [contact.fz_min], [contact.fz_max]
-    friction = torque = None
     if contact.mu is not None:
-        friction = len(cells)
         blocks.append(pyramid_rows(contact, cone))
         lower.append(-np.inf)
         upper.append(0.0)
     if contact.torque_limits is not None:
-        torque = sum(len(block) for block in blocks)
         B_rows = np.zeros((m, m))
         B_rows[block_diagonal_index(len(cells))] = contact.contact_map()
         blocks.append(B_rows)
@@ -144,4 +136,4 @@ def build(problem: HorizonProblem, objective: Objective, weights: np.ndarray,
     l = np.concatenate([np.broadcast_to(b, (c,)) for b, c in zip(lower, counts)])
     u = np.concatenate([np.broadcast_to(b, (c,)) for b, c in zip(upper, counts)])
     qp = QP(P=P, q=q, A=rows, l=l, u=u, n_eq=0)
-    return HorizonQP(qp, cells, x0, free, Gamma, 0, friction, torque)
+    return HorizonQP(qp, cells, x0, free, Gamma)

@@ -16,6 +16,7 @@ from conftest import leg_jacobian, rz
 from footforce.allocation import Status, available_solvers
 from footforce.control import ConvexMPC, HorizonProblem
 from footforce.control.mpc import predict
+from footforce.control.mpc_reference import plan_horizon
 from footforce.errors import NoSolution, ProblemError, SolverNotFound
 
 cp = pytest.importorskip("cvxpy")
@@ -434,3 +435,35 @@ def test_default_step():
     """dt_mpc: one 16th of the gait cycle where given, else 0.03 s."""
     assert ConvexMPC(MASS, INERTIA).dt == 0.03
     assert ConvexMPC(MASS, INERTIA, cycle_time=0.5).dt == 0.5 / 16
+
+
+def test_plan_horizon_reads_the_plan_across_cycles():
+    """The horizon from a plan of one cycle (8 samples of a 0.5 s cycle, the trunk at
+    0.4 m/s): each step's end reads the sample holding it, a later cycle moved on by the
+    cycle's progress; the schedule and feet are read at the steps' middles, the feet
+    relative to the centre of mass."""
+    T, cycle, v = 8, 0.5, np.array([0.4, 0.0, 0.0])
+    t = (np.arange(T) + 0.5) * cycle / T
+    position = np.outer(t, v) + [0.0, 0.0, 0.3]
+    velocity = np.tile(v, (T, 1))
+    stance = (np.arange(T)[:, None] + np.array([0, 4, 4, 0])) % 8 < 4
+    feet = HIPS + np.arange(T)[:, None, None] * [0.01, 0.0, 0.0]
+    offset = np.array([0.02, 0.0, -0.01])
+    reference, schedule, relative = plan_horizon(
+        0.40625, 4, 0.0625, position, velocity, stance, feet, cycle_time=cycle,
+        com_offset=offset)
+    ends, cycles = np.array([7, 0, 1, 2]), np.array([0, 1, 1, 1])
+    np.testing.assert_allclose(reference[:, 3:6], position[ends] + np.outer(cycles, v * cycle)
+                               + offset)
+    np.testing.assert_allclose(reference[:, 9:12], velocity[ends])
+    assert not reference[:, [0, 1, 2, 6, 7, 8]].any()
+    middles = np.array([7, 0, 1, 2])  # 0.4375, 0.5 (the next cycle), 0.5625, 0.625: exact
+    np.testing.assert_array_equal(schedule, stance[middles])
+    np.testing.assert_allclose(relative, feet[middles] - offset)
+    result = controller().solve(np.concatenate([np.zeros(5), [0.3], np.zeros(3), v]),
+                                np.resize(reference, (N, 12)), np.resize(schedule, (N, 4)),
+                                np.resize(relative, (N, 4, 3)))
+    assert result.status is Status.OPTIMAL, result.reason
+    with pytest.raises(ProblemError, match="stance must be a bool array of shape"):
+        plan_horizon(0.0, 4, 0.0625, position, velocity, stance.astype(int), feet,
+                     cycle_time=cycle)
