@@ -6,5 +6,6 @@ Layer: uses :mod:`footforce.allocation` and :mod:`footforce.dynamics`; used by
 """
 
 from footforce.control.mpc import ConvexMPC, HorizonProblem, MPCResult
+from footforce.control.mpc_reference import plan_horizon
 
-__all__ = ["ConvexMPC", "HorizonProblem", "MPCResult"]
+__all__ = ["ConvexMPC", "HorizonProblem", "MPCResult", "plan_horizon"]

@@ -14,13 +14,11 @@ backends start as the allocators' do (their own previous iterate, or cold).
 
 from __future__ import annotations
 
-import daqp
 import numpy as np
 
 from footforce.allocation.result import Status
 from footforce.allocation.solvers import QP, Backend, BackendResult, solve_certified
 from footforce.allocation.solvers.base import certify
-from footforce.allocation.solvers.daqp_ import DaqpBackend
 
 
 class WarmStart:
@@ -53,7 +51,7 @@ class WarmStart:
         """Solve ``qp`` (normalised; x = the forces of ``cells`` (M, 2) of ``stance``
         (N, L)), certified, x in the problem's units."""
         shifted = self.shifted(stance)
-        if shifted is not None and isinstance(self.backend, DaqpBackend):
+        if shifted is not None and self.backend.name == "daqp":
             start = shifted[cells[:, 0], cells[:, 1]].ravel() / qp.x_scale
             result = certify(qp, _daqp_from(self.backend, qp, start), self.backend.tolerance)
             if result.status is Status.OPTIMAL:
@@ -61,9 +59,11 @@ class WarmStart:
         return solve_certified(self.backend, qp)
 
 
-def _daqp_from(backend: DaqpBackend, qp: QP, start: np.ndarray) -> BackendResult:
+def _daqp_from(backend, qp: QP, start: np.ndarray) -> BackendResult:
     """``qp`` (inequality rows only) solved by DAQP from the primal start ``start``, in a
-    workspace of its own with ``backend``'s limits and exit statuses."""
+    workspace of its own with ``backend``'s (a DaqpBackend's) limits and exit statuses."""
+    import daqp  # the backend's own module has imported it
+
     model = daqp.Model()
     model.settings = {"iter_limit": backend.max_iter, "time_limit": backend.time_limit}
     sense = np.zeros(len(qp.A), dtype=np.int32)
