@@ -27,8 +27,9 @@ variables are the stance cells' forces only (3 per foot on the ground per step: 
 equalities). The sparse form would add the 13 N states as variables and 13 N equality
 rows; it pays where the horizon is long or the solver exploits sparsity (OSQP, Clarabel),
 but the default backend, DAQP, is a dense active-set method whose work grows with the
-variables and the active rows, and a dense P of 60-120 variables is built in tens of
-microseconds (MIT's own controller condenses too, for qpOASES). So condensed.
+variables and the active rows (the equalities among them), and the dense P of 60-120
+variables costs one product of Gamma with itself (MIT's own controller condenses too, for
+qpOASES). So condensed: docs/mpc.md has the sizes and the time per solve.
 
 Every solve goes through the allocators' backends (``solver=``: daqp by default, osqp,
 clarabel, proxqp, qoco, quadprog, highs) normalised and certified

@@ -4,12 +4,13 @@ A controller re-solves its MPC once per step, so the plan of the last solve, mov
 step earlier (its last step repeated), is a near answer for the next horizon: each new
 stance cell (k, i) starts from the old plan's force of cell (k + 1, i) (zero where that
 foot was in the air). On DAQP, the default backend, the start is DAQP's own
-``primal_start`` (its initial active set: the rows nearly active there); it about halves
-the active-set iterations where friction or the fz bounds bind (17 -> 8 on a trot at mu
-= 0.3). A warm solve that fails or is not certified is solved again by the backend's
-own path (:func:`~footforce.allocation.solvers.base.solve_certified`, which retries
-cold), so a warm answer is a fresh one to the certificate's tolerance. The other
-backends start as the allocators' do (their own previous iterate, or cold).
+``primal_start``: its first active set is the rows nearly active there. The solve time
+hardly moves with it (building the QP and DAQP's setup dominate: ``python
+tests/bench_mpc.py`` prints the warm and the cold medians). A warm solve that fails or
+is not certified is solved again by the backend's own path
+(:func:`~footforce.allocation.solvers.base.solve_certified`, which retries cold), so a
+warm answer is a fresh one to the certificate's tolerance. The other backends start as
+the allocators' do (their own previous iterate, or cold).
 """
 
 from __future__ import annotations

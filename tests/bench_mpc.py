@@ -7,11 +7,13 @@ Not collected by default (the name is not test_*.py). Run either
     pytest tests/bench_mpc.py --benchmark-only
     python tests/bench_mpc.py [--calls 2000]    # median and p99 per call, and the ratio
 
-Target: <= 1 ms median per MPC solve (validation, the condensed QP, the certified daqp
+"ratio" is the MPC's median over the baseline's; "cold" the same horizons solved without
+the warm start. Target: <= 1 ms median per MPC solve (validation, the condensed QP, the certified daqp
 solve, the prediction). The horizons are a trot (a 0.5 s cycle, dt = 1/16 of it), each
 call one step on from the last (the warm start's case), the state jittered per call:
-"free" at mu = 0.6 (the friction pyramid rarely binds) and "binding" at mu = 0.3 with
-fz <= 70 N and a sideways reference (friction and the fz bound bind on most cells).
+"free" at mu = 0.6 going straight on (no constraint binds) and "binding" at mu = 0.3 with
+fz <= 70 N and a reference 1 m/s sideways from rest (the share of stance cells where
+friction binds is printed).
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ HIPS = np.array([[0.19, 0.11, -0.3], [0.19, -0.11, -0.3], [-0.19, 0.11, -0.3],
 CYCLE = 0.5
 STEPS = 10
 SCENARIOS = {"free": dict(mu=0.6, fz_max=150.0, vy=0.0),
-             "binding": dict(mu=0.3, fz_max=70.0, vy=0.6)}
+             "binding": dict(mu=0.3, fz_max=70.0, vy=1.0)}
 #: the baseline: one instant's allocation (bench_allocation.py's)
 FEET = np.array([[0.177, 0.203, -0.13], [0.177, -0.203, -0.13],
                  [-0.177, 0.203, -0.13], [-0.177, -0.203, -0.13]])
@@ -47,7 +49,7 @@ def horizons(count: int, vy: float, seed: int = 0):
     out = []
     for call in range(count):
         state = np.zeros(12)
-        state[5], state[9], state[10] = 0.3, 0.5, vy
+        state[5], state[9] = 0.3, 0.5  # the reference asks for vy from rest sideways
         state += rng.normal(0.0, 0.01, 12)
         reference = np.tile(state, (STEPS, 1))
         reference[:, 0:3] = 0.0
@@ -79,21 +81,33 @@ def test_allocate_baseline(benchmark):
 
 
 def measure(scenario: str, calls: int) -> dict:
-    """Per-call times [us] of the MPC and of the baseline, sampled alternately."""
+    """Per-call times [us] of the MPC (warm: each solve from the last plan), of the same
+    horizons solved cold (a second controller reset before each solve) and of the
+    baseline, sampled alternately."""
     mpc, cases = controller(scenario), horizons(calls, SCENARIOS[scenario]["vy"])
+    cold = controller(scenario)
     allocator = get_allocator("qp-force", solver="daqp")
     problem = AllocationProblem(FEET, WRENCH, mu=0.6)
-    mpc_times, base_times, statuses = [], [], set()
+    mpc_times, cold_times, base_times, statuses, binding = [], [], [], set(), []
     for case in cases:
         start = time.perf_counter()
         result = mpc.solve(*case)
         mpc_times.append(time.perf_counter() - start)
+        cold.reset()
+        start = time.perf_counter()
+        cold.solve(*case)
+        cold_times.append(time.perf_counter() - start)
         start = time.perf_counter()
         allocator.allocate(problem)
         base_times.append(time.perf_counter() - start)
         statuses.add(result.status.name)
-    return dict(mpc=np.array(mpc_times) * 1e6, base=np.array(base_times) * 1e6,
-                statuses=statuses)
+        plan, stance = result.plan, case[2]
+        tangential = np.abs(plan[..., :2]).max(axis=-1)
+        mu = SCENARIOS[scenario]["mu"]
+        binding.append(np.mean(tangential[stance] >= mu * plan[..., 2][stance] - 1e-6))
+    return dict(mpc=np.array(mpc_times) * 1e6, cold=np.array(cold_times) * 1e6,
+                base=np.array(base_times) * 1e6,
+                statuses=statuses, binding=float(np.mean(binding)))
 
 
 def main() -> None:
@@ -102,14 +116,15 @@ def main() -> None:
     calls = parser.parse_args().calls
     print(f"{calls} calls each, {STEPS}-step horizon, dt = {CYCLE / 16:g} s, daqp; "
           "baseline: qp-force allocate(), 4 feet, one instant")
-    print(f"{'scenario':<9} {'mpc median':>11} {'mpc p99':>9} {'base median':>12} "
-          f"{'base p99':>9} {'ratio':>7}  statuses")
+    print(f"{'scenario':<9} {'mpc median':>11} {'mpc p99':>9} {'cold median':>12} "
+          f"{'base median':>12} {'base p99':>9} {'ratio':>7} {'binding':>8}  statuses")
     for scenario in SCENARIOS:
         times = measure(scenario, calls)
         mpc, base = times["mpc"], times["base"]
         print(f"{scenario:<9} {statistics.median(mpc):9.0f}us {np.percentile(mpc, 99):7.0f}us "
-              f"{statistics.median(base):10.0f}us {np.percentile(base, 99):7.0f}us "
-              f"{statistics.median(mpc) / statistics.median(base):6.1f}x  "
+              f"{statistics.median(times['cold']):10.0f}us {statistics.median(base):10.0f}us {np.percentile(base, 99):7.0f}us "
+              f"{statistics.median(mpc) / statistics.median(base):6.1f}x "
+              f"{times['binding']:7.0%}  "
               f"{','.join(sorted(times['statuses']))}")
     print("target: MPC median <= 1000 us")
 

@@ -296,6 +296,21 @@ def test_backends_agree(backend):
     assert relative_error(result.plan, reference.plan) <= (1e-4 if backend == "osqp" else 1e-5)
 
 
+@pytest.mark.skipif("highs" not in available_solvers(), reason="highspy not installed")
+def test_highs_answers_or_says_why():
+    """HiGHS' answers to the horizons may miss the certificate (stationarity just past
+    1e-6): then they are INACCURATE with a reason and zero forces, never wrong OPTIMAL
+    ones."""
+    for seed in range(3):
+        arrays = random_horizon(np.random.default_rng(seed))
+        result = solve(controller(solver="highs"), arrays)
+        if result.status is Status.OPTIMAL:
+            assert relative_error(result.plan, solve(controller(), arrays).plan) <= 1e-5
+        else:
+            assert result.status is Status.INACCURATE and "optimality check" in result.reason
+            assert not result.plan.any()
+
+
 def walk(seed, steps=8):
     """A trot-like sequence of horizons: each the last one moved by one step."""
     rng = np.random.default_rng(seed)
