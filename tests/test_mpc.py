@@ -293,7 +293,7 @@ def test_backends_agree(backend):
     result = solve(controller(solver=backend), arrays)
     assert result.status is Status.OPTIMAL, result.reason
     assert result.solver == backend
-    assert relative_error(result.plan, reference.plan) <= (1e-4 if backend == "osqp" else 1e-5)
+    assert relative_error(result.plan, reference.plan) <= 1e-5
 
 
 @pytest.mark.skipif("highs" not in available_solvers(), reason="highspy not installed")
