@@ -36,7 +36,8 @@ clarabel, proxqp, qoco, quadprog, highs) normalised and certified
 (:func:`~footforce.allocation.solvers.base.solve_certified`): OPTIMAL means certified
 optimal and the forces inside every cell's constraints; a failure is a status with a
 reason (INFEASIBLE, MAX_ITER, SOLVER_ERROR, INACCURATE) and zero forces, or with
-``fallback="previous"`` the previous plan's next step (FALLBACK_PREVIOUS), or with
+``fallback="previous"`` the previous plan's next step (FALLBACK_PREVIOUS; each further
+failure one step further along it), or with
 ``fallback="raise"`` a :class:`~footforce.errors.NoSolution`. Each solve starts from the
 previous plan shifted by one step (:mod:`~footforce.control.mpc_warm`). A failed
 horizon's reason ends with how to save it (``result.problem.save('failed.npz')``) and
@@ -58,7 +59,7 @@ from footforce.allocation.result import Status
 from footforce.allocation.solvers import make_backend, one_sided
 from footforce.allocation.solvers.base import normalise
 from footforce.control import mpc_qp
-from footforce.control.mpc_problem import HorizonProblem
+from footforce.control.mpc_problem import HorizonProblem, check_inertia
 from footforce.control.mpc_warm import WarmStart
 from footforce.errors import NoSolution, ProblemError
 
@@ -178,15 +179,15 @@ class ConvexMPC:
         if not isinstance(objective, Objective):
             objective = named_objective(objective, eps=check_eps(eps))
         self.objective, self.cone, self.fallback = objective, cone, fallback
-        # the robot and the contact model, validated once by a horizon of them
-        self._defaults = dict(mass=mass, inertia=inertia, gravity=gravity, mu=mu,
+        # the robot, validated here; the contact model by every horizon
+        self._defaults = dict(mass=as_scalar("mass", mass, above=0.0),
+                              inertia=check_inertia(inertia),
+                              gravity=as_scalar("gravity", gravity, at_least=0.0), mu=mu,
                               fz_min=fz_min, fz_max=fz_max, normals=normals)
         self._backend = make_backend(solver or "daqp")
         self.solver = self._backend.name
         self._warm = WarmStart(self._backend)
         self.name = f"mpc-{objective.name}"
-        self.horizon(np.zeros(12), np.zeros((self.steps, 12)),
-                     np.ones((self.steps, 1), bool), np.zeros((self.steps, 1, 3)))
 
     def __repr__(self) -> str:
         return (f"ConvexMPC(steps={self.steps}, dt={self.dt:g}, objective={self.objective!r}, "
@@ -281,7 +282,8 @@ class ConvexMPC:
         with how to replay the horizon."""
         if self.fallback == "previous":
             shifted = self._warm.shifted(problem.stance)
-            if shifted is not None:
+            if shifted is not None:  # kept: a further failure goes one step further on
+                self._warm.keep(shifted)
                 x = shifted[horizon.cells[:, 0], horizon.cells[:, 1]].ravel()
                 return self._result(problem, horizon, x, Status.FALLBACK_PREVIOUS,
                                     f"{reason}; the previous plan's next step used; "

@@ -95,7 +95,7 @@ class HorizonProblem(LegData):
         put(self, "mass", as_scalar("mass", self.mass, above=0.0))
         put(self, "dt", as_scalar("dt", self.dt, above=0.0))
         put(self, "gravity", as_scalar("gravity", self.gravity, at_least=0.0))
-        put(self, "inertia", _inertia(self.inertia))
+        put(self, "inertia", check_inertia(self.inertia))
         if self.cone == "cone":
             raise ProblemError("the convex MPC holds the polyhedral friction models "
                                "('pyramid', 'inner-pyramid'); cone='cone' is a second-order "
@@ -119,7 +119,7 @@ class HorizonProblem(LegData):
                       mask=self.stance)
 
 
-def _inertia(value) -> np.ndarray:
+def check_inertia(value) -> np.ndarray:
     """``value`` as a read-only (3, 3) symmetric positive definite inertia [kg m^2];
     ProblemError naming it otherwise."""
     inertia = as_array("inertia", value, (3, 3))

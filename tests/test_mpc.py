@@ -378,6 +378,9 @@ def test_infeasible_horizon_is_reported(tmp_path):
     assert fallen.status is Status.FALLBACK_PREVIOUS
     assert fallen.fallback_from is Status.INFEASIBLE
     np.testing.assert_array_equal(fallen.forces, good.plan[1])
+    again = solve(mpc, arrays)  # a further failure: one step further along the old plan
+    assert again.status is Status.FALLBACK_PREVIOUS
+    np.testing.assert_array_equal(again.forces, good.plan[2])
     with pytest.raises(NoSolution, match="infeasible"):
         solve(controller(fallback="raise"), arrays)
 
@@ -446,10 +449,16 @@ def test_bad_controller_options_name_the_value():
         mpc.solve_problem(arrays)
 
 
-def test_default_step():
-    """dt_mpc: one 16th of the gait cycle where given, else 0.03 s."""
+def test_defaults():
+    """dt_mpc: one 16th of the gait cycle where given, else 0.03 s; the contact model's
+    defaults may be per foot (the constructor's are a solve's, validated there)."""
     assert ConvexMPC(MASS, INERTIA).dt == 0.03
     assert ConvexMPC(MASS, INERTIA, cycle_time=0.5).dt == 0.5 / 16
+    arrays = random_horizon(np.random.default_rng(9))
+    per_foot = {name: arrays.pop(name) for name in ("mu", "normals", "fz_min", "fz_max")}
+    result = solve(controller(**per_foot), arrays)
+    assert result.status is Status.OPTIMAL, result.reason
+    assert relative_error(result.plan, cvxpy_plan({**arrays, **per_foot})) <= 1e-6
 
 
 def test_plan_horizon_reads_the_plan_across_cycles():
