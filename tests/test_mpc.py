@@ -491,3 +491,27 @@ def test_plan_horizon_reads_the_plan_across_cycles():
     with pytest.raises(ProblemError, match="stance must be a bool array of shape"):
         plan_horizon(0.0, 4, 0.0625, position, velocity, stance.astype(int), feet,
                      cycle_time=cycle)
+
+
+@pytest.mark.filterwarnings("ignore::footforce.dynamics.PhysicalConsistencyWarning")
+def test_a_planned_walk_is_carried():
+    """The paper robot's planned walk (footforce.dynamics.walk) through plan_horizon: from
+    the planned state the first step's forces carry the weight and push no way sideways
+    (the plan is level, at constant speed), on the plan's stance feet only."""
+    from footforce import dynamics
+
+    config = dynamics.load_config("paper")
+    trajectory = dynamics.walk(config)
+    mass = config.robot.total_mass
+    mpc = ConvexMPC(mass, np.diag([0.01, 0.03, 0.035]), cycle_time=trajectory.cycle_time)
+    reference, schedule, feet = plan_horizon(
+        0.0, mpc.steps, mpc.dt, trajectory.base_position, trajectory.base_velocity,
+        trajectory.stance, trajectory.feet, cycle_time=trajectory.cycle_time)
+    state = np.concatenate([np.zeros(3), trajectory.base_position[0], np.zeros(3),
+                            trajectory.base_velocity[0]])
+    result = mpc.solve(state, reference, schedule, feet)
+    assert result.status is Status.OPTIMAL, result.reason
+    total = result.forces.sum(axis=0)
+    assert abs(total[2] - mass * 9.81) <= 1e-3 * mass * 9.81
+    assert np.abs(total[:2]).max() <= 1e-3
+    assert not result.forces[~schedule[0]].any()
