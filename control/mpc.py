@@ -103,12 +103,13 @@ class MPCResult:
     plan : (N, L, 3) the forces of every step [N] (zero on swing cells).
     states : (N + 1, 12) x_0 (the measured state) and the states the model predicts
         under ``plan`` at the end of each step (the layout of
-        :data:`~footforce.control.mpc_problem.STATE_AXES`); after a failure without
-        fallback, the prediction under zero forces.
+        :mod:`~footforce.control.mpc_problem`); after a failure without fallback, the
+        prediction under zero forces.
     status : :class:`~footforce.allocation.Status`; ``status.ok`` only for OPTIMAL.
     reason : why the status is not OPTIMAL ("" when it is).
     solver : the backend's name.
-    solve_time : wall time of the solve [s], building the QP included.
+    solve_time : wall time of the call [s]: validating the horizon (:meth:`ConvexMPC.solve`;
+        not for a built one), building the QP, the solve, the prediction.
     fallback_from : the failed status a fallback replaced, else None.
     """
 
@@ -229,11 +230,15 @@ class ConvexMPC:
 
         Bad input raises :class:`ProblemError`; a failed solve is a status (see the
         module)."""
-        return self.solve_problem(self.horizon(state, reference, schedule, feet, **contact))
+        start = perf_counter()
+        problem = self.horizon(state, reference, schedule, feet, **contact)
+        return self._solve(problem, start)
 
     def solve_problem(self, problem: HorizonProblem) -> MPCResult:
         """:meth:`solve` for a built (or loaded) :class:`HorizonProblem`."""
-        start = perf_counter()
+        return self._solve(problem, perf_counter())
+
+    def _solve(self, problem: HorizonProblem, start: float) -> MPCResult:
         horizon = self._horizon_qp(problem)
         if horizon.qp is None:  # nothing on the ground: the ballistic prediction
             return self._result(problem, horizon, np.zeros(0), Status.OPTIMAL, "", start)

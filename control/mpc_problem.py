@@ -27,10 +27,6 @@ from footforce.allocation.arrays import as_array, as_scalar
 from footforce.allocation.legs import LegData, check_regular
 from footforce.errors import ProblemError
 
-#: the state's components, in order, with their units
-STATE_AXES = (("roll", "rad"), ("pitch", "rad"), ("yaw", "rad"), ("x", "m"), ("y", "m"),
-              ("z", "m"), ("wx", "rad/s"), ("wy", "rad/s"), ("wz", "rad/s"), ("vx", "m/s"),
-              ("vy", "m/s"), ("vz", "m/s"))
 #: an inertia's asymmetry |I - I^T| may be this much of its largest entry
 SYMMETRY_RTOL = 1e-9
 
