@@ -40,7 +40,9 @@ class HorizonProblem(LegData):
     state : (12,) the measured state x_0 (module docstring for the layout).
     reference : (N, 12) the reference states x_ref,1 ... x_ref,N at the ends of the
         steps, the same layout; its yaw is the one the dynamics of steps 1..N-1 are
-        linearised about (step 0's: the measured yaw).
+        linearised about (step 0's: the measured yaw), and it is compared with the
+        predicted yaw as it is: give it unwrapped next to the measured one (no 2 pi
+        jumps).
     stance : (N, L) bool, True where foot i is on the ground during step k (its force
         then acts over the whole step; a swing foot's force is zero).
     feet : (N, L, 3) foot positions relative to the centre of mass during step k, world
