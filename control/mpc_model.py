@@ -27,6 +27,8 @@ from __future__ import annotations
 
 import numpy as np
 
+_IDENTITY = np.eye(3)
+_IDENTITY.flags.writeable = False
 #: the 13-vector's slices
 THETA, POSITION, OMEGA, VELOCITY, GRAVITY = (slice(0, 3), slice(3, 6), slice(6, 9),
                                              slice(9, 12), 12)
@@ -57,13 +59,13 @@ def input_blocks(yaw: np.ndarray, feet: np.ndarray, mass: float, inertia: np.nda
     trunk of ``mass`` [kg] and body-axes ``inertia`` (3, 3) [kg m^2] linearised about its
     step's ``yaw`` (M,) [rad]."""
     R = yaw_rotations(yaw)
-    inverse = R @ np.linalg.inv(inertia) @ R.swapaxes(-1, -2)  # I_w^-1
-    angular = inverse @ skew(feet)  # omega' per unit force
+    body = np.linalg.inv(inertia) @ (R.swapaxes(-1, -2) @ skew(feet))  # I^-1 R^T [r]x
+    angular = R @ body  # omega' per unit force: I_w^-1 [r]x
     B = np.zeros((len(feet), 13, 3))
-    B[:, THETA] = R.swapaxes(-1, -2) @ angular * (0.5 * dt * dt)
-    B[:, POSITION] = np.eye(3) * (0.5 * dt * dt / mass)
+    B[:, THETA] = body * (0.5 * dt * dt)  # Rz^T I_w^-1 [r]x dt^2 / 2
+    B[:, POSITION] = _IDENTITY * (0.5 * dt * dt / mass)
     B[:, OMEGA] = angular * dt
-    B[:, VELOCITY] = np.eye(3) * (dt / mass)
+    B[:, VELOCITY] = _IDENTITY * (dt / mass)
     return B
 
 
@@ -92,11 +94,12 @@ def condense(yaw: np.ndarray, dt: float, x0: np.ndarray, B: np.ndarray,
     free[:, VELOCITY] = x0[VELOCITY]
     free[:, 11] += g * time
     free[:, GRAVITY] = g
-    lag = np.arange(N)[:, None] - steps  # (N, M): steps since the cell's
-    G = np.zeros((N, M, 13, 3))
-    G[:, :, THETA] = B[:, THETA] + (S[:, None] - S[steps]) @ B[:, OMEGA]
-    G[:, :, POSITION] = B[:, POSITION] + (lag * dt)[..., None, None] * B[:, VELOCITY]
-    G[:, :, OMEGA] = B[:, OMEGA]
-    G[:, :, VELOCITY] = B[:, VELOCITY]
-    G[lag < 0] = 0.0  # a force acts from its own step on
-    return free, G.transpose(0, 2, 1, 3).reshape(N, 13, 3 * M)
+    blocks = B.transpose(1, 0, 2).reshape(13, 3 * M)  # the cells' blocks side by side
+    lag = np.arange(N)[:, None] - np.repeat(steps, 3)  # (N, 3M): steps since the cell's
+    Gamma = np.empty((N, 13, 3 * M))
+    Gamma[:] = blocks
+    own = (S[steps] @ B[:, OMEGA]).transpose(1, 0, 2).reshape(3, 3 * M)  # S_j B_omega,j
+    Gamma[:, THETA] += S @ blocks[OMEGA] - own
+    Gamma[:, POSITION] += (lag * dt)[:, None, :] * blocks[VELOCITY]
+    Gamma *= (lag >= 0)[:, None, :]  # a force acts from its own step on
+    return free, Gamma
