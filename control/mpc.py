@@ -128,7 +128,7 @@ def predict(problem: HorizonProblem, plan) -> np.ndarray:
     """The states (N + 1, 12) the model predicts for ``problem`` under the forces ``plan``
     (N, L, 3) [N] (its swing cells are not read): x_0, then the end of each step."""
     plan = as_array("plan", plan, problem.feet.shape)
-    cells = mpc_qp.stance_cells(problem.stance)
+    cells = mpc_qp.stance_cells(problem.schedule)
     _, free, Gamma = mpc_qp.dynamics(problem, cells)
     U = plan[cells[:, 0], cells[:, 1]].ravel()
     return np.vstack((problem.state, (free + Gamma @ U)[:, :12]))
@@ -243,7 +243,7 @@ class ConvexMPC:
         if horizon.qp is None:  # nothing on the ground: the ballistic prediction
             return self._result(problem, horizon, np.zeros(0), Status.OPTIMAL, "", start)
         qp = normalise(horizon.qp)
-        x, status, reason = self._warm.solve(qp, horizon.cells, problem.stance)[:3]
+        x, status, reason = self._warm.solve(qp, horizon.cells, problem.schedule)[:3]
         if status is Status.OPTIMAL:
             result = self._result(problem, horizon, x, status, "", start)
             self._warm.keep(result.plan)
@@ -256,7 +256,7 @@ class ConvexMPC:
         ``qpsolvers.Problem`` (minimise 1/2 x^T P x + q^T x s.t. G x <= h over x = the
         stance cells' forces U [N], step-major; no equalities), holding copies.
         ``qpsolvers.solve_problem(qp, solver)`` solves it with any qpsolvers backend; its
-        x reshaped (M, 3) are the forces of ``np.argwhere(problem.stance)``'s cells.
+        x reshaped (M, 3) are the forces of ``np.argwhere(problem.schedule)``'s cells.
         Raises :class:`ProblemError` for a horizon without stance cells (no QP)."""
         import qpsolvers  # here only: importing it takes a third of a second
 
@@ -286,7 +286,7 @@ class ConvexMPC:
         """The failed solve's result (zero forces), or the fallback's; either reason ends
         with how to replay the horizon."""
         if self.fallback == "previous":
-            shifted = self._warm.shifted(problem.stance)
+            shifted = self._warm.shifted(problem.schedule)
             if shifted is not None:  # kept: a further failure goes one step further on
                 self._warm.keep(shifted)
                 x = shifted[horizon.cells[:, 0], horizon.cells[:, 1]].ravel()

@@ -19,7 +19,7 @@ part of ``state``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -43,7 +43,7 @@ class HorizonProblem(LegData):
         linearised about (step 0's: the measured yaw), and it is compared with the
         predicted yaw as it is: give it unwrapped next to the measured one (no 2 pi
         jumps).
-    stance : (N, L) bool, True where foot i is on the ground during step k (its force
+    schedule : (N, L) bool, True where foot i is on the ground during step k (its force
         then acts over the whole step; a swing foot's force is zero).
     feet : (N, L, 3) foot positions relative to the centre of mass during step k, world
         axes [m] (swing feet's are not read, but must be finite).
@@ -69,24 +69,24 @@ class HorizonProblem(LegData):
 
     state: np.ndarray
     reference: np.ndarray
-    stance: np.ndarray
+    schedule: np.ndarray
     feet: np.ndarray
     mass: float
     inertia: np.ndarray
     dt: float
-    gravity: float = 9.81
+    gravity: float = field(default=9.81, kw_only=True)
 
     _kind = "horizon"
 
     def __post_init__(self) -> None:
         put = object.__setattr__
-        stance = np.array(self.stance)
-        if stance.ndim != 2 or stance.dtype != bool or stance.shape[0] < 1:
-            raise ProblemError(f"stance must be a bool array of shape (N, L) with N >= 1 "
-                               f"steps, got {stance.dtype} {stance.shape}")
-        stance.flags.writeable = False
-        N, L = stance.shape
-        put(self, "stance", stance)
+        schedule = np.array(self.schedule)
+        if schedule.ndim != 2 or schedule.dtype != bool or schedule.shape[0] < 1:
+            raise ProblemError(f"schedule must be a bool array of shape (N, L) with N >= 1 "
+                               f"steps, got {schedule.dtype} {schedule.shape}")
+        schedule.flags.writeable = False
+        N, L = schedule.shape
+        put(self, "schedule", schedule)
         put(self, "state", as_array("state", self.state, (12,)))
         put(self, "reference", as_array("reference", self.reference, (N, 12)))
         put(self, "feet", as_array("feet", self.feet, (N, L, 3)))
@@ -103,18 +103,18 @@ class HorizonProblem(LegData):
     @property
     def horizon(self) -> int:
         """N, the number of steps."""
-        return self.stance.shape[0]
+        return self.schedule.shape[0]
 
     @property
     def n_legs(self) -> int:
         """L, the number of legs."""
-        return self.stance.shape[1]
+        return self.schedule.shape[1]
 
     def check_regular(self) -> None:
         """:class:`ProblemError` naming (step, foot) if a stance leg's Jacobian is
         singular (swing legs do not count)."""
         check_regular(self.require("jacobians", "this horizon"), "(step, foot)",
-                      mask=self.stance)
+                      mask=self.schedule)
 
 
 def check_inertia(value) -> np.ndarray:

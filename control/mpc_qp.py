@@ -103,7 +103,7 @@ def build(problem: HorizonProblem, objective: Objective, weights: np.ndarray,
     """The condensed QP of ``problem`` for the state ``weights`` Q (12,) >= 0, the force
     term ``force_weight`` alpha > 0 times ``objective``, under the friction model
     ``cone`` ("pyramid" or "inner-pyramid": the problem's, else the controller's)."""
-    cells = stance_cells(problem.stance)
+    cells = stance_cells(problem.schedule)
     x0, free, Gamma = dynamics(problem, cells)
     if not len(cells):  # a flight phase: no forces, the prediction is ballistic
         return HorizonQP(None, cells, x0, free, Gamma)

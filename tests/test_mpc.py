@@ -364,7 +364,7 @@ def test_infeasible_horizon_is_reported(tmp_path):
     path = tmp_path / "failed.npz"
     result.problem.save(path)
     loaded = HorizonProblem.load(path)
-    for name in ("state", "reference", "stance", "feet", "inertia", "jacobians",
+    for name in ("state", "reference", "schedule", "feet", "inertia", "jacobians",
                  "free_torques", "torque_limits", "rotations"):
         np.testing.assert_array_equal(getattr(loaded, name), getattr(result.problem, name))
     assert (loaded.mass, loaded.dt, loaded.fz_max, loaded.mu) == (MASS, DT, 200.0, 0.6)
@@ -403,7 +403,7 @@ def test_flight_is_ballistic():
     (dict(mass=-1.0), "mass must be a finite number > 0, got -1.0"),
     (dict(inertia=[[1, 2, 0], [0, 1, 0], [0, 0, 1]]), "inertia must be symmetric"),
     (dict(inertia=-np.eye(3)), "inertia must be positive definite"),
-    (dict(schedule=np.ones((N, 4))), "stance must be a bool array"),
+    (dict(schedule=np.ones((N, 4))), "schedule must be a bool array"),
     (dict(reference=np.zeros((N + 1, 12))), r"reference has shape \(11, 12\)"),
     (dict(state=[np.nan] + [0.0] * 11), r"state is not finite at index \(0,\)"),
     (dict(feet=np.zeros((N, 3, 3))), r"feet has shape \(10, 3, 3\)"),
