@@ -36,8 +36,9 @@ class WarmStart:
         self._plan = None
 
     def keep(self, plan: np.ndarray) -> None:
-        """Keep ``plan`` (N, L, 3) [N], an OPTIMAL solve's forces, for the next solve."""
-        self._plan = plan
+        """Keep a copy of ``plan`` (N, L, 3) [N], an OPTIMAL solve's forces (or a
+        fallback's), for the next solve."""
+        self._plan = plan.copy()
 
     def shifted(self, stance: np.ndarray) -> np.ndarray | None:
         """The kept plan one step on (N, L, 3) [N] -- its last step repeated, zero on the
