@@ -218,7 +218,7 @@ def test_prediction_is_the_linearised_model_integrated():
         np.testing.assert_allclose(result.states[k + 1], x[:12], rtol=0, atol=1e-9)
 
 
-def rigid_body(state, forces, feet, dt):
+def rigid_body(state, forces, feet, dt, tolerance=1e-12):
     """The nonlinear single rigid body over dt: Z-Y-X Euler angles (their rates from the
     world angular velocity), I_w = R I R^T, the gyroscopic term; forces and feet
     (relative to the centre of mass) held."""
@@ -238,7 +238,7 @@ def rigid_body(state, forces, feet, dt):
         out[9:12] = forces.sum(axis=0) / MASS - [0.0, 0.0, 9.81]
         return out
 
-    return solve_ivp(rates, (0.0, dt), state, rtol=1e-12, atol=1e-12).y[:, -1]
+    return solve_ivp(rates, (0.0, dt), state, rtol=tolerance, atol=tolerance).y[:, -1]
 
 
 def test_prediction_against_the_rigid_body_is_third_order():
@@ -515,3 +515,36 @@ def test_a_planned_walk_is_carried():
     assert abs(total[2] - mass * 9.81) <= 1e-3 * mass * 9.81
     assert np.abs(total[:2]).max() <= 1e-3
     assert not result.forces[~schedule[0]].any()
+
+
+def test_closed_loop_settles_a_standing_trunk():
+    """The MPC in a loop on the nonlinear rigid body: four feet fixed in the world, the
+    trunk started tilted, low and drifting; re-solved each step with the feet measured
+    relative to the centre of mass, its first forces applied for the step. With the xy
+    position and velocity weights 5x MIT's the trunk settles on the reference, its height
+    within 1 cm above it (the plan's last steps sink: the end of the horizon). With MIT's
+    own it drifts sideways: the cheapest balance of an off-centre centre of mass under
+    ||F||^2 is lateral friction, which pushes it further off (docs/mpc.md)."""
+    world_feet = HIPS.copy()
+    world_feet[:, 2] = 0.0
+    reference_state = np.zeros(12)
+    reference_state[5] = 0.3
+    schedule = np.ones((N, 4), bool)
+    finals = []
+    for scale in (5.0, 1.0):
+        weights = WEIGHTS * np.where(np.isin(np.arange(12), [3, 4, 9, 10]), scale, 1.0)
+        mpc = ConvexMPC(MASS, INERTIA, steps=N, dt=DT, weights=weights, force_weight=ALPHA,
+                        fz_max=150.0)
+        x = reference_state.copy()
+        x[[0, 1, 2, 5, 9, 10]] = [0.1, -0.08, 0.05, 0.27, 0.2, -0.1]
+        for _ in range(60):
+            feet = np.broadcast_to(world_feet - x[3:6], (N, 4, 3))
+            result = mpc.solve(x, np.tile(reference_state, (N, 1)), schedule, feet)
+            assert result.status is Status.OPTIMAL, result.reason
+            x = rigid_body(x, result.forces, world_feet - x[3:6], DT, tolerance=1e-8)
+        finals.append(x)
+    settled, drifted = finals
+    assert np.abs(settled[[0, 1, 2, 3, 4]]).max() < 5e-3, settled  # attitude, x, y
+    assert 0.0 < settled[5] - 0.3 < 0.01, settled                    # height [m]
+    assert np.abs(settled[6:12]).max() < 5e-3, settled               # rates
+    assert abs(drifted[4]) > 0.1, drifted                            # MIT's: y drifts off
