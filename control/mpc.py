@@ -251,7 +251,7 @@ class ConvexMPC:
         return self._fail(problem, horizon, status, f"{self.name}/{self.solver}: {reason}",
                           start)
 
-    def build_qp(self, problem: HorizonProblem):
+    def build_qp(self, problem: HorizonProblem) -> qpsolvers.Problem:
         """The QP :meth:`solve_problem` hands its backend, in the problem's units, as a
         ``qpsolvers.Problem`` (minimise 1/2 x^T P x + q^T x s.t. G x <= h over x = the
         stance cells' forces U [N], step-major; no equalities), holding copies.
@@ -277,8 +277,7 @@ class ConvexMPC:
     def _result(self, problem, horizon, x, status, reason, start, fallback_from=None):
         plan = np.zeros((problem.horizon, problem.n_legs, 3))
         plan[horizon.cells[:, 0], horizon.cells[:, 1]] = x.reshape(-1, 3)
-        states = np.vstack((problem.state, horizon.states(x) if len(x) else
-                            horizon.free[:, :12]))
+        states = np.vstack((problem.state, horizon.states(x)))
         return MPCResult(problem, plan[0].copy(), plan, states, status, reason, self.solver,
                          perf_counter() - start, fallback_from)
 
