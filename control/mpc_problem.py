@@ -57,7 +57,8 @@ class HorizonProblem(LegData):
         :class:`~footforce.allocation.batch.BatchProblem` with lead shape (N, L) (its
         "instant" is a step here): mu and each fz bound a scalar, (L,) per foot or (N, L)
         per step and foot; normals (3,), (L, 3) or (N, L, 3) in world axes (default +z);
-        the friction model "pyramid" or "inner-pyramid" (None: the controller's).
+        rotations leg -> world (the horizon's frame: the forces are in world axes); the
+        friction model "pyramid" or "inner-pyramid" (None: the controller's).
 
     Raises
     ------
