@@ -262,6 +262,7 @@ def test_prediction_against_the_rigid_body_is_third_order():
     assert (ratios > 7.0).all() and (ratios < 9.0).all(), (errors, ratios)
 
 
+@pytest.mark.filterwarnings("ignore:Converted matrix")  # qpsolvers' note: dense to sparse
 @pytest.mark.parametrize("backend", ["quadprog", "clarabel"])
 def test_build_qp_solved_by_qpsolvers(backend):
     """build_qp() solved by qpsolvers gives the MPC's own forces over the stance cells."""
