@@ -18,7 +18,9 @@ weight per axis, plus ``force_weight`` times an objective of
 :mod:`footforce.allocation.objectives` summed over the stance cells (``Force``: MIT's
 alpha ||F||^2; ``Joule``: the motors' copper loss, which needs each cell's Jacobian and
 rotation, as an AllocationProblem does). The constraints: every stance cell's fz bounds
-and friction pyramid, in the allocators' contact model (per-foot mu and unit normals,
+and friction model (the pyramid by default; the exact cone as for the allocators: a
+second-order cone on clarabel and qoco, tangent planes on the others), in the
+allocators' contact model (per-foot mu and unit normals,
 :mod:`footforce.allocation.constraints`), and torque limits where the horizon has them.
 
 **The QP is condensed**: the states are eliminated (X = Phi x_0 + Gamma U), so the
@@ -56,8 +58,9 @@ from footforce.allocation.arrays import as_array, as_scalar
 from footforce.allocation.constraints import POLYHEDRAL, check_cone
 from footforce.allocation.objectives import Objective, check_eps, named_objective
 from footforce.allocation.result import Status
-from footforce.allocation.solvers import make_backend, one_sided
-from footforce.allocation.solvers.base import normalise
+from footforce.allocation.solvers import exact_cone_solver, make_backend, one_sided
+from footforce.allocation.solvers.base import normalise, normalised_cones
+from footforce.allocation.solvers.refine import ConeRefinement
 from footforce.control import mpc_qp
 from footforce.control.mpc_problem import HorizonProblem, check_inertia
 from footforce.control.mpc_warm import WarmStart
@@ -151,7 +154,9 @@ class ConvexMPC:
       per cell in :meth:`solve`).
     - ``mu``, ``fz_min``, ``fz_max``, ``normals``: the contact model's defaults, as an
       AllocationProblem takes them (per-foot values allowed; :meth:`solve` may override
-      any per call); ``cone``: "pyramid" (default) or "inner-pyramid".
+      any per call); ``cone``: "pyramid" (default), "inner-pyramid" or "cone" (the exact
+      cone: second-order cones on clarabel and qoco, the pyramid refined by tangent
+      planes on the other backends, as for the allocators).
     - ``gravity``: g [m/s^2] (9.81).
     - ``solver``: the backend (default daqp); ``fallback``: None (zero forces with the
       failure's status), "raise" (:class:`~footforce.errors.NoSolution`) or "previous"
@@ -170,7 +175,7 @@ class ConvexMPC:
                  fallback: str | None = None) -> None:
         if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
             raise ProblemError(f"steps must be an integer >= 1, got {steps!r}")
-        check_cone(cone, POLYHEDRAL)
+        check_cone(cone)
         if fallback not in FALLBACKS:
             raise ProblemError(f"fallback must be one of {FALLBACKS}, got {fallback!r}")
         self.steps = int(steps)
@@ -185,9 +190,13 @@ class ConvexMPC:
                               inertia=check_inertia(inertia),
                               gravity=as_scalar("gravity", gravity, at_least=0.0), mu=mu,
                               fz_min=fz_min, fz_max=fz_max, normals=normals)
-        self._backend = make_backend(solver or "daqp")
+        if solver is None:
+            solver = exact_cone_solver() if cone == "cone" else "daqp"
+        self._backend = make_backend(solver)
         self.solver = self._backend.name
         self._warm = WarmStart(self._backend)
+        self._refinement = (None if self._backend.supports_soc
+                            else ConeRefinement(self._backend))
         self.name = f"mpc-{objective.name}"
 
     def __repr__(self) -> str:
@@ -243,7 +252,10 @@ class ConvexMPC:
         if horizon.qp is None:  # nothing on the ground: the ballistic prediction
             return self._result(problem, horizon, np.zeros(0), Status.OPTIMAL, "", start)
         qp = normalise(horizon.qp)
-        x, status, reason = self._warm.solve(qp, horizon.cells, problem.schedule)[:3]
+        if horizon.cones is None:
+            x, status, reason = self._warm.solve(qp, horizon.cells, problem.schedule)[:3]
+        else:  # the exact cone on a backend without cones: tangent planes
+            x, status, reason = self._refinement.solve(qp, normalised_cones(horizon.cones))[:3]
         if status is Status.OPTIMAL:
             result = self._result(problem, horizon, x, status, "", start)
             self._warm.keep(result.plan)
@@ -257,12 +269,17 @@ class ConvexMPC:
         stance cells' forces U [N], step-major; no equalities), holding copies.
         ``qpsolvers.solve_problem(qp, solver)`` solves it with any qpsolvers backend; its
         x reshaped (M, 3) are the forces of ``np.argwhere(problem.schedule)``'s cells.
-        Raises :class:`ProblemError` for a horizon without stance cells (no QP)."""
+        Raises :class:`ProblemError` for the exact cone (a second-order cone program is
+        not a qpsolvers.Problem) or a horizon without stance cells (no QP)."""
         import qpsolvers  # here only: importing it takes a third of a second
 
-        qp = self._horizon_qp(problem).qp
+        horizon = self._horizon_qp(problem)
+        qp = horizon.qp
         if qp is None:
             raise ProblemError("a horizon without stance cells has no QP (its forces are none)")
+        if qp.soc is not None or horizon.cones is not None:
+            raise ProblemError(f"build_qp covers the polyhedral friction models {POLYHEDRAL}; "
+                               "cone='cone' is a second-order cone program")
         _, _, G, h = one_sided(qp)
         return qpsolvers.Problem(qp.P.copy(), qp.q.copy(), G, h)
 
@@ -272,7 +289,7 @@ class ConvexMPC:
                                f"{type(problem).__name__}")
         self.objective.check(problem, self.name)
         return mpc_qp.build(problem, self.objective, self.weights, self.force_weight,
-                            problem.cone or self.cone)
+                            problem.cone or self.cone, self._backend.supports_soc)
 
     def _result(self, problem, horizon, x, status, reason, start, fallback_from=None):
         plan = np.zeros((problem.horizon, problem.n_legs, 3))

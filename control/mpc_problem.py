@@ -58,7 +58,7 @@ class HorizonProblem(LegData):
         "instant" is a step here): mu and each fz bound a scalar, (L,) per foot or (N, L)
         per step and foot; normals (3,), (L, 3) or (N, L, 3) in world axes (default +z);
         rotations leg -> world (the horizon's frame: the forces are in world axes); the
-        friction model "pyramid" or "inner-pyramid" (None: the controller's).
+        friction model "pyramid", "inner-pyramid" or "cone" (None: the controller's).
 
     Raises
     ------
@@ -95,10 +95,6 @@ class HorizonProblem(LegData):
         put(self, "dt", as_scalar("dt", self.dt, above=0.0))
         put(self, "gravity", as_scalar("gravity", self.gravity, at_least=0.0))
         put(self, "inertia", check_inertia(self.inertia))
-        if self.cone == "cone":
-            raise ProblemError("the convex MPC holds the polyhedral friction models "
-                               "('pyramid', 'inner-pyramid'); cone='cone' is a second-order "
-                               "cone")
         self._validate_legs((N, L))
 
     @property

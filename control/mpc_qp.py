@@ -16,8 +16,9 @@ Gamma_Q = diag(Q)^(1/2) Gamma and e = diag(Q)^(1/2) (free - X_ref) over the weig
 rows. The rows are the allocators' contact model over the cells
 (:mod:`footforce.allocation.constraints`, on one
 :class:`~footforce.allocation.AllocationProblem` whose "feet" are the M cells): fz_min
-<= F_c . n_c <= fz_max, the friction pyramid's four faces <= 0, and with torque limits
-free - lim <= J^T R^T F_c <= free + lim; no equalities.
+<= F_c . n_c <= fz_max, the friction pyramid's four faces <= 0 (or the exact cone: the
+second-order cones S_c F_c in SOC(3)), and with torque limits free - lim <= J^T R^T F_c
+<= free + lim; no equalities.
 """
 
 from __future__ import annotations
@@ -27,8 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from footforce.allocation.arrays import read_only
-from footforce.allocation.constraints import (block_diagonal_index, normal_rows, pyramid_rows,
-                                             torque_bounds)
+from footforce.allocation.constraints import (block_diagonal_index, cone_matrices, normal_rows,
+                                             pyramid_rows, torque_bounds)
 from footforce.allocation.objectives import Objective
 from footforce.allocation.problem import AllocationProblem
 from footforce.allocation.solvers import QP
@@ -51,6 +52,9 @@ class HorizonQP:
     #: (N, 13) and (N, 13, 3M): x_{k+1} = free_k + Gamma_k U (free = Phi x_0)
     free: np.ndarray
     Gamma: np.ndarray
+    #: (M, 3, 3M) the exact cones S_c F in SOC(3), for a backend without cones to refine
+    #: the pyramid's answer to (None: the QP holds the friction model itself)
+    cones: np.ndarray | None = None
 
     def states(self, U: np.ndarray) -> np.ndarray:
         """The predicted states x_1 .. x_N (N, 12) of forces U (3M,) [N]."""
@@ -99,10 +103,13 @@ def dynamics(problem: HorizonProblem, cells: np.ndarray
 
 
 def build(problem: HorizonProblem, objective: Objective, weights: np.ndarray,
-          force_weight: float, cone: str) -> HorizonQP:
+          force_weight: float, cone: str, socp: bool) -> HorizonQP:
     """The condensed QP of ``problem`` for the state ``weights`` Q (12,) >= 0, the force
     term ``force_weight`` alpha > 0 times ``objective``, under the friction model
-    ``cone`` ("pyramid" or "inner-pyramid": the problem's, else the controller's)."""
+    ``cone`` (the problem's, else the controller's). The exact cone is the QP's
+    second-order cones where the backend takes them (``socp``), else the pyramid's rows
+    with the cones beside them (``HorizonQP.cones``), for the tangent planes of
+    :class:`~footforce.allocation.solvers.refine.ConeRefinement`."""
     cells = stance_cells(problem.schedule)
     x0, free, Gamma = dynamics(problem, cells)
     if not len(cells):  # a flight phase: no forces, the prediction is ballistic
@@ -120,8 +127,9 @@ def build(problem: HorizonProblem, objective: Objective, weights: np.ndarray,
     if linear is not None:
         q += force_weight * linear.ravel()
     blocks, lower, upper = [normal_rows(contact)], [contact.fz_min], [contact.fz_max]
-    if contact.mu is not None:
-        blocks.append(pyramid_rows(contact, cone))
+    exact = contact.mu is not None and cone == "cone"
+    if contact.mu is not None and not (exact and socp):
+        blocks.append(pyramid_rows(contact, "pyramid" if exact else cone))
         lower.append(-np.inf)
         upper.append(0.0)
     if contact.torque_limits is not None:
@@ -135,5 +143,6 @@ def build(problem: HorizonProblem, objective: Objective, weights: np.ndarray,
     counts = [len(block) for block in blocks]
     l = np.concatenate([np.broadcast_to(b, (c,)) for b, c in zip(lower, counts)])
     u = np.concatenate([np.broadcast_to(b, (c,)) for b, c in zip(upper, counts)])
-    qp = QP(P=P, q=q, A=rows, l=l, u=u, n_eq=0)
-    return HorizonQP(qp, cells, x0, free, Gamma)
+    cones = cone_matrices(contact) if exact else None
+    qp = QP(P=P, q=q, A=rows, l=l, u=u, n_eq=0, soc=cones if socp else None)
+    return HorizonQP(qp, cells, x0, free, Gamma, None if socp else cones)

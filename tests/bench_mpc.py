@@ -7,13 +7,15 @@ Not collected by default (the name is not test_*.py). Run either
     pytest tests/bench_mpc.py --benchmark-only
     python tests/bench_mpc.py [--calls 2000]    # median and p99 per call, and the ratio
 
-"ratio" is the MPC's median over the baseline's; "cold" the same horizons solved without
-the warm start. Target: <= 1 ms median per MPC solve (validation, the condensed QP, the certified daqp
-solve, the prediction). The horizons are a trot (a 0.5 s cycle, dt = 1/16 of it), each
-call one step on from the last (the warm start's case), the state jittered per call:
-"free" at mu = 0.6 going straight on (no constraint binds) and "binding" at mu = 0.3 with
-fz <= 70 N and a reference 1 m/s sideways from rest (the share of stance cells where
-friction binds is printed).
+"ratio" is the MPC's median over the baseline's; "cpu" the MPC's process time per call
+(what a loaded machine's wall time hides); "cold" the same horizons solved without the
+warm start. Target: <= 1 ms median per MPC solve (validation, the condensed QP, the
+certified daqp solve, the prediction). The horizons are a trot (a 0.5 s cycle, dt = 1/16
+of it), each call one step on from the last (the warm start's case), the state jittered
+per call: "free" at mu = 0.6 going straight on (no constraint binds), "binding" at mu =
+0.3 with fz <= 70 N and a reference 1 m/s sideways from rest (the share of stance cells
+where friction binds is printed), and "cone", the same under the exact friction cone (on
+its default backend, qoco).
 """
 
 from __future__ import annotations
@@ -34,7 +36,8 @@ HIPS = np.array([[0.19, 0.11, -0.3], [0.19, -0.11, -0.3], [-0.19, 0.11, -0.3],
 CYCLE = 0.5
 STEPS = 10
 SCENARIOS = {"free": dict(mu=0.6, fz_max=150.0, vy=0.0),
-             "binding": dict(mu=0.3, fz_max=70.0, vy=1.0)}
+             "binding": dict(mu=0.3, fz_max=70.0, vy=1.0),
+             "cone": dict(mu=0.3, fz_max=70.0, vy=1.0, cone="cone")}
 #: the baseline: one instant's allocation (bench_allocation.py's)
 FEET = np.array([[0.177, 0.203, -0.13], [0.177, -0.203, -0.13],
                  [-0.177, 0.203, -0.13], [-0.177, -0.203, -0.13]])
@@ -66,7 +69,7 @@ def horizons(count: int, vy: float, seed: int = 0):
 def controller(scenario: str) -> ConvexMPC:
     options = SCENARIOS[scenario]
     return ConvexMPC(MASS, INERTIA, steps=STEPS, cycle_time=CYCLE, mu=options["mu"],
-                     fz_max=options["fz_max"])
+                     fz_max=options["fz_max"], cone=options.get("cone", "pyramid"))
 
 
 def test_mpc_solve(benchmark):
@@ -88,11 +91,13 @@ def measure(scenario: str, calls: int) -> dict:
     cold = controller(scenario)
     allocator = get_allocator("qp-force", solver="daqp")
     problem = AllocationProblem(FEET, WRENCH, mu=0.6)
-    mpc_times, cold_times, base_times, statuses, binding = [], [], [], set(), []
+    mpc_times, cpu_times, cold_times, base_times = [], [], [], []
+    statuses, binding = set(), []
     for case in cases:
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         result = mpc.solve(*case)
         mpc_times.append(time.perf_counter() - start)
+        cpu_times.append(time.process_time() - cpu)
         cold.reset()
         start = time.perf_counter()
         cold.solve(*case)
@@ -102,10 +107,12 @@ def measure(scenario: str, calls: int) -> dict:
         base_times.append(time.perf_counter() - start)
         statuses.add(result.status.name)
         plan, stance = result.plan, case[2]
-        tangential = np.abs(plan[..., :2]).max(axis=-1)
+        tangential = (np.hypot(plan[..., 0], plan[..., 1]) if "cone" in SCENARIOS[scenario]
+                      else np.abs(plan[..., :2]).max(axis=-1))
         mu = SCENARIOS[scenario]["mu"]
         binding.append(np.mean(tangential[stance] >= mu * plan[..., 2][stance] - 1e-6))
-    return dict(mpc=np.array(mpc_times) * 1e6, cold=np.array(cold_times) * 1e6,
+    return dict(mpc=np.array(mpc_times) * 1e6, cpu=np.array(cpu_times) * 1e6,
+                cold=np.array(cold_times) * 1e6,
                 base=np.array(base_times) * 1e6,
                 statuses=statuses, binding=float(np.mean(binding)))
 
@@ -114,15 +121,19 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--calls", type=int, default=2000)
     calls = parser.parse_args().calls
-    print(f"{calls} calls each, {STEPS}-step horizon, dt = {CYCLE / 16:g} s, daqp; "
+    print(f"{calls} calls each, {STEPS}-step horizon, dt = {CYCLE / 16:g} s, daqp (cone: "
+          "qoco); "
           "baseline: qp-force allocate(), 4 feet, one instant")
-    print(f"{'scenario':<9} {'mpc median':>11} {'mpc p99':>9} {'cold median':>12} "
+    print(f"{'scenario':<9} {'mpc median':>11} {'mpc p99':>9} {'cpu median':>11} "
+          f"{'cold median':>12} "
           f"{'base median':>12} {'base p99':>9} {'ratio':>7} {'binding':>8}  statuses")
     for scenario in SCENARIOS:
         times = measure(scenario, calls)
         mpc, base = times["mpc"], times["base"]
         print(f"{scenario:<9} {statistics.median(mpc):9.0f}us {np.percentile(mpc, 99):7.0f}us "
-              f"{statistics.median(times['cold']):10.0f}us {statistics.median(base):10.0f}us {np.percentile(base, 99):7.0f}us "
+              f"{statistics.median(times['cpu']):9.0f}us "
+              f"{statistics.median(times['cold']):10.0f}us {statistics.median(base):10.0f}us "
+              f"{np.percentile(base, 99):7.0f}us "
               f"{statistics.median(mpc) / statistics.median(base):6.1f}x "
               f"{times['binding']:7.0%}  "
               f"{','.join(sorted(times['statuses']))}")

@@ -111,8 +111,12 @@ def cvxpy_plan(arrays, *, joule=None, torque_limits=None, cone="pyramid"):
             t1 = np.array([1.0, 0.0, 0.0]) - n[0] * n
             t1 /= np.linalg.norm(t1)
             t2 = np.cross(n, t1)
-            constraints += [f @ n >= fz_min[k, i], cp.abs(f @ t1) <= edge[i] * (f @ n),
-                            cp.abs(f @ t2) <= edge[i] * (f @ n)]
+            constraints.append(f @ n >= fz_min[k, i])
+            if cone == "cone":
+                constraints.append(cp.norm(cp.hstack([f @ t1, f @ t2])) <= mu[i] * (f @ n))
+            else:
+                constraints += [cp.abs(f @ t1) <= edge[i] * (f @ n),
+                                cp.abs(f @ t2) <= edge[i] * (f @ n)]
             if np.isfinite(fz_max[k, i]):
                 constraints.append(f @ n <= fz_max[k, i])
             if joule is None:
@@ -193,6 +197,21 @@ def test_joule_objective_matches_cvxpy(limited):
     expected = cvxpy_plan(arrays, joule=(J, np.broadcast_to(R, (N, 4, 3, 3)), free, w),
                           torque_limits=limits)
     assert relative_error(result.plan, expected) <= 1e-6
+
+
+@pytest.mark.parametrize("backend", [None, "clarabel", "daqp", "quadprog"])
+def test_exact_cone_matches_cvxpy(backend):
+    """cone="cone": the exact Coulomb cone at every stance cell, as a second-order cone on
+    qoco (the default for it) and clarabel, by tangent planes on daqp and quadprog; the
+    plan is cvxpy's SOCP to 1e-5 relative, inside every cell's cone. build_qp refuses it."""
+    arrays = random_horizon(np.random.default_rng(31))
+    arrays["mu"] = np.full(4, 0.35)  # friction binds
+    mpc = controller(cone="cone", solver=backend)
+    result = solve(mpc, arrays)
+    assert result.status is Status.OPTIMAL, result.reason
+    assert relative_error(result.plan, cvxpy_plan(arrays, cone="cone")) <= 1e-5
+    with pytest.raises(ProblemError, match="second-order cone program"):
+        mpc.build_qp(result.problem)
 
 
 def test_prediction_is_the_linearised_model_integrated():
@@ -411,7 +430,6 @@ def test_flight_is_ballistic():
     (dict(mu=-0.5), "mu must be a finite number > 0"),
     (dict(fz_min=[5.0, 0, 0, 0], fz_max=2.0), "fz_min = 5 N is above fz_max = 2 N"),
     (dict(normals=[0.0, 0.0, 2.0]), "normals must be unit vectors"),
-    (dict(cone="cone"), "polyhedral friction models"),
 ])
 def test_bad_horizon_inputs_name_the_value(change, message):
     arrays = dict(random_horizon(np.random.default_rng(0), contact=False), **change)
@@ -435,7 +453,7 @@ def test_bad_controller_options_name_the_value():
     with pytest.raises(ProblemError, match="fallback must be one of"):
         ConvexMPC(MASS, INERTIA, fallback="soft")
     with pytest.raises(ProblemError, match="cone must be one of"):
-        ConvexMPC(MASS, INERTIA, cone="cone")
+        ConvexMPC(MASS, INERTIA, cone="exact")
     with pytest.raises(SolverNotFound, match="nope"):
         ConvexMPC(MASS, INERTIA, solver="nope")
     mpc = ConvexMPC(MASS, INERTIA, steps=N)
