@@ -34,7 +34,7 @@ variables costs one product of Gamma with itself (MIT's own controller condenses
 qpOASES). So condensed: docs/mpc.md has the sizes and the time per solve.
 
 Every solve goes through the allocators' backends (``solver=``: daqp by default, osqp,
-clarabel, proxqp, qoco, quadprog, highs) normalised and certified
+clarabel, proxqp, qoco, quadprog, highs, scs) normalised and certified
 (:func:`~footforce.allocation.solvers.base.solve_certified`): OPTIMAL means certified
 optimal and the forces inside every cell's constraints; a failure is a status with a
 reason (INFEASIBLE, MAX_ITER, SOLVER_ERROR, INACCURATE) and zero forces, or with
@@ -158,7 +158,8 @@ class ConvexMPC:
       cone: second-order cones on clarabel and qoco, the pyramid refined by tangent
       planes on the other backends, as for the allocators).
     - ``gravity``: g [m/s^2] (9.81).
-    - ``solver``: the backend (default daqp); ``fallback``: None (zero forces with the
+    - ``solver``: the backend (default daqp; for ``cone="cone"`` qoco, or clarabel where
+      qoco is not installed); ``fallback``: None (zero forces with the
       failure's status), "raise" (:class:`~footforce.errors.NoSolution`) or "previous"
       (the last plan's next step, FALLBACK_PREVIOUS).
 
