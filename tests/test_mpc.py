@@ -214,6 +214,22 @@ def test_exact_cone_matches_cvxpy(backend):
         mpc.build_qp(result.problem)
 
 
+@pytest.mark.parametrize("backend", ["osqp", "proxqp"])
+def test_exact_cone_on_first_order_backends_answers_or_says_why(backend):
+    """On osqp and proxqp the tangent planes may stop short (their iteration limits) or
+    land a little off the cone's optimum: OPTIMAL within 1e-3 of cvxpy, or a failure
+    status with a reason and zero forces."""
+    if backend not in available_solvers():
+        pytest.skip(f"{backend} not installed")
+    arrays = random_horizon(np.random.default_rng(31))
+    arrays["mu"] = np.full(4, 0.35)
+    result = solve(controller(cone="cone", solver=backend), arrays)
+    if result.status is Status.OPTIMAL:
+        assert relative_error(result.plan, cvxpy_plan(arrays, cone="cone")) <= 1e-3
+    else:
+        assert result.reason and not result.plan.any()
+
+
 def test_prediction_is_the_linearised_model_integrated():
     """Each predicted state is the continuous yaw-linearised model integrated by solve_ivp
     over its step under the plan's forces (held): the discretisation is exact."""
