@@ -132,7 +132,7 @@ def predict(problem: HorizonProblem, plan) -> np.ndarray:
     (N, L, 3) [N] (its swing cells are not read): x_0, then the end of each step."""
     plan = as_array("plan", plan, problem.feet.shape)
     cells = mpc_qp.stance_cells(problem.schedule)
-    _, free, Gamma = mpc_qp.dynamics(problem, cells)
+    free, Gamma = mpc_qp.dynamics(problem, cells)
     U = plan[cells[:, 0], cells[:, 1]].ravel()
     return np.vstack((problem.state, (free + Gamma @ U)[:, :12]))
 

@@ -47,8 +47,6 @@ class HorizonQP:
     qp: QP | None
     #: (M, 2) the stance cells (step, foot), step-major
     cells: np.ndarray
-    #: (13,) x_0 with the gravity state
-    x0: np.ndarray
     #: (N, 13) and (N, 13, 3M): x_{k+1} = free_k + Gamma_k U (free = Phi x_0)
     free: np.ndarray
     Gamma: np.ndarray
@@ -90,16 +88,16 @@ def cells_problem(problem: HorizonProblem, cells: np.ndarray) -> AllocationProbl
 
 
 def dynamics(problem: HorizonProblem, cells: np.ndarray
-             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(x_0 (13,), free, Gamma) of ``problem`` over its stance ``cells`` (M, 2)
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """(free, Gamma) of ``problem`` over its stance ``cells`` (M, 2)
     (:func:`~.mpc_model.condense`): x_{k+1} = free_k + Gamma_k U. Step k is linearised
     about the measured yaw (k = 0) or the reference's at its start (k >= 1)."""
     steps = cells[:, 0]
     yaw = np.concatenate(([problem.state[2]], problem.reference[:-1, 2]))
     B = input_blocks(yaw[steps], problem.feet[cells[:, 0], cells[:, 1]], problem.mass,
                      problem.inertia, problem.dt)
-    x0 = np.append(problem.state, -problem.gravity)
-    return (x0,) + condense(yaw, problem.dt, x0, B, steps)
+    x0 = np.append(problem.state, -problem.gravity)  # with the gravity state
+    return condense(yaw, problem.dt, x0, B, steps)
 
 
 def build(problem: HorizonProblem, objective: Objective, weights: np.ndarray,
@@ -111,9 +109,9 @@ def build(problem: HorizonProblem, objective: Objective, weights: np.ndarray,
     with the cones beside them (``HorizonQP.cones``), for the tangent planes of
     :class:`~footforce.allocation.solvers.refine.ConeRefinement`."""
     cells = stance_cells(problem.schedule)
-    x0, free, Gamma = dynamics(problem, cells)
+    free, Gamma = dynamics(problem, cells)
     if not len(cells):  # a flight phase: no forces, the prediction is ballistic
-        return HorizonQP(None, cells, x0, free, Gamma)
+        return HorizonQP(None, cells, free, Gamma)
     weighted = np.flatnonzero(weights)
     root = np.sqrt(weights[weighted])
     G = (Gamma[:, weighted] * root[:, None]).reshape(-1, Gamma.shape[-1])
@@ -145,4 +143,4 @@ def build(problem: HorizonProblem, objective: Objective, weights: np.ndarray,
     u = np.concatenate([np.broadcast_to(b, (c,)) for b, c in zip(upper, counts)])
     cones = cone_matrices(contact) if exact else None
     qp = QP(P=P, q=q, A=rows, l=l, u=u, n_eq=0, soc=cones if socp else None)
-    return HorizonQP(qp, cells, x0, free, Gamma, None if socp else cones)
+    return HorizonQP(qp, cells, free, Gamma, None if socp else cones)
