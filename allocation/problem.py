@@ -24,8 +24,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from footforce.allocation.arrays import as_array, read_only
-from footforce.allocation.legs import LegData, check_scalars, cross
+from footforce.allocation.arrays import MAX_MAGNITUDE, as_array, read_only
+from footforce.allocation.legs import (UNIT_NORMAL_TOL, LegData, _rotations, _unit_normals,
+                                      check_scalars, cross)
 from footforce.errors import ProblemError
 
 __all__ = ["AllocationProblem", "QPStructure", "check_scalars", "cross",
@@ -181,6 +182,53 @@ class AllocationProblem(LegData):
             low if type(low) is float else tuple(low.tolist()),
             high if type(high) is float else tuple(high.tolist()), self.torque_limits is not None))
 
+    def update(self, feet: np.ndarray, wrench: np.ndarray, **numbers) -> AllocationProblem:
+        """A new problem over as many feet as this one, with new numbers: ``feet``,
+        ``wrench`` and, keyword-only, any of ``jacobians``, ``rotations``,
+        ``joint_rates``, ``free_torques``, ``normals`` and ``previous_forces`` (the
+        fields that change from one control tick to the next); every other field --
+        mu, the fz bounds, the cone, torque limits, Joule and foot weights -- and each
+        array not given is this problem's. This problem is unchanged.
+
+        The same checks as the constructor, made cheap for the hot path: a float64
+        array of the field's shape is copied and checked with one reduction (finite,
+        within ``MAX_MAGNITUDE``); normals are checked to be unit vectors and
+        rotations to be rotations as on construction; anything else (lists, other
+        shapes or dtypes, a failed check) takes the constructor's path, so a bad value
+        is the same :class:`ProblemError` naming it. The QP cache sees the same
+        :class:`QPStructure` object while mu, the normals and the bounds are unchanged.
+        """
+        n = self.feet.shape[0]
+        for name in numbers:
+            if name not in _UPDATABLE:
+                raise ProblemError(f"update() takes new feet, wrench and {sorted(_UPDATABLE)}; "
+                                   f"{name} is fixed by the problem (build a new one)")
+            if getattr(self, name) is None and name != "previous_forces":
+                raise ProblemError(f"update() changes {name}, which this problem has "
+                                   "none of (build a new one)")
+        checked = _checked_arrays(("feet", "wrench", *numbers),
+                                  (feet, wrench, *numbers.values()), _update_shapes(n))
+        wrench = checked["wrench"]
+        if n < 2 and wrench.any():
+            raise ProblemError(
+                f"{n} stance feet cannot supply the nonzero wrench {wrench.tolist()}")
+        if "normals" in checked:
+            checked["normals"] = _fast_unit_normals(checked["normals"])
+        if "rotations" in checked:
+            checked["rotations"] = _rotations(checked["rotations"], (n,))
+        problem = object.__new__(type(self))
+        attributes = problem.__dict__  # frozen: written past __setattr__
+        attributes.update(self.__dict__)
+        attributes.update(checked)
+        attributes["_C"] = read_only(equilibrium_matrices(checked["feet"]))
+        attributes["_scale"] = max(1.0, *map(abs, wrench.tolist()))
+        if "jacobians" in numbers or "rotations" in numbers:
+            attributes["_B"], attributes["_regular"] = None, False
+        if "normals" in numbers:
+            attributes["_structure"] = self._structure._replace(
+                normals=checked["normals"].tobytes())
+        return problem
+
     @property
     def n_feet(self) -> int:
         """Number of stance feet n."""
@@ -218,6 +266,58 @@ class AllocationProblem(LegData):
     def wrench_residual(self, forces: np.ndarray) -> float:
         """||C F - W||_inf [N or N m] of forces F (n, 3) or stacked (3n,) [N]."""
         return float(np.abs(self._C @ forces.ravel() - self.wrench).max())
+
+
+#: the fields :meth:`AllocationProblem.update` changes -> their shape after the feet's (n,)
+_UPDATABLE = {"jacobians": (3, 3), "rotations": (3, 3), "joint_rates": (3,),
+              "free_torques": (3,), "normals": (3,), "previous_forces": (3,)}
+#: MAX_MAGNITUDE squared: a sum of squares at most this has every entry within the bound
+_MAX_SQUARED = MAX_MAGNITUDE * MAX_MAGNITUDE
+_FLOAT = np.dtype(np.float64)
+#: the squared norms of normals within UNIT_NORMAL_TOL of 1
+_UNIT_LOW, _UNIT_HIGH = (1.0 - UNIT_NORMAL_TOL) ** 2, (1.0 + UNIT_NORMAL_TOL) ** 2
+
+
+@functools.cache
+def _update_shapes(n: int) -> dict[str, tuple[int, ...]]:
+    """The shape of every field :meth:`AllocationProblem.update` takes, for n feet."""
+    return {"feet": (n, 3), "wrench": (6,), **{name: (n,) + tail
+                                              for name, tail in _UPDATABLE.items()}}
+
+
+def _checked_arrays(names: tuple[str, ...], values: tuple, shapes: dict
+                    ) -> dict[str, np.ndarray]:
+    """``values`` (by ``names``) as read-only float64 arrays of their ``shapes``, copied
+    into one block: float64 arrays of their shapes are checked together with one product
+    (a sum of squares within ``MAX_MAGNITUDE`` squared has every entry finite and within
+    the bound; NaN and inf fail the comparison); anything else, or a failed check, goes
+    through :func:`as_array` field by field, which names the bad value (or passes entries
+    close to the bound that the sum overstated)."""
+    for name, value in zip(names, values):
+        if (type(value) is not np.ndarray or value.dtype != _FLOAT
+                or value.shape != shapes[name]):
+            break
+    else:
+        block = np.concatenate(values, axis=None)
+        if block @ block <= _MAX_SQUARED:
+            block.flags.writeable = False
+            checked, start = {}, 0
+            for name, value in zip(names, values):
+                end = start + value.size
+                checked[name] = block[start:end].reshape(value.shape)
+                start = end
+            return checked
+    return {name: as_array(name, value, shapes[name]) for name, value in zip(names, values)}
+
+
+def _fast_unit_normals(normals: np.ndarray) -> np.ndarray:
+    """Checked (n, 3) ``normals`` normalised, as the constructor's check: each norm within
+    ``UNIT_NORMAL_TOL`` of 1 (three reductions; the constructor's message if one is
+    not)."""
+    squares = np.einsum("ij,ij->i", normals, normals)
+    if not (_UNIT_LOW <= squares.min() and squares.max() <= _UNIT_HIGH):
+        _unit_normals(normals, normals.shape[:1])  # raises, naming the normal
+    return read_only(normals / np.sqrt(squares)[:, None])
 
 
 def require_problem(value, who: str, *, foot_weights: bool = False) -> None:

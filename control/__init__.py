@@ -4,3 +4,13 @@ problem builders from MuJoCo and Pinocchio models, the MuJoCo closed loop.
 Layer: uses :mod:`footforce.allocation` and :mod:`footforce.dynamics`; used by
 :mod:`footforce.benchmarks`; imports nothing upward.
 """
+
+from footforce.control.builders import (
+    MujocoProblemBuilder,
+    PinocchioProblemBuilder,
+    problem_from_mujoco,
+    problem_from_pinocchio,
+)
+
+__all__ = ["MujocoProblemBuilder", "PinocchioProblemBuilder", "problem_from_mujoco",
+           "problem_from_pinocchio"]
