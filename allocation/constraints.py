@@ -52,20 +52,31 @@ def edge_mu(mu, cone: str):
 
 def contact_frames(normals: np.ndarray) -> np.ndarray:
     """Rows (t1, t2, n) (..., 3, 3) of the contact frames of unit ``normals`` (..., 3):
-    t1 = normalize(x - (x . n) n), or from y where x is parallel to n; t2 = n x t1."""
-    t1 = np.zeros(normals.shape)
-    t1[..., 0] = 1.0
-    t1 -= normals[..., :1] * normals
-    norm = np.sqrt((t1 * t1).sum(axis=-1, keepdims=True))
-    parallel = norm[..., 0] < PARALLEL_TOL
-    if parallel.any():  # y - (y . n) n there
-        y = -normals[parallel][..., 1:2] * normals[parallel]
-        y[..., 1] += 1.0
-        t1[parallel] = y
-        norm[parallel] = np.sqrt((y * y).sum(axis=-1, keepdims=True))
-    t1 /= norm
-    t2 = np.cross(normals, t1)
-    return np.stack([t1, t2, normals], axis=-2)
+    t1 = normalize(x - (x . n) n), or from y where x is parallel to n; t2 = n x t1.
+
+    Written out: |x - (x . n) n| = |n x x| = sqrt(n_y^2 + n_z^2) and t2 = (n x x) / that
+    (with y: sqrt(n_x^2 + n_z^2), n x y), a few products even for one foot."""
+    if normals.ndim == 1:
+        return contact_frames(normals[None])[0]
+    frames = np.empty(normals.shape[:-1] + (3, 3))
+    x, y, z = normals[..., 0], normals[..., 1], normals[..., 2]
+    np.multiply(normals, -x[..., None], out=frames[..., 0, :])  # x - (x . n) n
+    frames[..., 0, 0] += 1.0
+    frames[..., 1, 0] = 0.0  # n x x = (0, n_z, -n_y)
+    frames[..., 1, 1] = z
+    np.negative(y, out=frames[..., 1, 2])
+    frames[..., 2, :] = normals
+    norm = np.sqrt(y * y + z * z)
+    parallel = norm < PARALLEL_TOL
+    if parallel.any():  # from y there: y - (y . n) n and n x y = (-n_z, 0, n_x)
+        n = normals[parallel]
+        t1 = -n[..., 1:2] * n
+        t1[..., 1] += 1.0
+        frames[parallel, 0] = t1
+        frames[parallel, 1] = np.stack([-n[..., 2], np.zeros(len(n)), n[..., 0]], axis=-1)
+        norm[parallel] = np.sqrt(n[..., 0] ** 2 + n[..., 2] ** 2)
+    frames[..., :2, :] /= norm[..., None, None]
+    return frames
 
 
 def contact_components(legs, forces: np.ndarray) -> np.ndarray:
@@ -90,10 +101,15 @@ def pyramid_rows(problem, cone: str) -> np.ndarray:
     "inner-pyramid"."""
     if problem.normals is None and isinstance(problem.mu, float):
         return _default_rows(problem.n_feet, problem.mu, cone)
-    frames = _frames(problem)
-    mu_e = np.broadcast_to(edge_mu(problem.mu, cone), (problem.n_feet,))
-    blocks = _FACES @ frames[:, :2] - mu_e[:, None, None] * frames[:, None, 2]
-    return _block_rows(blocks)
+    return _block_rows(pyramid_blocks(problem, cone))
+
+
+def pyramid_blocks(problem, cone: str) -> np.ndarray:
+    """Foot i's four rows of :func:`pyramid_rows` over F_i: blocks (n, 4, 3)."""
+    faces = np.zeros((4, 3) if isinstance(problem.mu, float) else (problem.n_feet, 4, 3))
+    faces[..., :2] = _FACES
+    faces[..., 2] = -np.asarray(edge_mu(problem.mu, cone))[..., None]
+    return faces @ _frames(problem)  # the face (s1, s2, -mu_e) over (t1, t2, n)
 
 
 def cone_matrices(problem) -> np.ndarray:
@@ -147,13 +163,13 @@ def block_diagonal_index(n: int) -> tuple[np.ndarray, np.ndarray]:
     return read_only(rows.copy()), read_only(cols.copy())
 
 
-def diagonal_blocks(matrix: np.ndarray) -> np.ndarray:
-    """A writable view (n, 3, 3) of the 3x3 diagonal blocks of ``matrix`` (3n, 3n), a
-    view itself: block i is ``matrix[3i:3i+3, 3i:3i+3]``, so ``diagonal_blocks(M)[:] =
-    blocks`` writes them in place without a fancy index."""
+def diagonal_blocks(matrix: np.ndarray, k: int = 3) -> np.ndarray:
+    """A writable view (n, k, 3) of the k x 3 diagonal blocks of ``matrix`` (k n, 3n), a
+    view itself: block i is ``matrix[k i:k i+k, 3i:3i+3]`` (foot i's k rows over F_i),
+    so ``diagonal_blocks(M)[:] = blocks`` writes them in place without a fancy index."""
     rows, cols = matrix.strides
-    return np.lib.stride_tricks.as_strided(matrix, (len(matrix) // 3, 3, 3),
-                                           (3 * (rows + cols), rows, cols), writeable=True)
+    return np.lib.stride_tricks.as_strided(matrix, (matrix.shape[1] // 3, k, 3),
+                                           (k * rows + 3 * cols, rows, cols), writeable=True)
 
 
 def torque_bounds(problem, out: np.ndarray | None = None) -> np.ndarray:

@@ -203,7 +203,7 @@ class AllocationProblem(LegData):
             if name not in _UPDATABLE:
                 raise ProblemError(f"update() takes new feet, wrench and {sorted(_UPDATABLE)}; "
                                    f"{name} is fixed by the problem (build a new one)")
-            if getattr(self, name) is None and name != "previous_forces":
+            if getattr(self, name) is None and name not in ("normals", "previous_forces"):
                 raise ProblemError(f"update() changes {name}, which this problem has "
                                    "none of (build a new one)")
         checked = _checked_arrays(("feet", "wrench", *numbers),

@@ -46,8 +46,7 @@ from footforce.allocation.constraints import (
     block_diagonal_index,
     cone_matrices,
     diagonal_blocks,
-    normal_rows,
-    pyramid_rows,
+    pyramid_blocks,
     torque_bounds,
 )
 from footforce.allocation.objectives import Objective
@@ -58,6 +57,9 @@ from footforce.allocation.solvers.base import normalised_cones, reach, row_norms
 _MAX_TEMPLATES = 32
 #: the lever arm of feet all at the origin (their moment rows are zero) [m]
 _TINY_LEVER = 1e-300
+#: the default contact normal (+z of the problem frame)
+_UP = np.array([0.0, 0.0, 1.0])
+_UP.flags.writeable = False
 
 
 @dataclass(slots=True)
@@ -70,6 +72,8 @@ class _Template:
     eq_scale: np.ndarray  # (6,): what the full C's rows are multiplied by (1, 1 / lever)
     tau_rows: np.ndarray | None  # (n, 3, 3): B's blocks in qp.A, a writable view
     tau_slice: slice | None
+    normal_blocks: np.ndarray  # (n, 1, 3): the normal rows' blocks in qp.A, a writable view
+    friction_blocks: np.ndarray | None  # (n, 4, 3): the pyramid rows' blocks (None: no pyramid)
     structure: QPStructure | None = None  # the problem structure its mu / fz rows are written for
     cone: str | None = None  # the friction model its friction rows are written for
     lever: float = 0.0  # the full C's feet's largest |coordinate| [m] (0: not full)
@@ -266,8 +270,10 @@ class QPForm:
         qp = QP(P=np.zeros((m, m)), q=np.zeros(m), A=A, l=np.concatenate(lower),
                 u=np.concatenate(upper), n_eq=n_eq, fixed_objective=fixed)
         tau_rows = None if tau_slice is None else diagonal_blocks(qp.A[tau_slice])
+        friction = None if cones is not False else diagonal_blocks(qp.A[n_eq + n:n_eq + 5 * n], 4)
         template = _Template(qp, qp.bounds.copy(), np.ones(len(A)), 1.0, 0.0, np.ones(6),
-                             tau_rows, tau_slice)
+                             tau_rows, tau_slice, diagonal_blocks(qp.A[n_eq:n_eq + n], 1),
+                             friction)
         if full:
             qp.A[:3] = problem.equilibrium_matrix()[:3]  # [I ... I]
         if fixed:
@@ -288,24 +294,33 @@ class QPForm:
         structure, old = problem.structure, template.structure  # n, limits: the key's
         if (old is None or template.cone != cone
                 or (old.mu, old.normals) != (structure.mu, structure.normals)):
-            rows = normal_rows(problem)
-            norms[normal] = row_norms(rows)
-            qp.A[normal] = rows / norms[normal, None]
-            self._write_friction(template, problem, cone)
+            self._write_contact(template, problem, cone)
         unit[0, normal], unit[1, normal] = problem.fz_min, problem.fz_max
         unit[:, normal] /= norms[normal]
         template.constant_reach = reach(unit[:, normal])
         template.structure, template.cone = structure, cone
 
     @staticmethod
-    def _write_friction(template: _Template, problem: AllocationProblem, cone: str) -> None:
-        """Write the friction rows of ``cone`` (the pyramid's, divided by their largest
-        entries) or the exact cone's matrices S_i (each divided by its largest entry)."""
+    def _write_contact(template: _Template, problem: AllocationProblem, cone: str) -> None:
+        """Write the rows that depend on the contact model: each foot's normal row and
+        friction rows of ``cone`` (the pyramid's) into their diagonal blocks of qp.A,
+        divided by their largest entries, or the exact cone's matrices S_i (each divided
+        by its largest entry). Only the blocks are written (the rest stays zero), so new
+        normals every call (a trunk-frame problem) cost a few products, not new rows."""
         n, qp, norms = problem.n_feet, template.qp, template.norms
+        normal = slice(qp.n_eq, qp.n_eq + n)
+        normals = (np.broadcast_to(_UP, (n, 3)) if problem.normals is None
+                   else problem.normals)[:, None, :]
+        _write_blocks(normals, template.normal_blocks, norms[normal])
         if problem.mu is not None and cone == "cone":
             qp.soc = normalised_cones(cone_matrices(problem))
         elif problem.mu is not None:
-            friction = slice(qp.n_eq + n, qp.n_eq + 5 * n)
-            rows = pyramid_rows(problem, cone)
-            norms[friction] = row_norms(rows)
-            qp.A[friction] = rows / norms[friction, None]
+            _write_blocks(pyramid_blocks(problem, cone), template.friction_blocks,
+                          norms[qp.n_eq + n:qp.n_eq + 5 * n])
+
+
+def _write_blocks(blocks: np.ndarray, view: np.ndarray, norms: np.ndarray) -> None:
+    """Write ``blocks`` (n, k, 3) divided by each row's largest |entry| into ``view`` (the
+    rows' diagonal blocks) and those entries into ``norms`` (k n,), in place."""
+    row = row_norms(blocks, out=norms.reshape(blocks.shape[:2]))
+    np.divide(blocks, row[..., None], out=view)
