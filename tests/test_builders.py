@@ -281,3 +281,23 @@ def test_torques_need_the_builders_last_problem(go1):
     builder.problem(data, [1, 1, 0, 1])
     with pytest.raises(ProblemError, match="not of the problem this builder built last"):
         builder.ctrl(first)
+
+
+def test_balance_example_stands_pushed_and_on_three_feet():
+    """examples/balance_in_mujoco.py at half its length: the trunk stays near its height
+    and level through the push and the lift, the lifted foot is off the ground, and every
+    allocation is OPTIMAL."""
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    path = Path(__file__).parents[1] / "examples" / "balance_in_mujoco.py"
+    spec = importlib.util.spec_from_file_location("balance_in_mujoco", path)
+    example = sys.modules[spec.name] = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    summary = example.run("qp-force", scale=0.5, verbose=False)
+    assert summary["ticks"] == 1500
+    assert 0.28 < summary["height_min_m"] and summary["height_max_m"] < 0.31
+    assert summary["tilt_max_deg"] < 3.0
+    assert summary["lifted_foot_min_m"] > 0.03  # foot centres stand at z = 0
+    assert summary["not_optimal"] == 0
