@@ -312,9 +312,8 @@ def _checked_arrays(names: tuple[str, ...], values: tuple, shapes: dict
 
 def _fast_unit_normals(normals: np.ndarray) -> np.ndarray:
     """Checked (n, 3) ``normals`` normalised, as the constructor's check: each norm within
-    ``UNIT_NORMAL_TOL`` of 1 (three reductions; the constructor's message if one is
-    not)."""
-    squares = np.einsum("ij,ij->i", normals, normals)
+    ``UNIT_NORMAL_TOL`` of 1 (the constructor's message if one is not)."""
+    squares = (normals * normals).sum(axis=-1)  # as the constructor's, to the last bit
     if not (_UNIT_LOW <= squares.min() and squares.max() <= _UNIT_HIGH):
         _unit_normals(normals, normals.shape[:1])  # raises, naming the normal
     return read_only(normals / np.sqrt(squares)[:, None])
