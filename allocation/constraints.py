@@ -106,10 +106,22 @@ def pyramid_rows(problem, cone: str) -> np.ndarray:
 
 def pyramid_blocks(problem, cone: str) -> np.ndarray:
     """Foot i's four rows of :func:`pyramid_rows` over F_i: blocks (n, 4, 3)."""
-    faces = np.zeros((4, 3) if isinstance(problem.mu, float) else (problem.n_feet, 4, 3))
-    faces[..., :2] = _FACES
-    faces[..., 2] = -np.asarray(edge_mu(problem.mu, cone))[..., None]
+    if isinstance(problem.mu, float):
+        faces = _faces(problem.mu, cone)
+    else:
+        faces = np.zeros((problem.n_feet, 4, 3))
+        faces[..., :2] = _FACES
+        faces[..., 2] = -edge_mu(problem.mu, cone)[:, None]
     return faces @ _frames(problem)  # the face (s1, s2, -mu_e) over (t1, t2, n)
+
+
+@lru_cache(maxsize=64)
+def _faces(mu: float, cone: str) -> np.ndarray:
+    """The pyramid's faces (4, 3) over a foot's (t1, t2, n) for one ``mu``: (s1, s2, -mu_e)."""
+    faces = np.zeros((4, 3))
+    faces[:, :2] = _FACES
+    faces[:, 2] = -edge_mu(mu, cone)
+    return read_only(faces)
 
 
 def cone_matrices(problem) -> np.ndarray:

@@ -225,8 +225,9 @@ class AllocationProblem(LegData):
         if "jacobians" in numbers or "rotations" in numbers:
             attributes["_B"], attributes["_regular"] = None, False
         if "normals" in numbers:
-            attributes["_structure"] = self._structure._replace(
-                normals=checked["normals"].tobytes())
+            old = self._structure
+            attributes["_structure"] = QPStructure(old.n_feet, old.mu, checked["normals"].tobytes(),
+                                                   old.fz_min, old.fz_max, old.has_torque_limits)
         return problem
 
     @property
@@ -314,7 +315,8 @@ def _fast_unit_normals(normals: np.ndarray) -> np.ndarray:
     """Checked (n, 3) ``normals`` normalised, as the constructor's check: each norm within
     ``UNIT_NORMAL_TOL`` of 1 (the constructor's message if one is not)."""
     squares = (normals * normals).sum(axis=-1)  # as the constructor's, to the last bit
-    if not (_UNIT_LOW <= squares.min() and squares.max() <= _UNIT_HIGH):
+    values = squares.tolist()  # a few feet: Python's min and max beat two reductions
+    if not (_UNIT_LOW <= min(values) and max(values) <= _UNIT_HIGH):
         _unit_normals(normals, normals.shape[:1])  # raises, naming the normal
     return read_only(normals / np.sqrt(squares)[:, None])
 

@@ -109,8 +109,9 @@ class _Builder:
         entry = self._sets.get(flags.tobytes())
         if entry is None:
             legs = np.flatnonzero(flags)
+            normals = np.broadcast_to(self._normal, (len(self.feet), 3))[legs]
             entry = self._sets[flags.tobytes()] = _Stance(legs, legs.tolist(), self.dofs[legs],
-                                                          *self._indices(legs))
+                                                          normals, *self._indices(legs))
         return entry
 
     def _indices(self, legs: np.ndarray) -> tuple:
@@ -123,8 +124,9 @@ class _Builder:
                   trunk_position: np.ndarray, com: np.ndarray, mass: float,
                   gravity: np.ndarray, previous_forces) -> AllocationProblem:
         """The problem of the stance set ``entry`` from world-frame numbers of its legs:
-        feet (n, 3) [m], Jacobians (n, 3, 3), joint rates and free torques (n, 3), the trunk's rotation (trunk -> world) and position, the
-        centre of mass [m], the mass [kg] and gravity (3,) [m/s^2]."""
+        feet (n, 3) [m], Jacobians (n, 3, 3), joint rates and free torques (n, 3), the
+        trunk's rotation (trunk -> world) and position, the centre of mass [m], the mass
+        [kg] and gravity (3,) [m/s^2]."""
         origin = com if self.origin == "com" else trunk_position
         feet = feet_world - origin
         jacobians = jacobians_world
@@ -138,26 +140,23 @@ class _Builder:
                                     else None)
             if in_trunk:
                 wrench = (wrench.reshape(2, 3) @ R).ravel()
-        normals = None
-        if in_trunk or not self._level:
-            normal = self._normal @ R if in_trunk else self._normal
-            normals = np.broadcast_to(normal, (len(self.feet), 3))[entry.legs]
-        problem = entry.problem
         numbers = {"jacobians": jacobians, "joint_rates": joint_rates,
                    "free_torques": free_torques}
-        if normals is not None and (in_trunk or problem is None):
-            numbers["normals"] = normals
-        if previous_forces is not None:
-            numbers["previous_forces"] = previous_forces
-        if problem is None:
+        template = entry.problem
+        if in_trunk or (template is None and not self._level):  # (world normals are fixed)
+            normals = entry.normals  # world axes, (n, 3)
+            numbers["normals"] = normals @ R if in_trunk else normals
+        if template is None:  # the stance set's first problem: every check, no F_prev
             stance = entry.legs
-            problem = entry.problem = AllocationProblem(
+            template = entry.problem = AllocationProblem(
                 feet, wrench, mu=_pick(self._mu, stance), fz_min=_pick(self._fz[0], stance),
                 fz_max=_pick(self._fz[1], stance), cone=self._cone,
                 torque_limits=None if self.torque_limits is None else self.torque_limits[stance],
                 joule_weights=_pick(self._joule, stance), **numbers)
-        else:
-            problem = problem.update(feet, wrench, **numbers)
+            numbers = {}
+        if previous_forces is not None:
+            numbers["previous_forces"] = previous_forces
+        problem = template.update(feet, wrench, **numbers) if numbers else template
         self._last = (problem, entry.legs)
         return problem
 
@@ -180,12 +179,14 @@ class _Builder:
 
 @dataclass(eq=False)
 class _Stance:
-    """One stance set: its legs' indices (as an array and a list), their dofs (n, 3),
-    what the builder reads for them, and its problem (the template of the next)."""
+    """One stance set: its legs' indices (as an array and a list), their dofs (n, 3), the
+    ground's normals under them, what the builder reads for them, and its first problem
+    (the template of the next ones, which :meth:`AllocationProblem.update` makes)."""
 
     legs: np.ndarray
     leg_list: list[int]
     dofs: np.ndarray
+    normals: np.ndarray  # (n, 3): the ground's normals under its feet, world axes
     blocks: np.ndarray | None = None  # MuJoCo: the Jacobian blocks' flat indices
     points: np.ndarray | None = None  # MuJoCo: the feet's ids
     problem: AllocationProblem | None = None
