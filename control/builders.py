@@ -283,7 +283,7 @@ class MujocoProblemBuilder(_Builder):
         dofs = entry.dofs
         return self._assemble(
             entry, wrench, points[entry.points], buffer.take(entry.blocks), qvel.take(dofs),
-            bias.take(dofs) - passive.take(dofs), rotation, position, com, self._mass,
+            (bias - passive).take(dofs), rotation, position, com, self._mass,
             model.opt.gravity, previous_forces)
 
     def _indices(self, legs: np.ndarray) -> tuple:

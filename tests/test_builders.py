@@ -301,3 +301,15 @@ def test_balance_example_stands_pushed_and_on_three_feet():
     assert summary["tilt_max_deg"] < 3.0
     assert summary["lifted_foot_min_m"] > 0.03  # foot centres stand at z = 0
     assert summary["not_optimal"] == 0
+
+
+def test_previous_forces_belong_to_their_tick_only(go1):
+    model, _ = go1
+    builder = MujocoProblemBuilder(model, FEET, mu=0.6)
+    data = _state(model, 9)
+    previous = np.full((4, 3), 2.0)
+    assert builder.problem(data, [1] * 4, previous_forces=previous).previous_forces.tolist() == previous.tolist()
+    assert builder.problem(data, [1] * 4).previous_forces is None
+    first = builder.problem(data, [1, 1, 0, 1], previous_forces=previous[:3])
+    np.testing.assert_array_equal(first.previous_forces, previous[:3])
+    assert builder.problem(data, [1, 1, 0, 1]).previous_forces is None
