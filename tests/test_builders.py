@@ -1,13 +1,17 @@
 """The problem builders of footforce.control against problems built by hand.
 
 References, each written here without the builders' code: the Go1's MuJoCo model (the
-project's MJCF of example-robot-data's URDF) read with MuJoCo's own functions
+project's MJCF of example-robot-data's URDF, as examples/balance_in_mujoco.py loads it) read with MuJoCo's own functions
 (``mj_jacSite`` over the full 3 x nv Jacobian and the legs' columns found by joint name,
 ``qfrc_bias``, ``subtree_com``); the same URDF read by Pinocchio straight from the file;
 and MuJoCo's inverse dynamics (``mj_inverse`` with the feet's forces applied by
 ``mj_applyFT``) for the torques written back. Agreement is round-off (~1e-13); asserted
 at 1e-9 relative to each array's scale.
 """
+
+import importlib.util
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -28,16 +32,22 @@ JOINTS = [[f"{leg}_{part}_joint" for part in ("hip", "thigh", "calf")] for leg i
 STAND = np.array([0.0, 0.8, -1.6])  # [rad] hip, thigh, calf: feet under the hips
 
 
-def go1_mjcf() -> str:
-    """The Go1's MJCF: the one place this file names the project's MJCF builder."""
-    from footforce.dynamics.mjcf_urdf import build_urdf_mjcf
-
-    return build_urdf_mjcf(dynamics.load_config("go1")).xml
+EXAMPLE = Path(__file__).parents[1] / "examples" / "balance_in_mujoco.py"
 
 
 @pytest.fixture(scope="module")
-def go1():
-    model = mujoco.MjModel.from_xml_string(go1_mjcf())
+def example():
+    """examples/balance_in_mujoco.py as a module: its ``go1_model()`` is the one place the
+    tests name the project's URDF -> MJCF builder."""
+    spec = importlib.util.spec_from_file_location("balance_in_mujoco", EXAMPLE)
+    module = sys.modules[spec.name] = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def go1(example):
+    model = example.go1_model()
     urdf = dynamics.load_config("go1").robot.path
     pin_model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
     return model, pin_model
@@ -140,12 +150,11 @@ def test_frames_and_origins_give_the_same_forces_and_torques(go1):
         _close(torques, reference[1])
 
 
-def test_torques_written_back_reproduce_mujocos_inverse_dynamics(go1):
+def test_torques_written_back_reproduce_mujocos_inverse_dynamics(example):
     """tau = free - J^T F written back as ctrl: MuJoCo's actuator forces equal the leg
     rows of mj_inverse at zero acceleration with the feet pushed by F (mj_applyFT), and
     the swing leg gets the torques given for it."""
-    model, _ = go1
-    model = mujoco.MjModel.from_xml_string(go1_mjcf())
+    model = example.go1_model()
     model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
     data = _state(model, 6, tilt=0.2)
     data.qvel[:] *= 0.2
@@ -283,18 +292,10 @@ def test_torques_need_the_builders_last_problem(go1):
         builder.ctrl(first)
 
 
-def test_balance_example_stands_pushed_and_on_three_feet():
+def test_balance_example_stands_pushed_and_on_three_feet(example):
     """examples/balance_in_mujoco.py at half its length: the trunk stays near its height
     and level through the push and the lift, the lifted foot is off the ground, and every
     allocation is OPTIMAL."""
-    import importlib.util
-    import sys
-    from pathlib import Path
-
-    path = Path(__file__).parents[1] / "examples" / "balance_in_mujoco.py"
-    spec = importlib.util.spec_from_file_location("balance_in_mujoco", path)
-    example = sys.modules[spec.name] = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(example)
     summary = example.run("qp-force", scale=0.5, verbose=False)
     assert summary["ticks"] == 1500
     assert 0.28 < summary["height_min_m"] and summary["height_max_m"] < 0.31
