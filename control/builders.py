@@ -31,8 +31,8 @@ trunk's (``"trunk"``). In it:
 Each stance set gets its problem built once with every check; the next ticks' numbers
 go through :meth:`AllocationProblem.update`, which checks them cheaply.
 
-Layer: reads :mod:`footforce.allocation`; MuJoCo and Pinocchio are imported by the
-caller (the builders take their objects).
+Layer: uses :mod:`footforce.allocation`; MuJoCo and Pinocchio are imported by the
+builders' constructors (each builder takes its library's model and data objects).
 """
 
 from __future__ import annotations
@@ -42,6 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from footforce.allocation import Allocation, AllocationProblem
+from footforce.allocation.qp import check_choice
 from footforce.errors import ModelError, ProblemError
 
 __all__ = ["FRAMES", "ORIGINS", "MujocoProblemBuilder", "PinocchioProblemBuilder",
@@ -53,12 +54,6 @@ ORIGINS = ("com", "trunk")
 FRAMES = ("world", "trunk")
 #: the ground's normal in world axes by default (level ground)
 UP = (0.0, 0.0, 1.0)
-
-
-def _choice(name: str, value, choices: tuple) -> str:
-    if value not in choices:
-        raise ProblemError(f"{name} must be one of {choices}, got {value!r}")
-    return value
 
 
 def _per_leg(name: str, value, legs: int, tail: tuple = ()):
@@ -82,8 +77,9 @@ class _Builder:
                  origin: str, frame: str, mu, fz_min, fz_max, cone, normal, joule_weights):
         legs = len(feet)
         self.feet = tuple(feet)
-        self.origin = _choice("origin", origin, ORIGINS)
-        self.frame = _choice("frame", frame, FRAMES)
+        check_choice("origin", origin, ORIGINS)
+        check_choice("frame", frame, FRAMES)
+        self.origin, self.frame = origin, frame
         self.torque_limits = torque_limits
         self._mu = _per_leg("mu", mu, legs)
         self._fz = (_per_leg("fz_min", fz_min, legs), _per_leg("fz_max", fz_max, legs))
@@ -227,8 +223,8 @@ class MujocoProblemBuilder(_Builder):
         slide joints (ModelError otherwise).
     mu, fz_min, fz_max : the contact model, a scalar or one per foot.
     cone : the problem's friction model, or None (the allocator's).
-    torque_limits : "model" (the actuators', None where no joint of a leg has one), None
-        (no limit), or |tau| bounds (3,) / (legs, 3) [N m].
+    torque_limits : "model" (the actuators' bounds, inf on a joint without one; None if
+        no leg joint has one), None (no limit), or |tau| bounds (3,) / (legs, 3) [N m].
     normal : the ground's unit normal in world axes, (3,) or one per foot (legs, 3).
     joule_weights : per joint [W/(N m)^2], scalar, (3,) or (legs, 3), or None.
 
@@ -242,7 +238,7 @@ class MujocoProblemBuilder(_Builder):
                  joule_weights=None) -> None:
         import mujoco
 
-        self._mujoco, self.model = mujoco, model
+        self.model = model
         kind, ids = _mujoco_feet(mujoco, model, feet)
         self._points = {"site": "site_xpos", "geom": "geom_xpos", "body": "xpos"}[kind]
         self._jacobian = {"site": mujoco.mj_jacSite, "geom": mujoco.mj_jacGeom,
@@ -405,7 +401,7 @@ def _limits(option, model_limits: np.ndarray, legs: int) -> np.ndarray | None:
     """The torque limits (legs, 3) [N m] of the ``torque_limits`` option: "model" (None
     where the model bounds no joint), None, or |tau| bounds broadcast to (legs, 3)."""
     if isinstance(option, str):
-        _choice("torque_limits", option, ("model",))
+        check_choice("torque_limits", option, ("model",))
         return None if np.isinf(model_limits).all() else model_limits
     if option is None:
         return None
