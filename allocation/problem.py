@@ -295,7 +295,7 @@ def _checked_arrays(names: tuple[str, ...], values: tuple, shapes: dict
     through :func:`as_array` field by field, which names the bad value (or passes entries
     close to the bound that the sum overstated)."""
     for name, value in zip(names, values):
-        if (type(value) is not np.ndarray or value.dtype != _FLOAT
+        if (type(value) is not np.ndarray or value.dtype is not _FLOAT
                 or value.shape != shapes[name]):
             break
     else:

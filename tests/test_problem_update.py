@@ -146,3 +146,20 @@ def test_cached_qp_with_new_normals_every_tick_equals_fresh_allocators(spec):
         mine, reference = cached.allocate(problem), get_allocator(spec).allocate(fresh)
         assert mine.status is reference.status
         np.testing.assert_allclose(mine.forces, reference.forces, rtol=0, atol=1e-9)
+
+
+def test_float_arrays_of_the_right_shapes_take_the_one_product_check(monkeypatch):
+    """The hot path does not fall back to the field-by-field checks (which would cost the
+    constructor's time) for float64 arrays of the problem's shapes."""
+    import footforce.allocation.problem as module
+
+    rng = np.random.default_rng(6)
+    numbers = _tick(rng, 4, 0.2)
+    template = _fresh(numbers)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("as_array called on the hot path")
+
+    monkeypatch.setattr(module, "as_array", refuse)
+    updated = template.update(numbers["feet"], numbers["wrench"], **{k: numbers[k] for k in FIELDS[2:]})
+    np.testing.assert_array_equal(updated.jacobians, numbers["jacobians"])
