@@ -227,6 +227,38 @@ def test_pinocchio_and_mujoco_builders_agree(go1, origin, frame):
     _same_problem(once, mj_builder.problem(data, stance))
 
 
+@pytest.mark.parametrize("kind", ["geom", "body"])
+def test_feet_as_geoms_or_bodies(go1, kind):
+    """Feet named as geoms (the calves' collision cylinders) or bodies (the calves): their
+    points and mj_jacGeom / mj_jacBody's columns of the same legs."""
+    model, _ = go1
+    names = [f"{leg}_calf_collision0" if kind == "geom" else f"{leg}_calf_joint_body" for leg in LEGS]
+    data = _state(model, 12)
+    problem = MujocoProblemBuilder(model, names).problem(data, [1] * 4)
+    jacobian = {"geom": mujoco.mj_jacGeom, "body": mujoco.mj_jacBody}[kind]
+    for i, name in enumerate(names):
+        index = getattr(model, kind)(name).id
+        full = np.zeros((3, model.nv))
+        jacobian(model, data, full, None, index)
+        dofs = [model.joint(joint).dofadr[0] for joint in JOINTS[i]]
+        _close(problem.jacobians[i], full[:, dofs])
+        point = data.geom_xpos[index] if kind == "geom" else data.xpos[index]
+        _close(problem.feet[i], point - data.subtree_com[1])
+
+
+@pytest.mark.parametrize("frame", ["world", "trunk"])
+def test_a_sloped_ground_normal_is_carried_into_the_problem_frame(go1, frame):
+    model, _ = go1
+    slope = np.array([np.sin(0.2), 0.0, np.cos(0.2)])
+    per_foot = np.array([slope, slope, [0.0, 0.0, 1.0], slope])
+    builder = MujocoProblemBuilder(model, FEET, frame=frame, mu=0.6, normal=per_foot)
+    for seed, stance in ((13, (1, 1, 1, 1)), (14, (1, 0, 1, 1)), (15, (1, 1, 1, 1))):
+        data = _state(model, seed)
+        R = data.xmat[1].reshape(3, 3)
+        expected = per_foot[np.flatnonzero(stance)] @ (R if frame == "trunk" else np.eye(3))
+        _close(builder.problem(data, stance).normals, expected)
+
+
 def test_pinocchio_torque_limits_are_the_urdf_efforts(go1):
     _, ref = go1
     builder = PinocchioProblemBuilder(ref, FEET)
