@@ -261,6 +261,7 @@ class MujocoProblemBuilder(_Builder):
         self._data, self._views = None, ()
         nv = model.nv
         self._buffer = np.zeros((len(feet), 3, nv))  # each foot's 3 x nv Jacobian
+        self._rows = list(self._buffer)  # its views, one per foot
         legs = np.arange(len(feet))[:, None, None]
         rows = np.arange(3)[None, :, None]
         #: flat indices of each leg's (3, 3) block in the buffer
@@ -273,12 +274,12 @@ class MujocoProblemBuilder(_Builder):
         entry = self._stance(stance)
         views = self._views if data is self._data else self._bind(data)
         points, qvel, bias, passive, rotation, position, com = views
-        model, jacobian, buffer, ids = self.model, self._jacobian, self._buffer, self._ids
+        model, jacobian, rows, ids = self.model, self._jacobian, self._rows, self._ids
         for leg in entry.leg_list:
-            jacobian(model, data, buffer[leg], None, ids[leg])
+            jacobian(model, data, rows[leg], None, ids[leg])
         dofs = entry.dofs
         return self._assemble(
-            entry, wrench, points[entry.points], buffer.take(entry.blocks), qvel.take(dofs),
+            entry, wrench, points[entry.points], self._buffer.take(entry.blocks), qvel.take(dofs),
             (bias - passive).take(dofs), rotation, position, com, self._mass,
             model.opt.gravity, previous_forces)
 
