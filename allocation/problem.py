@@ -7,7 +7,9 @@ the contact model (per-foot friction coefficient and contact normal, the frictio
 and the constraints (normal-force bounds, joint-torque limits). It is built once and
 solved by any allocator, so closed forms and QPs are compared on the very same instance;
 ``problem.save(path)`` writes it to an ``.npz`` file and ``AllocationProblem.load(path)``
-gives it back, so a failing instance can be replayed.
+gives it back, so a failing instance can be replayed. ``problem.update(feet, wrench,
+...)`` makes the next control tick's problem from new numbers, checked cheaply (what the
+controller's problem builder calls every tick).
 
 Conventions (docs/conventions.md): body frame x forward, y left, z up; ``F_i`` is the ground
 reaction force *on* foot i in body-frame components [N]; W = (Fx, Fy, Fz, Mx, My, Mz)
@@ -316,7 +318,7 @@ def _fast_unit_normals(normals: np.ndarray) -> np.ndarray:
     ``UNIT_NORMAL_TOL`` of 1 (the constructor's message if one is not)."""
     squares = (normals * normals).sum(axis=-1)  # as the constructor's, to the last bit
     values = squares.tolist()  # a few feet: Python's min and max beat two reductions
-    if not (_UNIT_LOW <= min(values) and max(values) <= _UNIT_HIGH):
+    if not (_UNIT_LOW <= min(values, default=1.0) and max(values, default=1.0) <= _UNIT_HIGH):
         _unit_normals(normals, normals.shape[:1])  # raises, naming the normal
     return read_only(normals / np.sqrt(squares)[:, None])
 
