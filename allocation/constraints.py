@@ -19,6 +19,7 @@ Rows of the default model (normals +z, one mu) are cached per (n, mu, cone).
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 
 import numpy as np
@@ -56,8 +57,8 @@ def contact_frames(normals: np.ndarray) -> np.ndarray:
 
     Written out: |x - (x . n) n| = |n x x| = sqrt(n_y^2 + n_z^2) and t2 = (n x x) / that
     (with y: sqrt(n_x^2 + n_z^2), n x y), a few products even for one foot."""
-    if normals.ndim == 1:
-        return contact_frames(normals[None])[0]
+    if normals.ndim == 1:  # one normal (a trunk frame's ground): the same in Python floats
+        return _contact_frame(*normals.tolist())
     frames = np.empty(normals.shape[:-1] + (3, 3))
     x, y, z = normals[..., 0], normals[..., 1], normals[..., 2]
     np.multiply(normals, -x[..., None], out=frames[..., 0, :])  # x - (x . n) n
@@ -77,6 +78,18 @@ def contact_frames(normals: np.ndarray) -> np.ndarray:
         norm[parallel] = np.sqrt(n[..., 0] ** 2 + n[..., 2] ** 2)
     frames[..., :2, :] /= norm[..., None, None]
     return frames
+
+
+def _contact_frame(x: float, y: float, z: float) -> np.ndarray:
+    """:func:`contact_frames` of the one normal (x, y, z), the same products in the same
+    order on Python floats (cheaper than numpy's calls for one foot)."""
+    norm = math.sqrt(y * y + z * z)
+    if norm < PARALLEL_TOL:  # from y: y - (y . n) n and n x y = (-n_z, 0, n_x)
+        norm = math.sqrt(x * x + z * z)
+        t1, t2 = (-y * x, -y * y + 1.0, -y * z), (-z, 0.0, x)
+    else:
+        t1, t2 = (x * -x + 1.0, y * -x, z * -x), (0.0, z, -y)
+    return np.array([[v / norm for v in t1], [v / norm for v in t2], [x, y, z]])
 
 
 def contact_components(legs, forces: np.ndarray) -> np.ndarray:
@@ -107,7 +120,7 @@ def pyramid_rows(problem, cone: str) -> np.ndarray:
 def pyramid_blocks(problem, cone: str) -> np.ndarray:
     """Foot i's four rows of :func:`pyramid_rows` over F_i: blocks (n, 4, 3)."""
     if isinstance(problem.mu, float):
-        faces = _faces(problem.mu, cone)
+        faces = pyramid_faces(problem.mu, cone)
     else:
         faces = np.zeros((problem.n_feet, 4, 3))
         faces[..., :2] = _FACES
@@ -116,8 +129,9 @@ def pyramid_blocks(problem, cone: str) -> np.ndarray:
 
 
 @lru_cache(maxsize=64)
-def _faces(mu: float, cone: str) -> np.ndarray:
-    """The pyramid's faces (4, 3) over a foot's (t1, t2, n) for one ``mu``: (s1, s2, -mu_e)."""
+def pyramid_faces(mu: float, cone: str) -> np.ndarray:
+    """The pyramid's faces (4, 3) over a foot's contact components (t1, t2, n) for one
+    ``mu``: rows (s1, s2, -mu_e), so ``faces @ frame`` are the foot's pyramid rows."""
     faces = np.zeros((4, 3))
     faces[:, :2] = _FACES
     faces[:, 2] = -edge_mu(mu, cone)

@@ -45,8 +45,10 @@ import numpy as np
 from footforce.allocation.constraints import (
     block_diagonal_index,
     cone_matrices,
+    contact_frames,
     diagonal_blocks,
     pyramid_blocks,
+    pyramid_faces,
     torque_bounds,
 )
 from footforce.allocation.objectives import Objective
@@ -308,19 +310,36 @@ class QPForm:
         by its largest entry). Only the blocks are written (the rest stays zero), so new
         normals every call (a trunk-frame problem) cost a few products, not new rows."""
         n, qp, norms = problem.n_feet, template.qp, template.norms
-        normal = slice(qp.n_eq, qp.n_eq + n)
-        normals = (np.broadcast_to(_UP, (n, 3)) if problem.normals is None
-                   else problem.normals)[:, None, :]
-        _write_blocks(normals, template.normal_blocks, norms[normal])
+        normal, friction = slice(qp.n_eq, qp.n_eq + n), slice(qp.n_eq + n, qp.n_eq + 5 * n)
+        shared = _shared_normal(problem)
+        if shared is not None:  # one normal under every foot: one foot's blocks, broadcast
+            frame = contact_frames(shared)
+            _write_blocks(frame[2:], template.normal_blocks, norms[normal])
+        else:
+            normals = (np.broadcast_to(_UP, (n, 3)) if problem.normals is None
+                       else problem.normals)[:, None, :]
+            _write_blocks(normals, template.normal_blocks, norms[normal])
         if problem.mu is not None and cone == "cone":
             qp.soc = normalised_cones(cone_matrices(problem))
         elif problem.mu is not None:
-            _write_blocks(pyramid_blocks(problem, cone), template.friction_blocks,
-                          norms[qp.n_eq + n:qp.n_eq + 5 * n])
+            blocks = (pyramid_faces(problem.mu, cone) @ frame if shared is not None
+                      else pyramid_blocks(problem, cone))
+            _write_blocks(blocks, template.friction_blocks, norms[friction])
+
+
+def _shared_normal(problem: AllocationProblem) -> np.ndarray | None:
+    """The one normal (3,) of every foot of ``problem`` (given, one mu), or None: the
+    structure key holds the normals' bytes, so equal rows are one comparison."""
+    raw = problem.structure.normals
+    if not raw or not isinstance(problem.mu, float) or raw != raw[:24] * problem.n_feet:
+        return None
+    return problem.normals[0]
 
 
 def _write_blocks(blocks: np.ndarray, view: np.ndarray, norms: np.ndarray) -> None:
-    """Write ``blocks`` (n, k, 3) divided by each row's largest |entry| into ``view`` (the
-    rows' diagonal blocks) and those entries into ``norms`` (k n,), in place."""
-    row = row_norms(blocks, out=norms.reshape(blocks.shape[:2]))
+    """Write ``blocks`` (n, k, 3), or one foot's (k, 3) for every foot, divided by each
+    row's largest |entry| into ``view`` (n, k, 3: the rows' diagonal blocks) and those
+    entries into ``norms`` (k n,), in place."""
+    row = row_norms(blocks)
+    norms.reshape(view.shape[:2])[:] = row
     np.divide(blocks, row[..., None], out=view)

@@ -126,15 +126,17 @@ def test_update_with_a_singular_leg_is_refused_by_torque_objectives():
                                   "qp-force:equilibrium=soft", "qp-force:cone=cone,solver=daqp",
                                   "qp-force:cone=cone,solver=clarabel", "min-force"])
 def test_cached_qp_with_new_normals_every_tick_equals_fresh_allocators(spec):
-    """One allocator over ticks whose normals change every tick (tilted, level, per-foot
-    mu, three feet and four), against a new allocator per problem: the rows the cache
-    rewrote leave nothing stale."""
+    """One allocator over ticks whose normals change every tick (tilted, level, one for
+    every foot, per-foot mu, three feet and four), against a new allocator per problem:
+    the rows the cache rewrote leave nothing stale."""
     rng = np.random.default_rng(5)
     cached = get_allocator(spec)
     templates = {}
-    for tick in range(12):
+    for tick in range(24):
         n = 4 if tick % 3 else 3
         numbers = _tick(rng, n, tilt=0.0 if tick % 5 == 0 else 0.25)
+        if tick % 4 == 1 or tick % 6 == 2:  # one ground normal under every foot (a trunk frame's)
+            numbers["normals"] = np.broadcast_to(numbers["normals"][0], (n, 3)).copy()
         numbers["wrench"] = np.array([0.5, -0.3, 14.6, 0.05, -0.1, 0.02])
         mu = 0.6 if tick % 2 else np.linspace(0.5, 0.8, n)
         fresh = _fresh(numbers, mu=mu, torque_limits=None, fz_max=math.inf, joule_weights=None)
@@ -163,3 +165,15 @@ def test_float_arrays_of_the_right_shapes_take_the_one_product_check(monkeypatch
     monkeypatch.setattr(module, "as_array", refuse)
     updated = template.update(numbers["feet"], numbers["wrench"], **{k: numbers[k] for k in FIELDS[2:]})
     np.testing.assert_array_equal(updated.jacobians, numbers["jacobians"])
+
+
+def test_one_normals_contact_frame_is_the_vectorised_ones_to_the_bit():
+    from footforce.allocation.constraints import contact_frames
+
+    rng = np.random.default_rng(7)
+    normals = rng.normal(size=(50, 3))
+    normals[:4] = [[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [1.0, 1e-7, 0.0], [0.0, 0.0, 1.0]]
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    frames = contact_frames(normals)
+    for normal, frame in zip(normals, frames):
+        np.testing.assert_array_equal(contact_frames(normal), frame)
