@@ -233,11 +233,12 @@ class BatchAllocation:
         return self.batch.joint_torques(self.forces)
 
     def power(self) -> np.ndarray:
-        """(N,) sum over stance joints of |tau_j qd_j| [W]."""
+        """(N,) the paper's eq. (20) per instant: sum_j |tau_j qd_j| over every joint of
+        every leg, swing legs included (their torque is the free torque: they carry no
+        force) [W]; its mean over a cycle is the reports' ``power_W``."""
         if self.batch.joint_rates is None:
             raise ProblemError("power needs joint_rates; the batch has none")
-        p = np.abs(self.joint_torques() * self.batch.joint_rates)
-        return (p * self.batch.stance[..., None]).sum(axis=(1, 2))
+        return np.abs(self.joint_torques() * self.batch.joint_rates).sum(axis=(1, 2))
 
 
 @functools.cache
@@ -248,11 +249,34 @@ def all_stance(n: int) -> np.ndarray:
     return stance
 
 
-def allocate_sequentially(allocator, batch: BatchProblem) -> BatchAllocation:
+def allocate_sequentially(allocator, batch: BatchProblem, chain_previous: bool = False
+                          ) -> BatchAllocation:
     """Solve the instants of ``batch`` one after the other with ``allocator``, so each
-    solve warm-starts from the previous instant's (the same allocations as
-    ``allocator.allocate(batch.instant(k))`` for k in order)."""
+    solve warm-starts from the previous instant's: the same allocations as
+    ``allocator.allocate(batch.instant(k))`` for k in order. With ``chain_previous``
+    (an allocator that reads ``previous_forces``, e.g. a QP's ``smoothing``) instant k's
+    problem has as ``previous_forces`` the forces allocated at instant k - 1 on its
+    stance legs (zero on a leg that was in swing; none at instant 0)."""
     require_batch(batch, allocator.name)
     allocate = allocator.allocate
-    return BatchAllocation.from_allocations(
-        batch, [allocate(problem) for problem in batch.instants()])
+    problems = batch.instants()
+    if not chain_previous:
+        return BatchAllocation.from_allocations(batch, [allocate(p) for p in problems])
+    allocations, previous = [], None
+    for k, problem in enumerate(problems):
+        stance = batch.stance[k]
+        if previous is not None:
+            problem = with_previous_forces(problem, previous[stance])
+        allocations.append(allocate(problem))
+        previous = np.zeros((batch.n_legs, 3))
+        previous[stance] = allocations[-1].forces
+    return BatchAllocation.from_allocations(batch, allocations)
+
+
+def with_previous_forces(problem: AllocationProblem, forces: np.ndarray) -> AllocationProblem:
+    """``problem`` with ``previous_forces`` = ``forces`` (n, 3) [N], finite forces an
+    allocation returned (not validated again); the caches it has built are kept."""
+    copy = object.__new__(AllocationProblem)
+    copy.__dict__.update(problem.__dict__)
+    copy.__dict__["previous_forces"] = read_only(forces)
+    return copy
