@@ -25,7 +25,7 @@ import numpy as np
 from footforce.allocation import get_allocator
 from footforce.control import MujocoProblemBuilder
 from footforce.dynamics import load_config
-from footforce.dynamics.mjcf_urdf import build_urdf_mjcf
+from footforce.control.mujoco_model import build_urdf_mjcf
 
 FEET = ("FL_foot", "FR_foot", "RL_foot", "RR_foot")
 LIFTED = 3  # RR
