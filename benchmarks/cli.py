@@ -53,6 +53,55 @@ _positive_float = _number(float, "a number")
 _positive_int = _number(int, "an integer")
 
 
+def _share(text: str) -> float:
+    """An argparse ``type=``: a number in [0, 1] (``--sway``)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number in [0, 1], got {text!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be in [0, 1] (a share of the way), got {text}")
+    return value
+
+
+def _gif_path(text: str) -> Path:
+    """An argparse ``type=``: an output file whose folder exists (``--animate``: the
+    command creates no folder for it)."""
+    path = Path(text)
+    if not path.parent.is_dir():
+        raise argparse.ArgumentTypeError(f"folder {str(path.parent)!r} of {text!r} does not exist; create it "
+                                         f"first (only --out folders are created)")
+    return path
+
+
+def _solver(text: str) -> str:
+    """An argparse ``type=``: a QP backend footforce can use. A name that is neither
+    one nor a backend qpsolvers offers as an extra (its ``Provides-Extra``) is refused
+    with the closest names, installed or installable; for one of qpsolvers' extras the
+    backends' own message says how to install it."""
+    import difflib
+    from importlib.metadata import PackageNotFoundError, metadata
+
+    from footforce.allocation import available_solvers
+    from footforce.allocation.solvers import make_backend
+
+    try:
+        make_backend(text)
+        return text
+    except SolverNotFound as exc:
+        message = str(exc)
+    try:
+        extras = [e for e in metadata("qpsolvers").get_all("Provides-Extra") or [] if "-" not in e]
+    except PackageNotFoundError:
+        extras = []
+    installed = available_solvers()
+    if text in extras:
+        raise argparse.ArgumentTypeError(message)
+    close = difflib.get_close_matches(text, sorted(set(installed) | set(extras)), n=3, cutoff=0.6)
+    hint = f" (did you mean {' or '.join(close)}?)" if close else ""
+    raise argparse.ArgumentTypeError(f"unknown QP solver {text!r}{hint}; installed: {', '.join(installed)}")
+
+
 # --------------------------------------------------------------------------- shared flags
 
 
@@ -71,7 +120,8 @@ def _command(subparsers, name: str, **kwargs) -> argparse.ArgumentParser:
 
 def _out_flag(parser: argparse.ArgumentParser, default: str) -> None:
     parser.add_argument("--out", type=Path, default=Path(default), metavar="DIR",
-                        help=f"output folder, checked before the work starts (default: {default})")
+                        help=f"output folder, created with any missing parent folders; checked before the work "
+                             f"starts, removed again if the run fails before writing into it (default: {default})")
 
 
 def _torque_limit(robot_limits: bool):
@@ -116,9 +166,27 @@ def _progress(args) -> bool:
 
 
 def _check_out(folder: Path) -> None:
+    """Raise unless ``folder`` can be written; remember the folders the run will create
+    for it (:func:`_remove_empty`)."""
     from footforce.benchmarks.reports import check_writable
 
     check_writable(folder)
+    missing = folder.absolute()
+    while not missing.exists():
+        _CREATED.append(missing)
+        missing = missing.parent
+
+
+#: output folders (and parents) that did not exist when the run checked them, deepest first
+_CREATED: list[Path] = []
+
+
+def _remove_empty() -> None:
+    """Remove the folders of :data:`_CREATED` that a failed run left empty."""
+    for folder in _CREATED:
+        if folder.is_dir() and not any(folder.iterdir()):
+            folder.rmdir()
+    _CREATED.clear()
 
 
 def _print_table(table, columns: list[str]) -> None:
@@ -149,6 +217,8 @@ def _cmd_reproduce(args) -> int:
         problems = check_paper(result.table3)
         for line in problems:
             print(f"footforce: check failed: {line}", file=sys.stderr)
+        if not problems and not args.quiet:
+            print("check passed: every approach within 2 % of the paper's Table 3, and A3 < A1 < A2")
         return EXIT_CHECK if problems else EXIT_OK
     return EXIT_OK
 
@@ -243,7 +313,30 @@ def _cmd_closed_loop(args) -> int:
                              "slip_total_m", "alloc_fallbacks", "shortfall_max_fz_N", "energy_joule_J",
                              "cost_of_transport", CACHED])
         _print_written(table, args.out / "closed_loop.csv", f", {int(table.fell.sum())} fell or did not run")
+        for line in _ramp_notes({(r.config, r.gait, r.cycles) for r in table.itertuples()}):
+            print(line)
     return EXIT_OK
+
+
+def _ramp_notes(runs) -> list[str]:
+    """A line per (config, gait, cycles) of a URDF robot whose planned distance the
+    trunk controller's start ramp visibly shortens: the reference starts from rest and
+    reaches the planned speed after ``TrunkGains.start_ramp``, so it ends
+    ``start_ramp / 2`` at speed behind the plan, which ``distance_ratio`` (against the
+    whole plan) counts as distance not walked."""
+    from footforce import dynamics
+    from footforce.benchmarks.trunk_controller import TrunkGains
+    from footforce.dynamics.urdf import UrdfRobot
+
+    ramp, lines = TrunkGains().start_ramp, []
+    for config, gait, cycles in sorted(runs):
+        loaded = dynamics.load_config(config, gait=None if gait in (None, "default") else gait, warn_unphysical=False)
+        share = ramp / 2 / (cycles * loaded.gait.cycle_time)
+        if isinstance(loaded.robot, UrdfRobot) and share >= 0.02:
+            lines.append(f"note: {loaded.name}, {cycles} cycles: the trunk reference starts from rest and reaches "
+                         f"the planned speed after {ramp:g} s (TrunkGains.start_ramp), so a robot that tracks it "
+                         f"walks {1 - share:.0%} of the planned distance; more cycles dilute the ramp")
+    return lines
 
 
 def _cmd_sweep(args) -> int:
@@ -283,6 +376,8 @@ def _cmd_simulate(args) -> int:
     if not args.quiet:
         print(result)
         print(f"wrote {', '.join(str(f) for f in files)}")
+        for line in _ramp_notes({(args.config, gait, args.cycles)}):
+            print(line)
     return EXIT_CHECK if result.summary["fell"] else EXIT_OK
 
 
@@ -304,7 +399,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--config", default="paper", help="preset name or TOML file (default: paper)")
     _out_flag(rep, "out/reproduce")
     rep.add_argument("--mu", type=_positive_float, default=MU, help=f"friction coefficient for the QP rows (default: {MU:g})")
-    rep.add_argument("--solver", default="daqp", help="QP backend for the qp-* rows (default: daqp)")
+    rep.add_argument("--solver", type=_solver, default="daqp", help="QP backend for the qp-* rows (default: daqp)")
     _bound_flags(rep, robot_limits=True)
     rep.add_argument("--check", action="store_true",
                      help="exit 4 unless each approach is within 2%% of Table 3 and A3 < A1 < A2 "
@@ -324,7 +419,8 @@ def build_parser() -> argparse.ArgumentParser:
     energy.add_argument("--allocators", nargs="+", default=list(ENERGY_ALLOCATORS), metavar="ALLOCATOR",
                         help=f"allocators, each {spec_help} (default: {' '.join(ENERGY_ALLOCATORS)})")
     energy.add_argument("--mu", nargs="+", type=_positive_float, default=[MU], help=f"friction coefficients (default: {MU:g})")
-    energy.add_argument("--solvers", nargs="+", default=None, metavar="SOLVER", help=solvers_help.format("daqp"))
+    energy.add_argument("--solvers", nargs="+", type=_solver, default=None, metavar="SOLVER",
+                        help=solvers_help.format("daqp"))
     _bound_flags(energy, robot_limits=True)
     _out_flag(energy, "out/bench")
     energy.add_argument("--rerun", action="store_true", help="recompute rows already in energy.csv")
@@ -334,7 +430,8 @@ def build_parser() -> argparse.ArgumentParser:
                                                 "row's own reference (its QP on raw daqp, clarabel, one by one)")
     timing.add_argument("--allocators", nargs="+", default=None, metavar="ALLOCATOR",
                         help=f"allocators, each {spec_help} (default: all registered)")
-    timing.add_argument("--solvers", nargs="+", default=None, metavar="SOLVER", help=solvers_help.format("all installed"))
+    timing.add_argument("--solvers", nargs="+", type=_solver, default=None, metavar="SOLVER",
+                        help=solvers_help.format("all installed"))
     timing.add_argument("--scenarios", nargs="+", default=list(TIMING_SCENARIOS), metavar="SCENARIO",
                         help=f"problem sets: {' '.join(SCENARIOS)}, or any config (a preset, e.g. go1, or a TOML "
                              f"file): instants of its walk (default: {' '.join(TIMING_SCENARIOS)})")
@@ -364,7 +461,8 @@ def build_parser() -> argparse.ArgumentParser:
     loop.add_argument("--push", nargs="+", type=float, default=[0.0], metavar="FORCE",
                       help="lateral pushes [N] for 0.1 s mid-run, one run each (default: 0, none)")
     loop.add_argument("--mu", nargs="+", type=_positive_float, default=[MU], help=f"floor friction (default: {MU:g})")
-    loop.add_argument("--solvers", nargs="+", default=None, metavar="SOLVER", help=solvers_help.format("daqp"))
+    loop.add_argument("--solvers", nargs="+", type=_solver, default=None, metavar="SOLVER",
+                        help=solvers_help.format("daqp"))
     _out_flag(loop, "out/bench")
     loop.add_argument("--rerun", action="store_true", help="recompute rows already in closed_loop.csv")
     loop.set_defaults(func=_cmd_closed_loop)
@@ -394,17 +492,18 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--load-ramp", type=_number(float, "a number", allow_zero=True), default=0.0, metavar="S",
                      help="ramp each stance foot's normal-force bound over S seconds after touch-down and before "
                           "lift-off (walks; default: 0, off)")
-    sim.add_argument("--sway", type=float, default=0.0, metavar="SHARE",
+    sim.add_argument("--sway", type=_share, default=0.0, metavar="SHARE",
                      help="a URDF robot's trunk sways this share of the way towards each coming support "
                           "polygon's centroid (0..1; default: 0, off)")
     _bound_flags(sim)
     _out_flag(sim, "out/simulate")
-    sim.add_argument("--animate", type=Path, default=None, metavar="PATH.gif",
+    sim.add_argument("--animate", type=_gif_path, default=None, metavar="PATH.gif",
                      help="also write a GIF of the walk (matplotlib stick figure, side and top views); "
-                          "GIF is the one format")
+                          "GIF is the one format; its folder must exist")
     sim.add_argument("--renderer", choices=("stick", "mujoco"), default="stick",
                      help="GIF renderer: stick figure (default) or MuJoCo's offscreen renderer "
-                          "(needs MUJOCO_GL=egl or osmesa; falls back to the stick figure)")
+                          "(needs a display, or MUJOCO_GL=egl or osmesa; else one line says so and the stick "
+                          "figure is drawn)")
     sim.set_defaults(func=_cmd_simulate)
     return parser
 
@@ -440,7 +539,31 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args) -> int:
-    """Run the chosen subcommand; the project's errors become one line and an exit code."""
+    """Run the chosen subcommand; the project's errors become one line and an exit code,
+    and output folders the run created but left empty are removed when it fails."""
+    code = EXIT_UNEXPECTED
+    try:
+        code = _run_command(args)
+    finally:
+        if code != EXIT_OK:
+            _remove_empty()
+        _CREATED.clear()
+    return code
+
+
+def _headless() -> bool:
+    """True where MuJoCo's offscreen renderer has no OpenGL to use: no display and no
+    ``MUJOCO_GL`` (egl, osmesa) chosen."""
+    return not (os.environ.get("MUJOCO_GL") or os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def _run_command(args) -> int:
+    """``args.func(args)``, its expected errors as one line and an exit code."""
+    if getattr(args, "animate", None) is not None and args.renderer == "mujoco" and _headless():
+        if not args.quiet:
+            print("footforce: --renderer mujoco needs a display or MUJOCO_GL=egl (or osmesa); drawing the "
+                  "stick figure instead", file=sys.stderr)
+        args.renderer = "stick"
     try:
         return args.func(args)
     except (ConfigError, AllocatorNotFound, SolverNotFound, ProblemError) as exc:

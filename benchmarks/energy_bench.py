@@ -9,14 +9,14 @@ another row; ``torque_limit="robot"``: each robot's own per-joint limits, an emp
 ``torque_limit_Nm``), and each robot's own Joule weights (``min-joule``, ``qp-joule``); the
 Joule-loss column uses each robot's own motors. Failures are rows (``found`` false, ``error`` says why), never a lost run;
 rows already in a report are skipped by key unless ``rerun`` (and returned marked
-``cached``); every write is atomic. Allocators are given as specs
+``cached``); every write is atomic, one per finished row (an interrupted run keeps them). Allocators are given as specs
 (:mod:`footforce.benchmarks.specs`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -105,17 +105,18 @@ def failed_energy_row(error: str) -> dict:
 
 
 def energy_rows(config: dynamics.Config, jobs: Iterable[tuple[Entry, float]], overrides: dict | None = None,
-                bounds: Bounds = Bounds()) -> list[dict]:
+                bounds: Bounds = Bounds()) -> Iterator[dict]:
     """``config`` (with ``overrides``) walked once, then one row per (entry, mu) of
-    ``jobs``: the entry's key columns, ``mu`` and :func:`energy_row` (with ``bounds``). A
-    FootforceError from the overrides or the walk (a bad value) is every row's error."""
+    ``jobs``, yielded as it is computed: the entry's key columns, ``mu`` and
+    :func:`energy_row` (with ``bounds``). A FootforceError from the overrides or the walk
+    (a bad value) is every row's error."""
     try:
         trajectory, error = dynamics.walk(config.with_overrides(overrides) if overrides else config), ""
     except FootforceError as exc:
         trajectory, error = None, f"{type(exc).__name__}: {exc}"
-    return [{**entry.keys, "mu": mu,
-             **(failed_energy_row(error) if trajectory is None else energy_row(trajectory, entry.build(), mu, bounds))}
-            for entry, mu in jobs]
+    for entry, mu in jobs:
+        yield {**entry.keys, "mu": mu,
+               **(failed_energy_row(error) if trajectory is None else energy_row(trajectory, entry.build(), mu, bounds))}
 
 
 def run_energy(
@@ -155,13 +156,12 @@ def run_energy(
     todo = {label: [job for job, k in key[label].items() if k not in done] for label in key}
     bar = tqdm(total=sum(map(len, todo.values())), desc="bench energy", disable=not progress, leave=False)
     for label, config in loaded:
-        if todo[label]:
-            bar.set_postfix_str(label)
-            rows = [{"config": label, **bounds.columns(), **row} for row in energy_rows(config, todo[label], bounds=bounds)]
-            existing = merge_rows(existing, pd.DataFrame(rows), ENERGY)
-            if path is not None:  # one atomic write per config: a crash loses at most one config
+        bar.set_postfix_str(label)
+        for row in energy_rows(config, todo[label], bounds=bounds):
+            existing = merge_rows(existing, pd.DataFrame([{"config": label, **bounds.columns(), **row}]), ENERGY)
+            if path is not None:  # one atomic write per row: an interrupted run keeps every finished row
                 write_report(existing, path, ENERGY)
-            bar.update(len(rows))
+            bar.update()
     bar.close()
     if path is not None:  # also when every row was there already
         write_report(existing, path, ENERGY)

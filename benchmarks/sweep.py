@@ -4,8 +4,9 @@ on Dask distributed, one CSV row per (case, allocator, solver).
 A grid file::
 
     description = "what the grid asks"      # optional
-    config      = "paper"                   # preset or TOML file the cases start from, or a
-                                            # list of them: ["paper", "go1", "a1", "solo12"]
+    config      = "paper"                   # preset or TOML file the cases start from (a
+                                            # relative path is read beside the grid file), or
+                                            # a list of them: ["paper", "go1", "a1", "solo12"]
     allocators  = ["min-force", "min-torque", "min-power"]   # NAME or NAME:KEY=VALUE,...
     solver      = "daqp"                    # backend of the qp-* allocators (optional)
     mu          = [0.6]                     # friction coefficient(s) (default 0.6; or in [grid])
@@ -36,9 +37,11 @@ energy rows of ``footforce bench energy`` and ``case_time_s``.
 
 from __future__ import annotations
 
+import difflib
 import itertools
 import json
 import math
+import signal
 import time
 import tomllib
 from contextlib import contextmanager
@@ -75,6 +78,15 @@ class Grid:
     allocators: tuple[str, ...]
     solver: str | None = None
     description: str = ""
+    folder: Path | None = None  # the grid file's folder: a relative TOML config is read from there
+
+    def config_path(self, name: str) -> str:
+        """Where a config of :attr:`configs` is read from: a relative ``.toml`` path beside
+        the grid file (as a config's relative ``base`` is beside that config), else ``name``
+        (a preset, or an absolute path)."""
+        if self.folder is not None and name.endswith(".toml") and not Path(name).expanduser().is_absolute():
+            return str(self.folder / name)
+        return name
 
     @cached_property
     def entries(self) -> list[Entry]:
@@ -86,7 +98,7 @@ class Grid:
     def bases(self) -> dict[str, dynamics.Config]:
         """The configs the cases start from, by name as given (their leg's unphysical
         inertia not warned of)."""
-        return {name: dynamics.load_config(name, warn_unphysical=False) for name in self.configs}
+        return {name: dynamics.load_config(self.config_path(name), warn_unphysical=False) for name in self.configs}
 
     @property
     def base(self) -> dynamics.Config:
@@ -155,10 +167,11 @@ def _encode(value, dtype: str):
     return value if isinstance(value, str) else json.dumps(value)
 
 
-def parse_grid(data: dict, name: str = "grid") -> Grid:
+def parse_grid(data: dict, name: str = "grid", folder: str | Path | None = None) -> Grid:
     """A :class:`Grid` from a parsed TOML table, validated whole (the module docstring):
     ConfigError naming any bad key, value or case; AllocatorNotFound / SolverNotFound /
-    ProblemError for an allocator, solver or option that does not exist."""
+    ProblemError for an allocator, solver or option that does not exist. ``folder``: where
+    a relative TOML config is read from (the grid file's folder; None: the current one)."""
     unknown = [k for k in data if k not in GRID_KEYS]
     if unknown:
         raise ConfigError(f"unknown key {unknown[0]!r} in grid {name!r}; a grid file may have {list(GRID_KEYS)}")
@@ -206,17 +219,30 @@ def parse_grid(data: dict, name: str = "grid") -> Grid:
     description = data.get("description", "")
     if not isinstance(description, str):
         raise ConfigError(f"description in grid {name!r} must be text, got {description!r}")
-    grid = Grid(name, tuple(configs), axes, mus, tuple(allocators), solver, description)
+    grid = Grid(name, tuple(configs), axes, mus, tuple(allocators), solver, description,
+                Path(folder) if folder is not None else None)
     grid.entries  # noqa: B018 -- an unknown allocator, option or solver fails now, not in some case
     grid.cases  # noqa: B018 -- the base config and every case's values too
     return grid
 
 
+def shipped_grids() -> list[str]:
+    """The names of the grids in :data:`GRIDS_DIR` (``footforce sweep NAME``)."""
+    return sorted(p.stem for p in GRIDS_DIR.glob("*.toml"))
+
+
 def load_grid(path: str | Path) -> Grid:
-    """Read and validate a grid TOML file (a bare name is looked up in benchmarks/grids)."""
+    """Read and validate a grid TOML file (a bare name is looked up in benchmarks/grids);
+    a relative TOML config in it is read beside the file. ConfigError for a file that
+    does not exist, naming the shipped grids closest to it."""
     path = Path(path)
     if not path.exists() and (GRIDS_DIR / path.with_suffix(".toml").name).exists():
         path = GRIDS_DIR / path.with_suffix(".toml").name
+    if not path.exists():
+        close = difflib.get_close_matches(path.stem, shipped_grids(), n=3, cutoff=0.6)
+        hint = f"did you mean {' or '.join(close)}? " if close else ""
+        raise ConfigError(f"no grid file {str(path)!r} and no shipped grid {path.stem!r}; {hint}"
+                          f"shipped grids: {', '.join(shipped_grids())}")
     try:
         with path.open("rb") as fh:
             data = tomllib.load(fh)
@@ -224,7 +250,7 @@ def load_grid(path: str | Path) -> Grid:
         raise ConfigError(f"grid {str(path)!r} is not valid TOML: {exc}") from exc
     except OSError as exc:
         raise ConfigError(f"cannot read grid {str(path)!r}: {exc.strerror}") from exc
-    return parse_grid(data, path.stem)
+    return parse_grid(data, path.stem, path.parent)
 
 
 # --------------------------------------------------------------------------- one case
@@ -236,7 +262,7 @@ def run_case(config: dynamics.Config, mu: float, entries: list) -> list[dict]:
     worker; the config travels with the task, so workers need no access to the grid's
     files."""
     start = time.perf_counter()
-    rows = energy_rows(config, [(entry, mu) for entry in entries])
+    rows = list(energy_rows(config, [(entry, mu) for entry in entries]))
     elapsed = time.perf_counter() - start
     return [{**row, "case_time_s": elapsed} for row in rows]
 
@@ -289,12 +315,21 @@ class SweepResult:
         return "\n".join(lines)
 
 
+def dask_setup(worker) -> None:
+    """Run by each local-cluster worker as it starts (a Dask preload): the worker ignores
+    SIGINT. A Ctrl-C at the terminal reaches every process of the command; the command
+    stops the workers itself and says so in one line, where each worker would otherwise
+    print its own KeyboardInterrupt traceback."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 @contextmanager
 def dask_client(distributed, workers: int, scheduler: str | None):
     """``with dask_client(...) as (client, cluster)``: a Dask client (``distributed``: the
     :mod:`dask.distributed` module) on ``scheduler`` if given (``cluster`` None), else on a
-    new LocalCluster of ``workers`` single-threaded processes; both closed on exit.
-    ConfigError when the scheduler cannot be reached."""
+    new LocalCluster of ``workers`` single-threaded processes that ignore Ctrl-C
+    (:func:`dask_setup`); both closed on exit. ConfigError when the scheduler cannot be
+    reached."""
     import logging
 
     if scheduler:
@@ -304,7 +339,8 @@ def dask_client(distributed, workers: int, scheduler: str | None):
             raise ConfigError(f"cannot connect to the Dask scheduler {scheduler!r}: {exc}") from exc
     else:
         cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                           dashboard_address=None, silence_logs=logging.ERROR)
+                                           dashboard_address=None, silence_logs=logging.ERROR,
+                                           preload=[__name__])  # dask_setup: Ctrl-C is the command's
         client = distributed.Client(cluster)
     try:
         yield client, cluster

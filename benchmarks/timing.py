@@ -14,7 +14,7 @@
 Every problem gets the run's :class:`~footforce.benchmarks.defaults.Bounds`, recorded in
 each row (key columns). Failures are rows (``found`` false, ``error`` says why); rows
 already in the report are skipped by key unless ``rerun`` (and returned marked
-``cached``); every write is atomic.
+``cached``); every write is atomic, one per finished row (an interrupted run keeps them).
 """
 
 from __future__ import annotations
@@ -391,7 +391,6 @@ def run_timing(
         trajectory = walks[scenario_config(scenario_name)]
         scenario = make_scenario(scenario_name, instants, mu=mu, seed=seed, trajectory=trajectory, bounds=bounds)
         stance_feet = max(p.n_feet for p in scenario.problems)
-        rows = []
         for keys, what in mine:
             bar.set_postfix_str(" ".join(str(keys[k]) for k in ("scenario", "allocator", "solver", "settings", "path")))
             reference, reference_us = "", math.nan
@@ -405,14 +404,14 @@ def run_timing(
                 reference, reference_us = "path=single", float(np.median(single_us))
             else:
                 graded, reference, reference_us = _time_single(what, scenario.problems, repeats)
-            rows.append({**keys, "stance_feet": stance_feet, "median_vs_raw_daqp": math.nan,
-                         "median_vs_cvxpy": math.nan, "reference": reference, "reference_median_us": reference_us,
-                         "median_vs_reference": graded["runtime_median_us"] / reference_us,
-                         **graded})  # the baselines' ratios: _add_ratios, over the whole table
+            row = {**keys, "stance_feet": stance_feet, "median_vs_raw_daqp": math.nan, "median_vs_cvxpy": math.nan,
+                   "reference": reference, "reference_median_us": reference_us,
+                   "median_vs_reference": graded["runtime_median_us"] / reference_us,
+                   **graded}  # the baselines' ratios: _add_ratios, over the whole table
+            existing = _add_ratios(merge_rows(existing, pd.DataFrame([row]), TIMING))
+            if path is not None:  # one atomic write per row: an interrupted run keeps every finished row
+                write_report(existing, path, TIMING)
             bar.update()
-        existing = _add_ratios(merge_rows(existing, pd.DataFrame(rows), TIMING))
-        if path is not None:  # one atomic write per scenario
-            write_report(existing, path, TIMING)
     bar.close()
     if path is not None:  # also when every row was there already
         write_report(existing, path, TIMING)
