@@ -64,21 +64,11 @@ def _share(text: str) -> float:
     return value
 
 
-def _gif_path(text: str) -> Path:
-    """An argparse ``type=``: an output file whose folder exists (``--animate``: the
-    command creates no folder for it)."""
-    path = Path(text)
-    if not path.parent.is_dir():
-        raise argparse.ArgumentTypeError(f"folder {str(path.parent)!r} of {text!r} does not exist; create it "
-                                         f"first (only --out folders are created)")
-    return path
-
-
-def _solver(text: str) -> str:
-    """An argparse ``type=``: a QP backend footforce can use. A name that is neither
-    one nor a backend qpsolvers offers as an extra (its ``Provides-Extra``) is refused
-    with the closest names, installed or installable; for one of qpsolvers' extras the
-    backends' own message says how to install it."""
+def _check_solver(name: str) -> None:
+    """SolverNotFound unless ``name`` is a QP backend footforce can use. A name that is
+    neither one nor a backend qpsolvers offers as an extra (its ``Provides-Extra``) is
+    refused with the closest names, installed or installable; one of qpsolvers' extras
+    gets the backends' own message, which says how to install it."""
     import difflib
     from importlib.metadata import PackageNotFoundError, metadata
 
@@ -86,20 +76,20 @@ def _solver(text: str) -> str:
     from footforce.allocation.solvers import make_backend
 
     try:
-        make_backend(text)
-        return text
+        make_backend(name)
+        return
     except SolverNotFound as exc:
-        message = str(exc)
+        error = exc
     try:
         extras = [e for e in metadata("qpsolvers").get_all("Provides-Extra") or [] if "-" not in e]
     except PackageNotFoundError:
         extras = []
+    if name in extras:
+        raise error
     installed = available_solvers()
-    if text in extras:
-        raise argparse.ArgumentTypeError(message)
-    close = difflib.get_close_matches(text, sorted(set(installed) | set(extras)), n=3, cutoff=0.6)
+    close = difflib.get_close_matches(name, sorted(set(installed) | set(extras)), n=3, cutoff=0.6)
     hint = f" (did you mean {' or '.join(close)}?)" if close else ""
-    raise argparse.ArgumentTypeError(f"unknown QP solver {text!r}{hint}; installed: {', '.join(installed)}")
+    raise SolverNotFound(f"unknown QP solver {name!r}{hint}; installed: {', '.join(installed)}") from None
 
 
 # --------------------------------------------------------------------------- shared flags
@@ -319,11 +309,11 @@ def _cmd_closed_loop(args) -> int:
 
 
 def _ramp_notes(runs) -> list[str]:
-    """A line per (config, gait, cycles) of a URDF robot whose planned distance the
-    trunk controller's start ramp visibly shortens: the reference starts from rest and
-    reaches the planned speed after ``TrunkGains.start_ramp``, so it ends
-    ``start_ramp / 2`` at speed behind the plan, which ``distance_ratio`` (against the
-    whole plan) counts as distance not walked."""
+    """A line per (config, gait, cycles) of a URDF robot whose run is too short for its
+    ``distance_ratio`` to measure the walk: the trunk controller's reference starts from
+    rest and reaches the planned speed only after ``TrunkGains.start_ramp``, while the
+    planned distance is at full speed from the start; in a run shorter than three times the
+    ramp the ramp is most of what the ratio measures."""
     from footforce import dynamics
     from footforce.benchmarks.trunk_controller import TrunkGains
     from footforce.dynamics.urdf import UrdfRobot
@@ -331,11 +321,13 @@ def _ramp_notes(runs) -> list[str]:
     ramp, lines = TrunkGains().start_ramp, []
     for config, gait, cycles in sorted(runs):
         loaded = dynamics.load_config(config, gait=None if gait in (None, "default") else gait, warn_unphysical=False)
-        share = ramp / 2 / (cycles * loaded.gait.cycle_time)
-        if isinstance(loaded.robot, UrdfRobot) and share >= 0.02:
-            lines.append(f"note: {loaded.name}, {cycles} cycles: the trunk reference starts from rest and reaches "
-                         f"the planned speed after {ramp:g} s (TrunkGains.start_ramp), so a robot that tracks it "
-                         f"walks {1 - share:.0%} of the planned distance; more cycles dilute the ramp")
+        cycle = loaded.gait.cycle_time
+        if isinstance(loaded.robot, UrdfRobot) and cycles * cycle < 3 * ramp:
+            enough = math.ceil(3 * ramp / cycle - 1e-9)
+            lines.append(f"note: {loaded.name}, {cycles} cycles ({cycles * cycle:g} s): the trunk reference starts "
+                         f"from rest and reaches the planned speed only after {ramp:g} s (TrunkGains.start_ramp), "
+                         f"while the planned distance is at full speed throughout; so short a run's distance ratio "
+                         f"is mostly the ramp's: walk {enough} cycles or more to measure the walk")
     return lines
 
 
@@ -399,7 +391,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--config", default="paper", help="preset name or TOML file (default: paper)")
     _out_flag(rep, "out/reproduce")
     rep.add_argument("--mu", type=_positive_float, default=MU, help=f"friction coefficient for the QP rows (default: {MU:g})")
-    rep.add_argument("--solver", type=_solver, default="daqp", help="QP backend for the qp-* rows (default: daqp)")
+    rep.add_argument("--solver", default="daqp", help="QP backend for the qp-* rows (default: daqp)")
     _bound_flags(rep, robot_limits=True)
     rep.add_argument("--check", action="store_true",
                      help="exit 4 unless each approach is within 2%% of Table 3 and A3 < A1 < A2 "
@@ -419,8 +411,7 @@ def build_parser() -> argparse.ArgumentParser:
     energy.add_argument("--allocators", nargs="+", default=list(ENERGY_ALLOCATORS), metavar="ALLOCATOR",
                         help=f"allocators, each {spec_help} (default: {' '.join(ENERGY_ALLOCATORS)})")
     energy.add_argument("--mu", nargs="+", type=_positive_float, default=[MU], help=f"friction coefficients (default: {MU:g})")
-    energy.add_argument("--solvers", nargs="+", type=_solver, default=None, metavar="SOLVER",
-                        help=solvers_help.format("daqp"))
+    energy.add_argument("--solvers", nargs="+", default=None, metavar="SOLVER", help=solvers_help.format("daqp"))
     _bound_flags(energy, robot_limits=True)
     _out_flag(energy, "out/bench")
     energy.add_argument("--rerun", action="store_true", help="recompute rows already in energy.csv")
@@ -430,8 +421,7 @@ def build_parser() -> argparse.ArgumentParser:
                                                 "row's own reference (its QP on raw daqp, clarabel, one by one)")
     timing.add_argument("--allocators", nargs="+", default=None, metavar="ALLOCATOR",
                         help=f"allocators, each {spec_help} (default: all registered)")
-    timing.add_argument("--solvers", nargs="+", type=_solver, default=None, metavar="SOLVER",
-                        help=solvers_help.format("all installed"))
+    timing.add_argument("--solvers", nargs="+", default=None, metavar="SOLVER", help=solvers_help.format("all installed"))
     timing.add_argument("--scenarios", nargs="+", default=list(TIMING_SCENARIOS), metavar="SCENARIO",
                         help=f"problem sets: {' '.join(SCENARIOS)}, or any config (a preset, e.g. go1, or a TOML "
                              f"file): instants of its walk (default: {' '.join(TIMING_SCENARIOS)})")
@@ -461,8 +451,7 @@ def build_parser() -> argparse.ArgumentParser:
     loop.add_argument("--push", nargs="+", type=float, default=[0.0], metavar="FORCE",
                       help="lateral pushes [N] for 0.1 s mid-run, one run each (default: 0, none)")
     loop.add_argument("--mu", nargs="+", type=_positive_float, default=[MU], help=f"floor friction (default: {MU:g})")
-    loop.add_argument("--solvers", nargs="+", type=_solver, default=None, metavar="SOLVER",
-                        help=solvers_help.format("daqp"))
+    loop.add_argument("--solvers", nargs="+", default=None, metavar="SOLVER", help=solvers_help.format("daqp"))
     _out_flag(loop, "out/bench")
     loop.add_argument("--rerun", action="store_true", help="recompute rows already in closed_loop.csv")
     loop.set_defaults(func=_cmd_closed_loop)
@@ -497,9 +486,9 @@ def build_parser() -> argparse.ArgumentParser:
                           "polygon's centroid (0..1; default: 0, off)")
     _bound_flags(sim)
     _out_flag(sim, "out/simulate")
-    sim.add_argument("--animate", type=_gif_path, default=None, metavar="PATH.gif",
+    sim.add_argument("--animate", type=Path, default=None, metavar="PATH.gif",
                      help="also write a GIF of the walk (matplotlib stick figure, side and top views); "
-                          "GIF is the one format; its folder must exist")
+                          "GIF is the one format; its folder must exist (only --out folders are created)")
     sim.add_argument("--renderer", choices=("stick", "mujoco"), default="stick",
                      help="GIF renderer: stick figure (default) or MuJoCo's offscreen renderer "
                           "(needs a display, or MUJOCO_GL=egl or osmesa; else one line says so and the stick "
@@ -557,14 +546,34 @@ def _headless() -> bool:
     return not (os.environ.get("MUJOCO_GL") or os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-def _run_command(args) -> int:
-    """``args.func(args)``, its expected errors as one line and an exit code."""
-    if getattr(args, "animate", None) is not None and args.renderer == "mujoco" and _headless():
+def _check_before(args) -> None:
+    """What every command checks before its work: each QP solver named
+    (:func:`_check_solver`), the folder of ``--animate`` (it must exist: only ``--out``
+    folders are created); and ``--renderer mujoco`` where there is no OpenGL becomes
+    the stick figure, said in one line."""
+    for name in ([args.solver] if getattr(args, "solver", None) else []) + (getattr(args, "solvers", None) or []):
+        _check_solver(name)
+    animate = getattr(args, "animate", None)
+    if animate is None:
+        return
+    from footforce.benchmarks.reports import ReportError, check_writable
+
+    check_writable(animate, folder=False)  # a file in the way, an unwritable folder: said as such
+    if not animate.parent.is_dir():
+        raise ReportError(f"folder {str(animate.parent)!r} of --animate {str(animate)!r} does not exist; create "
+                          f"it first (the command creates only --out folders)")
+    if args.renderer == "mujoco" and _headless():
         if not args.quiet:
             print("footforce: --renderer mujoco needs a display or MUJOCO_GL=egl (or osmesa); drawing the "
                   "stick figure instead", file=sys.stderr)
         args.renderer = "stick"
+
+
+def _run_command(args) -> int:
+    """``args.func(args)`` after :func:`_check_before`, its expected errors as one line
+    and an exit code."""
     try:
+        _check_before(args)
         return args.func(args)
     except (ConfigError, AllocatorNotFound, SolverNotFound, ProblemError) as exc:
         print(f"footforce: error: {exc}", file=sys.stderr)

@@ -110,13 +110,14 @@ class Reproduction:
         cols = ["approach", "allocator", "power_W", *(["paper_W", "rel_error"] if self.paper_robot else []),
                 "above_bound", "outside_pyramid_share", "solved_share"]
         shown = shown[cols].rename(
-            columns={"rel_error": "vs paper", "above_bound": "vs bound", "outside_pyramid_share": "slip risk", "solved_share": "solved"}
+            columns={"rel_error": "vs paper", "above_bound": "vs LP bound", "outside_pyramid_share": "slip risk",
+                     "solved_share": "solved"}
         )
         fmt = {
             "power_W": "{:.4f}".format,
             "paper_W": lambda v: "" if np.isnan(v) else f"{v:.4f}",
             "vs paper": lambda v: "" if np.isnan(v) else f"{v:+.2%}",
-            "vs bound": lambda v: f"{v:+.1%}",
+            "vs LP bound": lambda v: f"{v:+.1%}",
             "slip risk": lambda v: "" if np.isnan(v) else f"{v:.0%}",
             "solved": "{:.0%}".format,
         }
@@ -127,16 +128,23 @@ class Reproduction:
         head = (f"Average mechanical power over one cycle, eq. (20) with thetadot ({name}, "
                 f"mu = {r.mu:g}, {r.fz_min_N:g} <= fz <= {r.fz_max_N:g} N, torque limit {limit})")
         note = (
-            "vs bound: above the per-instant minimum of the same metric (min-abs-power); "
+            "vs LP bound: above min-abs-power, the per-instant minimum of the same metric within the run's "
+            "constraints (friction pyramid at mu, fz bounds, torque limit), an LP; the closed forms (approaches 1-3) "
+            "are not held to those constraints and so can sit below it; "
             "slip risk: share of stance samples outside the friction pyramid; "
             "solved: share of samples whose forces meet the equilibrium, admissible (OPTIMAL) or not "
             "(INADMISSIBLE: outside the fz bounds, the friction cone or the torque limit); power is blank "
             "unless all are solved"
         )
         failures = [f"  {r.allocator}: {r.error}" for r in self.comparison.itertuples() if r.error]
+        below = [f"approach {r.approach} ({r.allocator}) is {-r.above_bound:.1%} below the LP bound: its forces break "
+                 f"the constraints the bound keeps (outside the pyramid on {r.outside_pyramid_share:.0%} of stance "
+                 f"samples, pulling (fz < 0) on {r.negative_normal_share:.0%})"
+                 for r in self.comparison.itertuples() if r.approach in ("1", "2", "3") and r.above_bound < 0]
         table = shown.to_string(index=False, formatters=fmt, na_rep="")
         paper = [] if self.paper_robot else [f"Table 3 is the paper robot's; {name} shown without it"]
-        return "\n".join([head, *paper, table, note, *(["not solved everywhere:", *failures] if failures else [])])
+        return "\n".join([head, *paper, table, note, *below,
+                          *(["not solved everywhere:", *failures] if failures else [])])
 
 
 def _tidy_forces(trajectory, name: str, forces: np.ndarray) -> pd.DataFrame:
