@@ -30,7 +30,7 @@ CLOSED_LOOP_COMMAND = ("footforce bench closed-loop --configs go1 a1 solo12 anym
 PUSH_TROT_COMMAND = ("footforce bench closed-loop --configs go1 a1 solo12 --gaits trot --allocators qp-force "
                      "--push 0 20 40 60 80 120 160 --cycles 6")
 PUSH_WAVE_COMMAND = ("footforce bench closed-loop --configs go1 a1 solo12 --gaits wave --allocators qp-force "
-                     "--push 0 2 5 10 20 --cycles 3")
+                     "--push 0 2 5 10 20 40 60 80 120 --cycles 3")
 SWITCH_COMMAND = "footforce simulate --config CONFIG --gait wave --allocator qp-force [--load-ramp 0.2] [--sway 0.5]"
 
 #: (page, the table's header row's first cells) -> the commands that make its numbers,
@@ -140,11 +140,11 @@ def cells(row: str) -> list[str]:
     return [c.strip() for c in row.strip().strip("|").split("|")]
 
 
-def table(page: str, prefix: str) -> dict[str, list[str]]:
-    """The body of the table of ``page`` whose header starts with ``prefix``, by the
-    first cells of each row joined with '/' (as many as make the key unique)."""
+def table(page: str, prefix: str, key: int = 1) -> dict[str, list[str]]:
+    """The body of the table of ``page`` whose header starts with ``prefix``: each row's
+    cells, by its first ``key`` cells joined with ' / '."""
     (_, _, body), = [t for t in tables(page) if t[1].startswith(prefix)]
-    return {" / ".join(cells(r)[:3]): cells(r) for r in body}
+    return {" / ".join(cells(r)[:key]): cells(r) for r in body}
 
 
 def test_as_shown():
@@ -173,7 +173,7 @@ def test_the_real_robots_table_is_what_bench_energy_prints():
     rows = run_energy(["paper", "go1", "a1", "solo12"], columns, out=None, progress=False,
                       bounds=Bounds(torque_limit="robot"))
     power = rows.pivot(index="config", columns="allocator", values="power_W")
-    shown = {cells(r)[0].split(" (")[0]: cells(r) for r in table("README.md", "| robot | A1 `min-force` |").values()}
+    shown = {r[0].split(" (")[0]: r for r in table("README.md", "| robot | A1 `min-force` |").values()}
     assert sorted(shown) == ["a1", "go1", "paper", "solo12"]
     for robot, row in shown.items():
         bound = power.loc[robot, "min-abs-power"]
@@ -202,7 +202,7 @@ def closed_loop_rows(tmp_path, configs, gait, cycles, pushes=("0",), allocators=
 @pytest.mark.sim
 def test_a_row_of_the_closed_loop_table_comes_back(tmp_path):
     r = closed_loop_rows(tmp_path, ["go1"], "trot", 3).iloc[0]
-    row = table("docs/closed-loop.md", "| robot | gait | allocator | distance |")["go1 / trot / qp-force"]
+    row = table("docs/closed-loop.md", "| robot | gait | allocator | distance |", key=3)["go1 / trot / qp-force"]
     computed = [f"{r.distance_ratio:.1%}", f"{1e3 * r.slip_total_m:.1f} / {1e3 * r.slip_max_per_stance_m:.1f}",
                 f"{r.roll_max_deg:.2f} / {r.pitch_max_deg:.2f}", f"{r.alloc_not_optimal} / {r.alloc_fallbacks}",
                 f"{r.torque_limit_hits}", as_shown(r.energy_joule_J, row[8]), f"{r.cost_of_transport:.3f}"]
@@ -213,7 +213,7 @@ def test_a_row_of_the_closed_loop_table_comes_back(tmp_path):
 @pytest.mark.sim
 def test_the_go1_trot_of_the_push_table_comes_back(tmp_path):
     rows = closed_loop_rows(tmp_path, ["go1"], "trot", 6, pushes=("120", "160")).set_index("push_N")
-    cell = table("docs/closed-loop.md", "| robot | trot (6 cycles) |")["go1 (13 kg) / 120 N (95.2 %), fell at 160 N"]
+    cell = table("docs/closed-loop.md", "| robot | trot (6 cycles) |")["go1 (13 kg)"]
     kept, fell = rows.loc[120.0], rows.loc[160.0]
     assert not kept.fell and kept.distance_ratio >= 0.9 and fell.fell
     assert cell[1] == f"120 N ({100 * kept.distance_ratio:.1f} %), fell at 160 N"
@@ -229,7 +229,7 @@ def test_a_cell_of_the_contact_switch_table_comes_back(tmp_path):
     assert main(["-q", "simulate", "--config", "go1", "--gait", "wave", "--allocator", "qp-force", "--load-ramp", "0.2",
                  "--out", str(tmp_path)]) == 0
     s = pd.read_csv(tmp_path / "summary.csv").iloc[0]
-    cell = table("docs/closed-loop.md", "| robot | neither |")["go1 / 127, 2.6 mm / 155, 4.6 mm"][2]
+    cell = table("docs/closed-loop.md", "| robot | neither |")["go1"][2]
     assert cell == f"{int(s.alloc_fallbacks)}, {1e3 * s.slip_total_m:.1f} mm"
 
 
@@ -254,3 +254,16 @@ def test_the_paper_presets_tables_are_the_preset():
     assert chosen["`gait.foot_lateral_offset` R0"] == f"{v['gait.foot_lateral_offset']:g} m"
     assert chosen["`gait.step_height` hs"] == f"{v['gait.step_height']:g} m"
     assert chosen["`gait.dt`"].startswith(f"{v['gait.dt']:g} s ({round(v['gait.cycle_time'] / v['gait.dt'])} samples")
+
+
+@pytest.mark.slow
+def test_the_fragility_numbers_are_what_the_shipped_sweep_prints(tmp_path):
+    from footforce.benchmarks.sweep import power_ratio, run_sweep
+
+    readme = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
+    claim = re.search(r"`footforce sweep approach3_fragility`: .*? A3 beats A1 in (\d+) of (\d+) cases "
+                      r"\(A3/A1 from ([\d.]+) to ([\d.]+)\)", readme)
+    assert claim, "README's fragility sentence moved"
+    ratio = power_ratio(run_sweep("approach3_fragility", tmp_path, workers=2, progress=False, plot=False).table)
+    assert [str(int((ratio < 1).sum())), str(len(ratio)), as_shown(ratio.min(), claim.group(3)),
+            as_shown(ratio.max(), claim.group(4))] == list(claim.groups())
