@@ -195,10 +195,9 @@ def _cmd_reproduce(args) -> int:
     from footforce import dynamics
     from footforce.benchmarks.reproduce import check_paper, reproduce, require_paper_robot
 
-    config = dynamics.load_config(args.config)
     if args.check:  # Table 3 is the paper robot's: on another one --check is bad input, refused before the work
-        require_paper_robot(config)
-    result = reproduce(config, mu=args.mu, out=args.out, qp_solver=args.solver, progress=_progress(args),
+        require_paper_robot(dynamics.load_config(args.config, warn_unphysical=False))  # and before any warning
+    result = reproduce(args.config, mu=args.mu, out=args.out, qp_solver=args.solver, progress=_progress(args),
                        bounds=bounds)
     if not args.quiet:
         print(result.summary())

@@ -49,6 +49,13 @@ def test_reproduce_says_nothing_of_the_robot_before_a_bad_solver(capsys, tmp_pat
     assert not (tmp_path / "out").exists()
 
 
+def test_reproduce_check_on_another_robot_is_refused_before_any_warning(capsys, tmp_path):
+    heavy = tmp_path / "heavy.toml"  # the paper's leg (its link-3 inertia warns) on a heavier trunk
+    heavy.write_text('base = "paper"\n[robot]\ntrunk_mass = 0.9\n')
+    assert main(["reproduce", "--check", "--config", str(heavy), "--out", str(tmp_path / "out")]) == EXIT_INPUT
+    assert "--check compares with the paper's Table 3" in _error(capsys)  # one line: no warning before it
+
+
 def test_a_misspelt_shipped_grid_gets_its_close_name(capsys):
     assert main(["sweep", "approach3_fragilty"]) == EXIT_INPUT
     err = _error(capsys)
