@@ -5,7 +5,9 @@ solver, bad value, unsupported output format; also argparse usage errors); 3 an 
 folder or file that cannot be written; 4 the job ran but its check failed (``reproduce
 --check`` off the paper, ``simulate`` fell, ``sweep`` rows without a result); 1 anything
 unexpected (another project error in one line; any other exception with its traceback,
-which is a bug to report); 141 the reader closed standard output (``| head``).
+which is a bug to report); 130 interrupted (Ctrl-C: the one line ``footforce: interrupted``;
+the resumable reports keep every finished row); 141 the reader closed standard output
+(``| head``). A run that fails removes the output folders it created and left empty.
 
 Building the parser imports only the standard library and
 :mod:`footforce.benchmarks.defaults`; each command imports the modules it runs when it
