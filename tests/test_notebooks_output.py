@@ -59,3 +59,10 @@ def test_notebook_01_leaves_nothing_outside_its_output_folder(tmp_path):
     assert left == ["notebooks/01_reproduce_paper.ipynb", "out/notebooks/01_reproduce_paper.ipynb"]
     assert sorted(p.relative_to(scratch).as_posix() for p in scratch.rglob("*")) == []  # nor in the temporary folder
     assert "image/png" in (cwd / "out" / "notebooks" / notebook.name).read_text()  # the figures were shown
+
+
+def test_the_readme_names_every_notebook():
+    start = README.index("## What is where")
+    where = README[start:README.index("\n## ", start + 1)]
+    for notebook in sorted((ROOT / "notebooks").glob("*.ipynb")):
+        assert f"`{notebook.stem}`" in where, f"README's 'What is where' does not name {notebook.stem}"
