@@ -328,7 +328,9 @@ def dask_client(distributed, workers: int, scheduler: str | None):
     """``with dask_client(...) as (client, cluster)``: a Dask client (``distributed``: the
     :mod:`dask.distributed` module) on ``scheduler`` if given (``cluster`` None), else on a
     new LocalCluster of ``workers`` single-threaded processes that ignore Ctrl-C
-    (:func:`dask_setup`); both closed on exit. ConfigError when the scheduler cannot be
+    (:func:`dask_setup`) and log only what is critical (a task's error comes back as its
+    rows' error; a worker's complaint that the scheduler went first, when a run is
+    stopped, is noise); both closed on exit. ConfigError when the scheduler cannot be
     reached."""
     import logging
 
@@ -339,7 +341,7 @@ def dask_client(distributed, workers: int, scheduler: str | None):
             raise ConfigError(f"cannot connect to the Dask scheduler {scheduler!r}: {exc}") from exc
     else:
         cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                           dashboard_address=None, silence_logs=logging.ERROR,
+                                           dashboard_address=None, silence_logs=logging.CRITICAL,
                                            preload=[__name__])  # dask_setup: Ctrl-C is the command's
         client = distributed.Client(cluster)
     try:
