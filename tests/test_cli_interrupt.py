@@ -21,13 +21,23 @@ pytestmark = [pytest.mark.slow]
 MUS = [f"{0.3 + 0.02 * k:.2f}" for k in range(40)]  # enough rows that the run is still going when it is stopped
 
 
-def _interrupt(args: list[str], tmp_path: Path, first: Path | None, wait_s: float = 0.0) -> subprocess.CompletedProcess:
-    """Run ``footforce -q ARGS`` in its own session; once ``first`` exists (None: at once)
-    and ``wait_s`` more have passed, SIGINT its process group."""
+def _interrupt(args: list[str], tmp_path: Path, first: Path | str, wait_s: float = 0.0) -> subprocess.CompletedProcess:
+    """Run ``footforce -q ARGS`` in its own session; once ``first`` exists (a path) or the
+    process has loaded a library of that name (the command is past its start-up, inside
+    its work) and ``wait_s`` more have passed, SIGINT its process group."""
     process = subprocess.Popen([sys.executable, "-m", "footforce.benchmarks.cli", "-q", *args], cwd=tmp_path,
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+
+    def started() -> bool:
+        if isinstance(first, Path):
+            return first.exists()
+        try:
+            return first in Path(f"/proc/{process.pid}/maps").read_text()
+        except OSError:
+            return False
+
     deadline = time.monotonic() + 300
-    while first is not None and not first.exists() and process.poll() is None and time.monotonic() < deadline:
+    while not started() and process.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
     time.sleep(wait_s)
     assert process.poll() is None, f"the command ended before it was interrupted: {process.communicate()}"
@@ -71,6 +81,7 @@ def test_ctrl_c_on_reproduce_is_one_line(tmp_path):
 
 
 @pytest.mark.sim
+@pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="needs /proc to see that mujoco is loaded")
 def test_ctrl_c_on_simulate_is_one_line(tmp_path):
-    done = _interrupt(["simulate", "--config", "go1", "--cycles", "40", "--out", "out"], tmp_path, None, 8.0)
+    done = _interrupt(["simulate", "--config", "go1", "--cycles", "40", "--out", "out"], tmp_path, "mujoco", 1.0)
     _assert_interrupted(done)
