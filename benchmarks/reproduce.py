@@ -10,6 +10,8 @@ On another robot (``go1``, a user's URDF or DH leg) the same tables come without
 from __future__ import annotations
 
 import multiprocessing
+import signal
+import threading
 from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -282,14 +284,34 @@ def draw_figures(trajectory, forces: dict, torques: dict, folder: Path) -> list[
 def _side_process(wanted: bool):
     """``run(fn, *args) -> Future``: ``fn`` in one process forked from this one, so the
     figures are drawn while the allocations go on (a second core's work); where fork is
-    not available, ``fn`` runs at once. None unless ``wanted`` (nothing to draw)."""
+    not available, ``fn`` runs at once. None unless ``wanted`` (nothing to draw). The
+    process ignores Ctrl-C (it is forked with SIGINT ignored, :func:`_interrupts_ignored`):
+    the terminal sends it to both, and the caller's KeyboardInterrupt is the one to act on."""
     if not wanted:
         yield None
     elif "fork" not in multiprocessing.get_all_start_methods():
         yield _at_once
     else:
         with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("fork")) as pool:
-            yield pool.submit
+            def submit(fn, *args) -> Future:
+                with _interrupts_ignored():  # the process is forked by the first submit
+                    return pool.submit(fn, *args)
+
+            yield submit
+
+
+@contextmanager
+def _interrupts_ignored():
+    """SIGINT ignored inside the block, in the main thread (elsewhere nothing changes:
+    only the main thread may set handlers); a process forked inside keeps ignoring it."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _at_once(fn, *args) -> Future:
