@@ -5,7 +5,9 @@ solver, bad value, unsupported output format; also argparse usage errors); 3 an 
 folder or file that cannot be written; 4 the job ran but its check failed (``reproduce
 --check`` off the paper, ``simulate`` fell, ``sweep`` rows without a result); 1 anything
 unexpected (another project error in one line; any other exception with its traceback,
-which is a bug to report); 141 the reader closed standard output (``| head``).
+which is a bug to report); 130 interrupted (Ctrl-C: the one line ``footforce: interrupted``;
+the resumable reports keep every finished row); 141 the reader closed standard output
+(``| head``). A run that fails removes the output folders it created and left empty.
 
 Building the parser imports only the standard library and
 :mod:`footforce.benchmarks.defaults`; each command imports the modules it runs when it
@@ -53,6 +55,45 @@ _positive_float = _number(float, "a number")
 _positive_int = _number(int, "an integer")
 
 
+def _share(text: str) -> float:
+    """An argparse ``type=``: a number in [0, 1] (``--sway``)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number in [0, 1], got {text!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be in [0, 1] (a share of the way), got {text}")
+    return value
+
+
+def _check_solver(name: str) -> None:
+    """SolverNotFound unless ``name`` is a QP backend footforce can use. A name that is
+    neither one nor a backend qpsolvers offers as an extra (its ``Provides-Extra``) is
+    refused with the closest names, installed or installable; one of qpsolvers' extras
+    gets the backends' own message, which says how to install it."""
+    import difflib
+    from importlib.metadata import PackageNotFoundError, metadata
+
+    from footforce.allocation import available_solvers
+    from footforce.allocation.solvers import make_backend
+
+    try:
+        make_backend(name)
+        return
+    except SolverNotFound as exc:
+        error = exc
+    try:
+        extras = [e for e in metadata("qpsolvers").get_all("Provides-Extra") or [] if "-" not in e]
+    except PackageNotFoundError:
+        extras = []
+    if name in extras:
+        raise error
+    installed = available_solvers()
+    close = difflib.get_close_matches(name, sorted(set(installed) | set(extras)), n=3, cutoff=0.6)
+    hint = f" (did you mean {' or '.join(close)}?)" if close else ""
+    raise SolverNotFound(f"unknown QP solver {name!r}{hint}; installed: {', '.join(installed)}") from None
+
+
 # --------------------------------------------------------------------------- shared flags
 
 
@@ -71,7 +112,8 @@ def _command(subparsers, name: str, **kwargs) -> argparse.ArgumentParser:
 
 def _out_flag(parser: argparse.ArgumentParser, default: str) -> None:
     parser.add_argument("--out", type=Path, default=Path(default), metavar="DIR",
-                        help=f"output folder, checked before the work starts (default: {default})")
+                        help=f"output folder, created with any missing parent folders; checked before the work "
+                             f"starts, removed again if the run fails before writing into it (default: {default})")
 
 
 def _torque_limit(robot_limits: bool):
@@ -116,9 +158,27 @@ def _progress(args) -> bool:
 
 
 def _check_out(folder: Path) -> None:
+    """Raise unless ``folder`` can be written; remember the folders the run will create
+    for it (:func:`_remove_empty`)."""
     from footforce.benchmarks.reports import check_writable
 
     check_writable(folder)
+    missing = folder.absolute()
+    while not missing.exists():
+        _CREATED.append(missing)
+        missing = missing.parent
+
+
+#: output folders (and parents) that did not exist when the run checked them, deepest first
+_CREATED: list[Path] = []
+
+
+def _remove_empty() -> None:
+    """Remove the folders of :data:`_CREATED` that a failed run left empty."""
+    for folder in _CREATED:
+        if folder.is_dir() and not any(folder.iterdir()):
+            folder.rmdir()
+    _CREATED.clear()
 
 
 def _print_table(table, columns: list[str]) -> None:
@@ -137,10 +197,9 @@ def _cmd_reproduce(args) -> int:
     from footforce import dynamics
     from footforce.benchmarks.reproduce import check_paper, reproduce, require_paper_robot
 
-    config = dynamics.load_config(args.config)
     if args.check:  # Table 3 is the paper robot's: on another one --check is bad input, refused before the work
-        require_paper_robot(config)
-    result = reproduce(config, mu=args.mu, out=args.out, qp_solver=args.solver, progress=_progress(args),
+        require_paper_robot(dynamics.load_config(args.config, warn_unphysical=False))  # and before any warning
+    result = reproduce(args.config, mu=args.mu, out=args.out, qp_solver=args.solver, progress=_progress(args),
                        bounds=bounds)
     if not args.quiet:
         print(result.summary())
@@ -149,6 +208,8 @@ def _cmd_reproduce(args) -> int:
         problems = check_paper(result.table3)
         for line in problems:
             print(f"footforce: check failed: {line}", file=sys.stderr)
+        if not problems and not args.quiet:
+            print("check passed: every approach within 2 % of the paper's Table 3, and A3 < A1 < A2")
         return EXIT_CHECK if problems else EXIT_OK
     return EXIT_OK
 
@@ -243,7 +304,32 @@ def _cmd_closed_loop(args) -> int:
                              "slip_total_m", "alloc_fallbacks", "shortfall_max_fz_N", "energy_joule_J",
                              "cost_of_transport", CACHED])
         _print_written(table, args.out / "closed_loop.csv", f", {int(table.fell.sum())} fell or did not run")
+        for line in _ramp_notes({(r.config, r.gait, r.cycles) for r in table.itertuples()}):
+            print(line)
     return EXIT_OK
+
+
+def _ramp_notes(runs) -> list[str]:
+    """A line per (config, gait, cycles) of a URDF robot whose run is too short for its
+    ``distance_ratio`` to measure the walk: the trunk controller's reference starts from
+    rest and reaches the planned speed only after ``TrunkGains.start_ramp``, while the
+    planned distance is at full speed from the start; in a run shorter than three times the
+    ramp the ramp is most of what the ratio measures."""
+    from footforce import dynamics
+    from footforce.control.trunk_controller import TrunkGains
+    from footforce.dynamics.urdf import UrdfRobot
+
+    ramp, lines = TrunkGains().start_ramp, []
+    for config, gait, cycles in sorted(runs):
+        loaded = dynamics.load_config(config, gait=None if gait in (None, "default") else gait, warn_unphysical=False)
+        cycle = loaded.gait.cycle_time
+        if isinstance(loaded.robot, UrdfRobot) and cycles * cycle < 3 * ramp:
+            enough = math.ceil(3 * ramp / cycle - 1e-9)
+            lines.append(f"note: {loaded.name}, {cycles} cycles ({cycles * cycle:g} s): the trunk reference starts "
+                         f"from rest and reaches the planned speed only after {ramp:g} s (TrunkGains.start_ramp), "
+                         f"while the planned distance is at full speed throughout; so short a run's distance ratio "
+                         f"is mostly the ramp's: walk {enough} cycles or more to measure the walk")
+    return lines
 
 
 def _cmd_sweep(args) -> int:
@@ -282,6 +368,8 @@ def _cmd_simulate(args) -> int:
     if not args.quiet:
         print(result)
         print(f"wrote {', '.join(str(f) for f in files)}")
+        for line in _ramp_notes({(args.config, gait, args.cycles)}):
+            print(line)
     return EXIT_CHECK if result.summary["fell"] else EXIT_OK
 
 
@@ -428,17 +516,18 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--load-ramp", type=_number(float, "a number", allow_zero=True), default=0.0, metavar="S",
                      help="ramp each stance foot's normal-force bound over S seconds after touch-down and before "
                           "lift-off (walks; default: 0, off)")
-    sim.add_argument("--sway", type=float, default=0.0, metavar="SHARE",
+    sim.add_argument("--sway", type=_share, default=0.0, metavar="SHARE",
                      help="a URDF robot's trunk sways this share of the way towards each coming support "
                           "polygon's centroid (0..1; default: 0, off)")
     _bound_flags(sim)
     _out_flag(sim, "out/simulate")
     sim.add_argument("--animate", type=Path, default=None, metavar="PATH.gif",
                      help="also write a GIF of the walk (matplotlib stick figure, side and top views); "
-                          "GIF is the one format")
+                          "GIF is the one format; its folder must exist (only --out folders are created)")
     sim.add_argument("--renderer", choices=("stick", "mujoco"), default="stick",
                      help="GIF renderer: stick figure (default) or MuJoCo's offscreen renderer "
-                          "(needs MUJOCO_GL=egl or osmesa; falls back to the stick figure)")
+                          "(needs a display, or MUJOCO_GL=egl or osmesa; else one line says so and the stick "
+                          "figure is drawn)")
     sim.set_defaults(func=_cmd_simulate)
     return parser
 
@@ -474,8 +563,52 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args) -> int:
-    """Run the chosen subcommand; the project's errors become one line and an exit code."""
+    """Run the chosen subcommand; the project's errors become one line and an exit code,
+    and output folders the run created but left empty are removed when it fails."""
+    code = EXIT_UNEXPECTED
     try:
+        code = _run_command(args)
+    finally:
+        if code != EXIT_OK:
+            _remove_empty()
+        _CREATED.clear()
+    return code
+
+
+def _headless() -> bool:
+    """True where MuJoCo's offscreen renderer has no OpenGL to use: no display and no
+    ``MUJOCO_GL`` (egl, osmesa) chosen."""
+    return not (os.environ.get("MUJOCO_GL") or os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def _check_before(args) -> None:
+    """What every command checks before its work: each QP solver named
+    (:func:`_check_solver`), the folder of ``--animate`` (it must exist: only ``--out``
+    folders are created); and ``--renderer mujoco`` where there is no OpenGL becomes
+    the stick figure, said in one line."""
+    for name in ([args.solver] if getattr(args, "solver", None) else []) + (getattr(args, "solvers", None) or []):
+        _check_solver(name)
+    animate = getattr(args, "animate", None)
+    if animate is None:
+        return
+    from footforce.benchmarks.reports import ReportError, check_writable
+
+    check_writable(animate, folder=False)  # a file in the way, an unwritable folder: said as such
+    if not animate.parent.is_dir():
+        raise ReportError(f"folder {str(animate.parent)!r} of --animate {str(animate)!r} does not exist; create "
+                          f"it first (the command creates only --out folders)")
+    if args.renderer == "mujoco" and _headless():
+        if not args.quiet:
+            print("footforce: --renderer mujoco needs a display or MUJOCO_GL=egl (or osmesa); drawing the "
+                  "stick figure instead", file=sys.stderr)
+        args.renderer = "stick"
+
+
+def _run_command(args) -> int:
+    """``args.func(args)`` after :func:`_check_before`, its expected errors as one line
+    and an exit code."""
+    try:
+        _check_before(args)
         return args.func(args)
     except (ConfigError, AllocatorNotFound, SolverNotFound, ProblemError) as exc:
         print(f"footforce: error: {exc}", file=sys.stderr)
