@@ -52,6 +52,8 @@ RENDERERS = ("stick", "mujoco")
 #: the file formats :func:`animate` writes, by suffix
 FORMATS = (".gif",)
 LEG_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red")  # LF RF LH RH
+#: the MuJoCo camera's distance [m] for a robot of CAMERA_BODY_HEIGHT [m] (the paper's), in proportion above it
+CAMERA_DISTANCE, CAMERA_BODY_HEIGHT = 0.8, 0.13
 POSE_COLUMNS = ("t", "x_m", "y_m", "z_m", "roll_deg", "pitch_deg", "yaw_deg")
 #: The box's 12 edges as pairs of corner indices (corners: bit 0 x, bit 1 y, bit 2 z).
 _BOX_EDGES = [(a, b) for a in range(8) for b in range(a + 1, 8) if bin(a ^ b).count("1") == 1]
@@ -275,7 +277,9 @@ def _render_mujoco(sub: pd.DataFrame, config: Config, path: Path, fps: float, mu
     width, height = (int(v) for v in size)
     camera = mujoco.MjvCamera()
     camera.type = mujoco.mjtCamera.mjCAMERA_FREE
-    camera.distance, camera.azimuth, camera.elevation = 0.8, 125.0, -22.0
+    # framed by the robot's size: 0.8 m for the paper robot's 0.13 m body height, as far again per as much more
+    distance = CAMERA_DISTANCE * max(1.0, config.gait.body_height / CAMERA_BODY_HEIGHT)
+    camera.distance, camera.azimuth, camera.elevation = distance, 125.0, -22.0
     pose = sub[["x_m", "y_m", "z_m"]].to_numpy(float)
     quats = _trunk_rotations(sub).as_quat(scalar_first=True)  # MuJoCo's order w, x, y, z
     q = sub[[c for n in LEG_NAMES for c in joint_columns(n)]].to_numpy(float)
