@@ -317,13 +317,12 @@ def _ramp_notes(runs) -> list[str]:
     ramp the ramp is most of what the ratio measures."""
     from footforce import dynamics
     from footforce.control.trunk_controller import TrunkGains
-    from footforce.dynamics.urdf import UrdfRobot
 
     ramp, lines = TrunkGains().start_ramp, []
     for config, gait, cycles in sorted(runs):
         loaded = dynamics.load_config(config, gait=None if gait in (None, "default") else gait, warn_unphysical=False)
         cycle = loaded.gait.cycle_time
-        if isinstance(loaded.robot, UrdfRobot) and cycles * cycle < 3 * ramp:
+        if cycles * cycle < 3 * ramp:
             enough = math.ceil(3 * ramp / cycle - 1e-9)
             lines.append(f"note: {loaded.name}, {cycles} cycles ({cycles * cycle:g} s): the trunk reference starts "
                          f"from rest and reaches the planned speed only after {ramp:g} s (TrunkGains.start_ramp), "

@@ -31,6 +31,9 @@ PUSH_TROT_COMMAND = ("footforce bench closed-loop --configs go1 a1 solo12 --gait
                      "--push 0 20 40 60 80 120 160 --cycles 6")
 PUSH_WAVE_COMMAND = ("footforce bench closed-loop --configs go1 a1 solo12 --gaits wave --allocators qp-force "
                      "--push 0 2 5 10 20 40 60 80 120 --cycles 3")
+PAPER_COMMANDS = ["footforce bench closed-loop --configs paper --allocators min-force min-torque min-power qp-force "
+                  "qp-torque qp-power qp-joule --cycles 3",
+                  "footforce bench closed-loop --configs paper --allocators min-torque qp-torque --mu 0.3 --cycles 3"]
 SWITCH_COMMAND = "footforce simulate --config CONFIG --gait wave --allocator qp-force [--load-ramp 0.2] [--sway 0.5]"
 
 #: (page, the table's header row's first cells) -> the commands that make its numbers,
@@ -40,6 +43,7 @@ MEASURED = {
     ("docs/closed-loop.md", "| robot | gait | allocator | distance |"): [CLOSED_LOOP_COMMAND],
     ("docs/closed-loop.md", "| robot | trot (6 cycles) |"): [PUSH_TROT_COMMAND, PUSH_WAVE_COMMAND],
     ("docs/closed-loop.md", "| robot | neither |"): [SWITCH_COMMAND],
+    ("docs/closed-loop.md", "| allocator | mu | distance |"): PAPER_COMMANDS,
 }
 #: tables of times on the machine that ran them: -> the commands or scripts named above them
 TIMED = {
