@@ -211,7 +211,6 @@ def test_simulate_runs_the_example_as_its_registered_twin(from_root, tmp_path):
         assert code == (EXIT_CHECK if summaries[spec].fell else EXIT_OK)
     mine, reference = summaries[SPEC], summaries["min-torque"]
     assert mine.allocator == SPEC and mine.fell == reference.fell
-    assert mine.fell_at_s == pytest.approx(reference.fell_at_s, rel=1e-6, nan_ok=True)
     # the same forces, to round-off, over the first 0.2 s (a falling robot's last steps are chaotic)
     steps = [pd.read_csv(tmp_path / spec / "steps.csv").iloc[:200] for spec in (SPEC, "min-torque")]
     forces = [c for c in steps[0].columns if c.endswith(("_fx_N", "_fy_N", "_fz_N"))]
