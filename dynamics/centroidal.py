@@ -1,0 +1,376 @@
+"""The trunk's motion over one periodic gait cycle, planned against the whole robot's
+floating-base (centroidal) dynamics so that the stance feet can make the wrench it needs.
+
+A function of arrays (docs/planning.md, "Centroidal plan"): the samples, the contact
+schedule, the footholds in the world, the robot's mass, and a callable that evaluates the
+robot's exact dynamics along a trunk path (the contact wrench its motion needs, its centre
+of mass and composite inertia; :mod:`footforce.dynamics.planned_walk` gives one through
+Pinocchio). :func:`plan_trunk` solves a short sequence of QPs, each the problem linearised
+about the previous path, the exact dynamics' gap to the linear model held fixed, until the
+path stops changing: at the fixed point the plan meets the exact dynamics.
+
+The trunk's path is a C2 cubic spline through the samples (its acceleration linear between
+them), periodic but for the cycle's advance; its orientation is ZYX Euler angles
+e = (roll, pitch, yaw), R = Rz(yaw) Ry(pitch) Rx(roll), world from body.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from functools import cached_property
+from typing import Callable, NamedTuple
+
+import numpy as np
+import scipy.sparse as sp
+
+from footforce.errors import ConfigError
+
+#: the world's up axis
+UP = np.array([0.0, 0.0, 1.0])
+#: the friction polygon: an octagon inside the cone of radius mu (so inside every friction
+#: pyramid of that mu, however its edges turn about the normal), four directions in the plane
+OCTAGON = np.array([[np.cos(a), np.sin(a), 0.0] for a in np.arange(4) * np.pi / 4])
+INRADIUS = np.cos(np.pi / 8)
+#: the forces' regularisation, per (|F| / (m g))^2 and sample: picks one force split
+#: among the many that make a wrench, too small to move the trunk's path
+FORCE_REGULARISATION = 1e-6
+#: the exact penalty on the dynamics' slack, per |slack| / (m g) and sample: a plan
+#: with slack left has instants no admissible force can carry
+SLACK_PENALTY = 1e5
+#: slack above this share of m g (N, or N m per m of leg) marks an instant infeasible
+SLACK_TOLERANCE = 1e-6
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """[v]x, (..., 3, 3): skew(a) @ b = a x b."""
+    v = np.asarray(v, dtype=float)
+    out = np.zeros(v.shape + (3,))
+    out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+    out[..., 1, 0], out[..., 2, 0], out[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
+    return out
+
+
+def rotation(angles: np.ndarray) -> np.ndarray:
+    """R = Rz(yaw) Ry(pitch) Rx(roll), world from body, (..., 3, 3) for (..., 3) [rad]."""
+    (cr, cp, cy), (sr, sp_, sy) = np.moveaxis(np.cos(angles), -1, 0), np.moveaxis(np.sin(angles), -1, 0)
+    return np.stack([
+        np.stack([cy * cp, cy * sp_ * sr - sy * cr, cy * sp_ * cr + sy * sr], -1),
+        np.stack([sy * cp, sy * sp_ * sr + cy * cr, sy * sp_ * cr - cy * sr], -1),
+        np.stack([-sp_, cp * sr, cp * cr], -1),
+    ], -2)
+
+
+def rate_matrix(angles: np.ndarray) -> np.ndarray:
+    """E(e), (..., 3, 3): the world angular velocity w = E(e) e' of ZYX Euler angles."""
+    _, p, y = np.moveaxis(angles, -1, 0)
+    cp, sp_, cy, sy = np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    zero, one = np.zeros_like(p), np.ones_like(p)
+    return np.stack([np.stack([cy * cp, -sy, zero], -1), np.stack([sy * cp, cy, zero], -1),
+                     np.stack([-sp_, zero, one], -1)], -2)
+
+
+def angular_motion(angles, rates, accelerations) -> tuple[np.ndarray, np.ndarray]:
+    """World angular velocity w = E e' [rad/s] and acceleration w' = E e'' + E' e' [rad/s^2]."""
+    _, p, y = np.moveaxis(angles, -1, 0)
+    _, pd, yd = np.moveaxis(rates, -1, 0)
+    cp, sp_, cy, sy = np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    zero = np.zeros_like(p)
+    E = rate_matrix(angles)
+    E_dot = np.stack([np.stack([-sy * yd * cp - cy * sp_ * pd, -cy * yd, zero], -1),
+                      np.stack([cy * yd * cp - sy * sp_ * pd, -sy * yd, zero], -1),
+                      np.stack([-cp * pd, zero, zero], -1)], -2)
+    w = np.einsum("...ij,...j->...i", E, rates)
+    return w, np.einsum("...ij,...j->...i", E, accelerations) + np.einsum("...ij,...j->...i", E_dot, rates)
+
+
+@dataclass(frozen=True, eq=False)
+class TrunkPath:
+    """The trunk (body origin) at N samples ``t``, world frame: ``position``, ``velocity``,
+    ``acceleration`` (N, 3) [m, m/s, m/s^2]; ZYX Euler ``angles``, ``angle_rates``,
+    ``angle_accelerations`` (N, 3) [rad, rad/s, rad/s^2]."""
+
+    t: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    angles: np.ndarray
+    angle_rates: np.ndarray
+    angle_accelerations: np.ndarray
+
+    @classmethod
+    def level(cls, t: np.ndarray, height: float, speed: float) -> "TrunkPath":
+        """Level, at ``height`` [m], moving at ``speed`` [m/s] along x from x = 0 at t = 0."""
+        n = len(t)
+        position = np.zeros((n, 3))
+        position[:, 0], position[:, 2] = speed * t, height
+        zero = np.zeros((n, 3))
+        return cls(t, position, np.tile([speed, 0.0, 0.0], (n, 1)), zero, zero, zero, zero)
+
+    @cached_property
+    def orientation(self) -> np.ndarray:
+        """R world from body, (N, 3, 3)."""
+        return rotation(self.angles)
+
+    @cached_property
+    def _angular(self) -> tuple[np.ndarray, np.ndarray]:
+        return angular_motion(self.angles, self.angle_rates, self.angle_accelerations)
+
+    @property
+    def angular_velocity(self) -> np.ndarray:
+        """w, world frame, (N, 3) [rad/s]."""
+        return self._angular[0]
+
+    @property
+    def angular_acceleration(self) -> np.ndarray:
+        """w', world frame, (N, 3) [rad/s^2]."""
+        return self._angular[1]
+
+    def at(self, times: np.ndarray, cycle_time: float) -> "TrunkPath":
+        """The path at other ``times`` [s] (any, the cycle repeating with its advance): on
+        each interval between samples the cubic whose acceleration is linear between them."""
+        t0, dt, n = self.t[0], self.t[1] - self.t[0] if len(self.t) > 1 else cycle_time, len(self.t)
+        times = np.asarray(times, dtype=float)
+        steps = np.floor((times - t0) / dt).astype(int)
+        k, cycles = np.mod(steps, n), np.floor_divide(steps, n)
+        k1 = (k + 1) % n
+        drift = self.drift(cycle_time)
+        s = (times - (t0 + steps * dt))[:, None]
+        out = []
+        for x, xd, xdd, moves in ((self.position, self.velocity, self.acceleration, True),
+                                  (self.angles, self.angle_rates, self.angle_accelerations, False)):
+            a0, a1 = xdd[k], xdd[k1]
+            jerk = (a1 - a0) / dt
+            base = x[k] + (cycles[:, None] * drift if moves else 0.0)
+            out += [base + xd[k] * s + a0 * s ** 2 / 2 + jerk * s ** 3 / 6, xd[k] + a0 * s + jerk * s ** 2 / 2,
+                    a0 + jerk * s]
+        return TrunkPath(times, *out)
+
+    def drift(self, cycle_time: float) -> np.ndarray:
+        """How far the trunk advances in one cycle, (3,) [m]: the mean velocity times T."""
+        return self.velocity.mean(axis=0) * cycle_time
+
+
+class Dynamics(NamedTuple):
+    """The robot's exact dynamics along a :class:`TrunkPath`, world frame, per sample:
+    ``wrench`` (N, 6) the contact wrench the motion needs (force [N], moment about the body
+    origin [N m]); ``com`` (N, 3) the centre of mass minus the body origin [m]; ``inertia``
+    (N, 3, 3) the composite inertia about the body origin [kg m^2]."""
+
+    wrench: np.ndarray
+    com: np.ndarray
+    inertia: np.ndarray
+
+
+@dataclass(frozen=True)
+class PlanSettings:
+    """The plan's contact model and cost (config ``[plan]``): ``mu`` the friction the feet
+    may use [-]; ``fz_min`` / ``fz_max`` each stance foot's vertical force bounds [N];
+    weights of the squared deviations from the nominal path, per sample: ``position_weight``
+    [1/m^2], ``orientation_weight`` [1/rad^2], ``acceleration_weight`` [s^4/m^2],
+    ``angular_acceleration_weight`` [s^4/rad^2]; ``solver`` a qpsolvers backend;
+    the iterations stop when the path moves less than ``tolerance`` [m, rad]."""
+
+    mu: float = 0.5
+    fz_min: float = 0.0
+    fz_max: float = np.inf
+    position_weight: float = 1e4
+    orientation_weight: float = 1e3
+    acceleration_weight: float = 1.0
+    angular_acceleration_weight: float = 0.1
+    solver: str = "clarabel"
+    max_iterations: int = 30
+    tolerance: float = 1e-10
+
+
+@dataclass(frozen=True, eq=False)
+class TrunkPlan:
+    """What :func:`plan_trunk` found: ``path`` the trunk; ``forces`` (N, 4, 3) world-frame
+    stance forces that make the linearised wrench (zero for swing feet) [N]; ``status``
+    ``"optimal"``, ``"infeasible"`` (``infeasible`` lists the instants no admissible force
+    can carry, ``reason`` says why) or ``"not-converged"``; ``iterations``; ``residual``
+    max |wrench - contact wrench of ``forces``| at the last path [N, N m]."""
+
+    path: TrunkPath
+    forces: np.ndarray
+    status: str
+    iterations: int
+    residual: float
+    infeasible: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    reason: str = ""
+
+
+def contact_wrench(forces: np.ndarray, footholds: np.ndarray, position: np.ndarray) -> np.ndarray:
+    """The wrench (N, 6) of world forces (N, 4, 3) at world feet (N, 4, 3) about ``position``
+    (N, 3): their sum and their moment [N, N m]."""
+    return np.concatenate([forces.sum(axis=1), np.cross(footholds - position[:, None], forces).sum(axis=1)], axis=1)
+
+
+# state layout per sample: p, p', p'', e, e', e''
+P, PD, PDD, E, ED, EDD = (slice(3 * i, 3 * i + 3) for i in range(6))
+STATE = 18
+
+
+def _collocation(n: int, dt: float, drift: np.ndarray) -> tuple[sp.csr_matrix, np.ndarray]:
+    """Rows A x = b making p (and e) a periodic C2 cubic spline through the samples:
+    x_{k+1} = x_k + dt x'_k + dt^2/6 (2 x''_k + x''_{k+1}), x'_{k+1} = x'_k + dt/2 (x''_k + x''_{k+1})."""
+    rows, cols, vals, b = [], [], [], []
+    r = 0
+    for k in range(n):
+        k1 = (k + 1) % n
+        for x, xd, xdd, moves in ((P, PD, PDD, True), (E, ED, EDD, False)):
+            for axis in range(3):
+                xi = lambda s, kk: STATE * kk + s.start + axis  # noqa: E731
+                rows += [r] * 5
+                cols += [xi(x, k1), xi(x, k), xi(xd, k), xi(xdd, k), xi(xdd, k1)]
+                vals += [1.0, -1.0, -dt, -dt ** 2 / 3, -dt ** 2 / 6]
+                b.append(-drift[axis] if (moves and k1 == 0) else 0.0)  # x_N = x_0 + drift
+                rows += [r + 1] * 4
+                cols += [xi(xd, k1), xi(xd, k), xi(xdd, k), xi(xdd, k1)]
+                vals += [1.0, -1.0, -dt / 2, -dt / 2]
+                b.append(0.0)
+                r += 2
+    return sp.csr_matrix((vals, (rows, cols)), shape=(r, STATE * n)), np.array(b)
+
+
+def plan_trunk(nominal: TrunkPath, cycle_time: float, stance: np.ndarray, footholds: np.ndarray, mass: float,
+               gravity: float, dynamics: Callable[[TrunkPath], Dynamics], settings: PlanSettings = PlanSettings()
+               ) -> TrunkPlan:
+    """The periodic trunk path nearest ``nominal`` (weighted, :class:`PlanSettings`) whose
+    exact ``dynamics`` the stance feet (``stance`` (N, 4) bool, at world ``footholds``
+    (N, 4, 3) [m]) can supply with forces inside the friction octagon of ``settings.mu`` and
+    within the fz bounds; ``mass`` [kg] and ``gravity`` [m/s^2] scale the cost and the
+    slack. docs/planning.md gives the QP."""
+    import qpsolvers
+
+    n = len(nominal.t)
+    dt = cycle_time / n
+    weight = mass * gravity
+    drift = nominal.drift(cycle_time)
+    A_col, b_col = _collocation(n, dt, drift)
+    contacts = np.argwhere(stance)  # (n_c, 2): sample, leg
+    n_c = len(contacts)
+    n_state, n_force, n_slack = STATE * n, 3 * n_c, 12 * n
+    n_var = n_state + n_force + n_slack
+    force0, slack0 = n_state, n_state + n_force
+
+    # cost: 1/2 x^T P x + c^T x
+    diag = np.zeros(n_var)
+    c = np.zeros(n_var)
+    target = np.zeros(n_state)
+    s = settings
+    for block, w, goal in ((P, s.position_weight, nominal.position), (E, s.orientation_weight, nominal.angles),
+                           (PDD, s.acceleration_weight, nominal.acceleration),
+                           (EDD, s.angular_acceleration_weight, nominal.angle_accelerations)):
+        idx = (STATE * np.arange(n)[:, None] + np.arange(block.start, block.stop)).ravel()
+        diag[idx] = 2 * w / n
+        target[idx] = goal.ravel()
+    c[:n_state] = -diag[:n_state] * target
+    diag[force0:slack0] = 2 * FORCE_REGULARISATION / (n * weight ** 2)
+    c[slack0:] = SLACK_PENALTY / (n * weight)
+    diag[:n_state][diag[:n_state] == 0] = 1e-12  # the rates: only through the spline
+    P_cost = sp.diags(diag)
+
+    # inequalities G x <= h: the friction octagon, the fz bounds, slack >= 0
+    g_rows, g_cols, g_vals, h = [], [], [], []
+    r = 0
+    for j in range(n_c):
+        fx, fy, fz = force0 + 3 * j, force0 + 3 * j + 1, force0 + 3 * j + 2
+        for d in OCTAGON:
+            for sign in (1.0, -1.0):
+                g_rows += [r, r, r]
+                g_cols += [fx, fy, fz]
+                g_vals += [sign * d[0], sign * d[1], -s.mu * INRADIUS]
+                h.append(0.0)
+                r += 1
+        g_rows.append(r), g_cols.append(fz), g_vals.append(-1.0), h.append(-s.fz_min)
+        r += 1
+        if np.isfinite(s.fz_max):
+            g_rows.append(r), g_cols.append(fz), g_vals.append(1.0), h.append(s.fz_max)
+            r += 1
+    g_rows += list(range(r, r + n_slack))
+    g_cols += list(range(slack0, n_var))
+    g_vals += [-1.0] * n_slack
+    h += [0.0] * n_slack
+    G = sp.csr_matrix((g_vals, (g_rows, g_cols)), shape=(r + n_slack, n_var))
+    h = np.array(h)
+
+    path = nominal
+    exact = dynamics(path)
+    forces = np.zeros((n, 4, 3))
+    status, iterations, infeasible = "not-converged", 0, np.zeros(0, int)
+    for iterations in range(1, s.max_iterations + 1):
+        A_dyn, b_dyn = _dynamics_rows(path, exact, contacts, footholds, mass, gravity, n_var, force0, slack0)
+        A = sp.vstack([sp.hstack([A_col, sp.csr_matrix((A_col.shape[0], n_force + n_slack))]), A_dyn]).tocsc()
+        b = np.concatenate([b_col, b_dyn])
+        problem = qpsolvers.Problem(P_cost.tocsc(), c, G.tocsc(), h, A, b)
+        solution = qpsolvers.solve_problem(problem, solver=s.solver)
+        if not solution.found or solution.x is None:
+            raise ConfigError(f"the trunk plan's QP ({s.solver}) found no solution at iteration {iterations}")
+        x = solution.x
+        z = x[:n_state].reshape(n, 6, 3)
+        new = TrunkPath(nominal.t, *(z[:, i] for i in range(6)))
+        forces = np.zeros((n, 4, 3))
+        forces[contacts[:, 0], contacts[:, 1]] = x[force0:slack0].reshape(-1, 3)
+        slack = (x[slack0: slack0 + 6 * n] - x[slack0 + 6 * n:]).reshape(n, 6)
+        step = max(np.abs(new.position - path.position).max(), np.abs(new.angles - path.angles).max())
+        path, exact = new, dynamics(new)
+        bad = np.abs(slack).max(axis=1) > SLACK_TOLERANCE * weight
+        if step < s.tolerance:
+            infeasible = np.flatnonzero(bad)
+            status = "infeasible" if bad.any() else "optimal"
+            break
+    residual = float(np.abs(exact.wrench - contact_wrench(forces, footholds, path.position)).max())
+    reason = ""
+    if status == "infeasible":
+        reason = (f"{len(infeasible)} of {n} instants need a wrench no stance forces inside the friction pyramid "
+                  f"(mu = {s.mu}) with {s.fz_min:g} N <= fz <= {s.fz_max:g} N can make, however the trunk moves "
+                  f"(first at t = {nominal.t[infeasible[0]]:.4g} s, {int(stance[infeasible[0]].sum())} feet down)")
+    elif status == "not-converged":
+        reason = f"the trunk path still moved after {s.max_iterations} linearisations"
+    return TrunkPlan(path, forces, status, iterations, residual, infeasible, reason)
+
+
+def _dynamics_rows(path: TrunkPath, exact: Dynamics, contacts, footholds, mass, gravity, n_var, force0, slack0):
+    """The 6 rows per sample of the dynamics linearised about ``path`` (module docstring of
+    docs/planning.md): the contact wrench of the forces minus the linear model = its constant."""
+    n = len(path.t)
+    Ebar = rate_matrix(path.angles)
+    s_bar = exact.com
+    S = skew(s_bar)
+    g_bar = path.acceleration + gravity * UP
+    F_bar = exact.wrench[:, :3]
+    # state coefficients per sample: force rows (3 x 18), moment rows (3 x 18)
+    coef = np.zeros((n, 6, STATE))
+    coef[:, :3, PDD] = -mass * np.eye(3)
+    coef[:, :3, EDD] = mass * S @ Ebar
+    coef[:, 3:, P] = skew(F_bar)
+    coef[:, 3:, PDD] = -mass * S
+    coef[:, 3:, EDD] = -exact.inertia @ Ebar
+    coef[:, 3:, E] = -mass * skew(g_bar) @ S @ Ebar
+    x_bar = np.concatenate([path.position, path.velocity, path.acceleration, path.angles, path.angle_rates,
+                            path.angle_accelerations], axis=1)
+    # constant: the exact wrench minus the model's value at the previous path
+    # force rows: b = W_F - model(x_bar) with the force rows' model = sum F - coef x
+    # moment rows: b = W_M + [F]x p_bar + coef x_bar (moment rows: sum (f - p_bar) x F + coef x = b)
+    b = exact.wrench + np.einsum("nij,nj->ni", coef, x_bar)
+    rows, cols, vals = [], [], []
+    r_idx = (6 * np.arange(n)[:, None, None] + np.arange(6)[None, :, None] + np.zeros((1, 1, STATE), int)).ravel()
+    c_idx = (STATE * np.arange(n)[:, None, None] + np.zeros((1, 6, 1), int) + np.arange(STATE)[None, None, :]).ravel()
+    keep = coef.ravel() != 0
+    rows.append(r_idx[keep]), cols.append(c_idx[keep]), vals.append(coef.ravel()[keep])
+    # forces: identity in the force rows, [f - p_bar]x in the moment rows
+    j = np.arange(len(contacts))
+    k = contacts[:, 0]
+    arm = skew(footholds[contacts[:, 0], contacts[:, 1]] - path.position[k])  # (n_c, 3, 3)
+    for axis in range(3):
+        rows.append(6 * k + axis), cols.append(force0 + 3 * j + axis), vals.append(np.ones(len(j)))
+    for row in range(3):
+        for axis in range(3):
+            rows.append(6 * k + 3 + row), cols.append(force0 + 3 * j + axis), vals.append(arm[:, row, axis])
+    # slack: + s_plus - s_minus
+    all_rows = np.arange(6 * n)
+    rows += [all_rows, all_rows]
+    cols += [slack0 + all_rows, slack0 + 6 * n + all_rows]
+    vals += [np.ones(6 * n), -np.ones(6 * n)]
+    A = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(6 * n, n_var))
+    return A, b.ravel()

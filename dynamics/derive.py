@@ -1,0 +1,152 @@
+"""A whole gait from a robot's model: the ``[gait]`` keys a URDF robot leaves out, by rule.
+
+A config with only ``[robot] urdf`` and ``feet`` walks: every ``[gait]`` key it does not
+give comes from :func:`derived_gait`, from three numbers read off the Pinocchio model
+(docs/planning.md, "Derived gaits"):
+
+- the **leg length** l [m]: the two distal segments of a leg summed (first to second joint
+  is the hip's abduction offset, not length), ``|joint2 -> joint3| + |joint3 -> foot|``,
+  the mean over the four legs;
+- the **lateral offset** of the foot from its leg's first joint at the URDF's zero posture
+  [m], the mean over the legs (how far out the legs hang when straight);
+- the **centre of mass** at the zero posture, body frame [m].
+
+and the gait's dimensionless numbers (:data:`GAITS`): the duty factor and lift-off phases,
+the cycle time in units of the pendulum time sqrt(l/g), the Froude number Fr = v^2/(g l)
+(robots of one shape walking at one Froude number are dynamically similar), and the step
+height in units of l. The rules:
+
+- ``body_height`` h = 2/3 l below the hips, to 1 cm (legs bent to about 100 deg at the knee);
+- ``foot_lateral_offset`` R0 = the zero posture's lateral offset, at least l / 10, to 0.01 mm;
+- ``stroke_offset`` x_off = the centre of mass's x ahead of the hips' centre, to 1 cm (the
+  stroke centred under the centre of mass);
+- ``cycle_time`` T = tau sqrt(l/g), to 0.1 s; ``body_speed`` v = sqrt(Fr g l), to 0.01 m/s
+  (0 for ``stand``); ``step_height`` = its share of l, to 1 cm, at least 1 cm;
+- ``dt`` = 4 ms, halved until a cycle has at least :data:`MIN_SAMPLES` samples;
+- ``swing_end_rates`` = "zero".
+
+The constants were fitted so that the Unitree Go1 (l = 0.426 m) gets the values its preset
+was hand-tuned to; every key stays overridable in the config file.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from footforce.dynamics.urdf import UrdfRobot, pinocchio
+
+
+@dataclass(frozen=True)
+class GaitRule:
+    """A gait's dimensionless numbers: ``duty_factor`` [-], ``liftoff_phases`` (LF RF LH
+    RH, fractions of the cycle), ``tau`` the cycle time in units of sqrt(l/g) [-],
+    ``froude`` v^2/(g l) [-], ``step`` the step height in units of l [-]."""
+
+    duty_factor: float
+    liftoff_phases: tuple[float, float, float, float]
+    tau: float
+    froude: float
+    step: float
+
+
+#: the named gaits every four-legged robot has (``load_config(..., gait=NAME)``)
+GAITS: dict[str, GaitRule] = {
+    # the paper's wave walk: three feet down at every instant, LH -> LF -> RH -> RF
+    "wave": GaitRule(0.75, (0.25, 0.75, 0.0, 0.5), tau=9.6, froude=0.0024, step=0.07),
+    # diagonal pairs LF+RH, RF+LH
+    "trot": GaitRule(0.5, (0.0, 0.5, 0.5, 0.0), tau=2.4, froude=0.0215, step=0.14),
+    # lateral pairs LF+LH, RF+RH
+    "pace": GaitRule(0.5, (0.0, 0.5, 0.0, 0.5), tau=2.4, froude=0.0215, step=0.14),
+    # front pair, then hind pair (no flight phase)
+    "bound": GaitRule(0.5, (0.0, 0.0, 0.5, 0.5), tau=2.4, froude=0.0215, step=0.14),
+    # all four feet down, the trunk still (one wave cycle long)
+    "stand": GaitRule(1.0, (0.0, 0.0, 0.0, 0.0), tau=9.6, froude=0.0, step=0.0),
+}
+#: the gait of a config that names none
+DEFAULT_GAIT = "wave"
+#: body height below the hips, in leg lengths
+HEIGHT_SHARE = 2.0 / 3.0
+#: the least lateral foot offset, in leg lengths
+MIN_LATERAL_SHARE = 0.1
+#: the sample spacing to start from [s], and the fewest samples a cycle may have
+DT, MIN_SAMPLES = 0.004, 100
+
+
+@dataclass(frozen=True)
+class Measures:
+    """What the rules read off a model: ``leg_length`` l [m], ``lateral_offset`` [m],
+    ``com`` (3,) the centre of mass at the zero posture, body frame [m], ``hip_center``
+    (3,) the mean of the legs' first joints, body frame [m], ``mass`` [kg]."""
+
+    leg_length: float
+    lateral_offset: float
+    com: np.ndarray
+    hip_center: np.ndarray
+    mass: float
+
+
+def measures(robot: UrdfRobot) -> Measures:
+    """The model's :class:`Measures` (Pinocchio, zero posture, trunk level at the origin)."""
+    pin = pinocchio()
+    model = robot.model
+    data = model.createData()
+    q = pin.neutral(model)
+    pin.framesForwardKinematics(model, data, q)
+    com = np.array(pin.centerOfMass(model, data, q))
+    lengths, laterals = [], []
+    for leg, joints in enumerate(robot.leg_joints):
+        foot = data.oMf[robot.foot_frames[leg]].translation
+        knee, second = data.oMi[joints[2]].translation, data.oMi[joints[1]].translation
+        lengths.append(np.linalg.norm(knee - second) + np.linalg.norm(foot - knee))
+        laterals.append(abs(foot[1] - robot.hips[leg, 1]))
+    return Measures(float(np.mean(lengths)), float(np.mean(laterals)), com, robot.hips.mean(axis=0),
+                    robot.total_mass)
+
+
+def _round(value: float, step: float) -> float:
+    return round(round(value / step) * step, 10)
+
+
+def derived_gait(robot: UrdfRobot, gait: str = DEFAULT_GAIT, gravity: float = 9.81) -> dict[str, object]:
+    """Every ``[gait]`` key of gait ``gait`` (one of :data:`GAITS`) for ``robot``, by the
+    module's rules; ``gravity`` [m/s^2] sets the pendulum time and the Froude speed."""
+    rule = GAITS[gait]
+    m = measures(robot)
+    l = m.leg_length
+    cycle_time = max(_round(rule.tau * math.sqrt(l / gravity), 0.1), 0.1)
+    dt = DT
+    while cycle_time / dt < MIN_SAMPLES - 1e-9:
+        dt /= 2
+    return {
+        "duty_factor": rule.duty_factor,
+        "cycle_time": cycle_time,
+        "liftoff_phases": list(rule.liftoff_phases),
+        "body_height": _round(HEIGHT_SHARE * l - m.hip_center[2], 0.01),
+        "body_speed": _round(math.sqrt(rule.froude * gravity * l), 0.01),
+        "foot_lateral_offset": _round(max(m.lateral_offset, MIN_LATERAL_SHARE * l), 1e-5),
+        "stroke_offset": _round(m.com[0] - m.hip_center[0], 0.01),
+        "step_height": max(_round(rule.step * l, 0.01), 0.01) if rule.step else 0.0,
+        "swing_end_rates": "zero",
+        "dt": dt,
+    }
+
+
+def describe(robot: UrdfRobot, gait: str = DEFAULT_GAIT, gravity: float = 9.81) -> list[str]:
+    """Lines saying what the rules read off ``robot`` and what they chose for ``gait``."""
+    m = measures(robot)
+    values = derived_gait(robot, gait, gravity)
+    rule = GAITS[gait]
+    pendulum = math.sqrt(m.leg_length / gravity)
+    return [
+        f"model: leg length l = {m.leg_length:.4f} m, feet {m.lateral_offset:.4f} m out of the hips at the zero posture, "
+        f"centre of mass x = {m.com[0] - m.hip_center[0]:+.4f} m from the hips' centre, mass {m.mass:.3f} kg",
+        f"gait {gait!r}: duty factor {rule.duty_factor}, lift-off phases {list(rule.liftoff_phases)}; "
+        f"T = {rule.tau} sqrt(l/g) = {rule.tau * pendulum:.4f} s -> {values['cycle_time']} s, "
+        f"v = sqrt({rule.froude} g l) = {math.sqrt(rule.froude * gravity * m.leg_length):.4f} m/s -> {values['body_speed']} m/s",
+        f"  body_height = 2/3 l = {values['body_height']} m, foot_lateral_offset = {values['foot_lateral_offset']:.5g} m, "
+        f"stroke_offset = {values['stroke_offset']} m, step_height = {rule.step} l -> {values['step_height']} m, "
+        f"dt = {values['dt']} s ({round(values['cycle_time'] / values['dt'])} samples)",
+    ]
