@@ -151,14 +151,28 @@ class TrunkPath:
 
 
 class Dynamics(NamedTuple):
-    """The robot's exact dynamics along a :class:`TrunkPath`, world frame, per sample:
-    ``wrench`` (N, 6) the contact wrench the motion needs (force [N], moment about the body
-    origin [N m]); ``com`` (N, 3) the centre of mass minus the body origin [m]; ``inertia``
-    (N, 3, 3) the composite inertia about the body origin [kg m^2]."""
+    """The robot's exact dynamics along a :class:`TrunkPath`, world frame, per sample, the
+    stance feet held where they are: ``wrench`` (N, 6) the contact wrench the motion needs
+    (force [N], moment about the body origin [N m]); ``inertia`` (N, 6, 6) its derivative
+    by the trunk's acceleration (p'', w') [kg, kg m, kg m^2] (for a rigid robot its spatial
+    inertia about the body origin; with legs, the legs' joints moving to keep the feet
+    still); ``com_jacobian`` (N, 3, 6) the centre of mass's derivative by the trunk's
+    position and rotation (p, theta) [-, m]."""
 
     wrench: np.ndarray
-    com: np.ndarray
     inertia: np.ndarray
+    com_jacobian: np.ndarray
+
+
+def rigid_inertia(mass: float, com: np.ndarray, inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A rigid body's spatial inertia (..., 6, 6) about a point and its centre of mass's
+    Jacobian (..., 3, 6), from its ``mass`` [kg], centre of mass ``com`` (..., 3) relative
+    to the point and ``inertia`` (..., 3, 3) about the point [kg m^2], one frame."""
+    S = skew(com)
+    eye = np.broadcast_to(np.eye(3), S.shape)
+    top = np.concatenate([mass * eye, -mass * S], axis=-1)
+    bottom = np.concatenate([mass * S, inertia], axis=-1)
+    return np.concatenate([top, bottom], axis=-2), np.concatenate([eye, -S], axis=-1)
 
 
 @dataclass(frozen=True)
@@ -315,6 +329,10 @@ def plan_trunk(nominal: TrunkPath, cycle_time: float, stance: np.ndarray, footho
         step = max(np.abs(new.position - path.position).max(), np.abs(new.angles - path.angles).max())
         path, exact = new, dynamics(new)
         bad = np.abs(slack).max(axis=1) > SLACK_TOLERANCE * weight
+        import os
+        if os.environ.get("PLANDEBUG"):
+            gap = np.abs(exact.wrench - contact_wrench(forces, footholds, path.position)); kk, cc = np.unravel_index(np.argmax(gap), gap.shape)
+            print(iterations, step, np.abs(slack).max(), gap.max(), kk, cc, stance[kk].astype(int), np.round(gap.max(0), 4))
         if step < s.tolerance:
             infeasible = np.flatnonzero(bad)
             status = "infeasible" if bad.any() else "optimal"
@@ -335,23 +353,16 @@ def _dynamics_rows(path: TrunkPath, exact: Dynamics, contacts, footholds, mass, 
     docs/planning.md): the contact wrench of the forces minus the linear model = its constant."""
     n = len(path.t)
     Ebar = rate_matrix(path.angles)
-    s_bar = exact.com
-    S = skew(s_bar)
-    g_bar = path.acceleration + gravity * UP
-    F_bar = exact.wrench[:, :3]
-    # state coefficients per sample: force rows (3 x 18), moment rows (3 x 18)
-    coef = np.zeros((n, 6, STATE))
-    coef[:, :3, PDD] = -mass * np.eye(3)
-    coef[:, :3, EDD] = mass * S @ Ebar
-    coef[:, 3:, P] = skew(F_bar)
-    coef[:, 3:, PDD] = -mass * S
-    coef[:, 3:, EDD] = -exact.inertia @ Ebar
-    coef[:, 3:, E] = -mass * skew(g_bar) @ S @ Ebar
+    g_bar = skew(path.acceleration + gravity * UP)
+    C = exact.com_jacobian
+    coef = np.zeros((n, 6, STATE))  # per sample: 6 rows, the state's 18 columns
+    coef[:, :, PDD] = -exact.inertia[:, :, :3]
+    coef[:, :, EDD] = -exact.inertia[:, :, 3:] @ Ebar
+    coef[:, 3:, P] = skew(exact.wrench[:, :3]) + mass * g_bar @ (C[:, :, :3] - np.eye(3))
+    coef[:, 3:, E] = mass * g_bar @ C[:, :, 3:] @ Ebar
     x_bar = np.concatenate([path.position, path.velocity, path.acceleration, path.angles, path.angle_rates,
                             path.angle_accelerations], axis=1)
-    # constant: the exact wrench minus the model's value at the previous path
-    # force rows: b = W_F - model(x_bar) with the force rows' model = sum F - coef x
-    # moment rows: b = W_M + [F]x p_bar + coef x_bar (moment rows: sum (f - p_bar) x F + coef x = b)
+    # the rows are: contact wrench (linearised about p_bar) + coef x = the exact wrench + coef x_bar
     b = exact.wrench + np.einsum("nij,nj->ni", coef, x_bar)
     rows, cols, vals = [], [], []
     r_idx = (6 * np.arange(n)[:, None, None] + np.arange(6)[None, :, None] + np.zeros((1, 1, STATE), int)).ravel()
