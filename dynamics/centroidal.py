@@ -16,7 +16,8 @@ e = (roll, pitch, yaw), R = Rz(yaw) Ry(pitch) Rx(roll), world from body.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+import warnings
+from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Callable, NamedTuple
 
@@ -253,104 +254,121 @@ def plan_trunk(nominal: TrunkPath, cycle_time: float, stance: np.ndarray, footho
     exact ``dynamics`` the stance feet (``stance`` (N, 4) bool, at world ``footholds``
     (N, 4, 3) [m]) can supply with forces inside the friction octagon of ``settings.mu`` and
     within the fz bounds; ``mass`` [kg] and ``gravity`` [m/s^2] scale the cost and the
-    slack. docs/planning.md gives the QP."""
-    import qpsolvers
-
-    n = len(nominal.t)
-    dt = cycle_time / n
-    weight = mass * gravity
-    drift = nominal.drift(cycle_time)
-    A_col, b_col = _collocation(n, dt, drift)
-    contacts = np.argwhere(stance)  # (n_c, 2): sample, leg
-    n_c = len(contacts)
-    n_state, n_force, n_slack = STATE * n, 3 * n_c, 12 * n
-    n_var = n_state + n_force + n_slack
-    force0, slack0 = n_state, n_state + n_force
-
-    # cost: 1/2 x^T P x + c^T x
-    diag = np.zeros(n_var)
-    c = np.zeros(n_var)
-    target = np.zeros(n_state)
-    s = settings
-    for block, w, goal in ((P, s.position_weight, nominal.position), (E, s.orientation_weight, nominal.angles),
-                           (PDD, s.acceleration_weight, nominal.acceleration),
-                           (EDD, s.angular_acceleration_weight, nominal.angle_accelerations)):
-        idx = (STATE * np.arange(n)[:, None] + np.arange(block.start, block.stop)).ravel()
-        diag[idx] = 2 * w / n
-        target[idx] = goal.ravel()
-    c[:n_state] = -diag[:n_state] * target
-    diag[force0:slack0] = 2 * FORCE_REGULARISATION / (n * weight ** 2)
-    c[slack0:] = SLACK_PENALTY / (n * weight)
-    diag[:n_state][diag[:n_state] == 0] = 1e-12  # the rates: only through the spline
-    P_cost = sp.diags(diag)
-
-    # inequalities G x <= h: the friction octagon, the fz bounds, slack >= 0
-    g_rows, g_cols, g_vals, h = [], [], [], []
-    r = 0
-    for j in range(n_c):
-        fx, fy, fz = force0 + 3 * j, force0 + 3 * j + 1, force0 + 3 * j + 2
-        for d in OCTAGON:
-            for sign in (1.0, -1.0):
-                g_rows += [r, r, r]
-                g_cols += [fx, fy, fz]
-                g_vals += [sign * d[0], sign * d[1], -s.mu * INRADIUS]
-                h.append(0.0)
-                r += 1
-        g_rows.append(r), g_cols.append(fz), g_vals.append(-1.0), h.append(-s.fz_min)
-        r += 1
-        if np.isfinite(s.fz_max):
-            g_rows.append(r), g_cols.append(fz), g_vals.append(1.0), h.append(s.fz_max)
-            r += 1
-    g_rows += list(range(r, r + n_slack))
-    g_cols += list(range(slack0, n_var))
-    g_vals += [-1.0] * n_slack
-    h += [0.0] * n_slack
-    G = sp.csr_matrix((g_vals, (g_rows, g_cols)), shape=(r + n_slack, n_var))
-    h = np.array(h)
-
-    path = nominal
-    exact = dynamics(path)
-    forces = np.zeros((n, 4, 3))
-    status, iterations, infeasible = "not-converged", 0, np.zeros(0, int)
-    for iterations in range(1, s.max_iterations + 1):
-        A_dyn, b_dyn = _dynamics_rows(path, exact, contacts, footholds, mass, gravity, n_var, force0, slack0)
-        A = sp.vstack([sp.hstack([A_col, sp.csr_matrix((A_col.shape[0], n_force + n_slack))]), A_dyn]).tocsc()
-        b = np.concatenate([b_col, b_dyn])
-        problem = qpsolvers.Problem(P_cost.tocsc(), c, G.tocsc(), h, A, b)
-        solution = qpsolvers.solve_problem(problem, solver=s.solver)
-        if not solution.found or solution.x is None:
-            raise ConfigError(f"the trunk plan's QP ({s.solver}) found no solution at iteration {iterations}")
-        x = solution.x
-        z = x[:n_state].reshape(n, 6, 3)
-        new = TrunkPath(nominal.t, *(z[:, i] for i in range(6)))
-        forces = np.zeros((n, 4, 3))
-        forces[contacts[:, 0], contacts[:, 1]] = x[force0:slack0].reshape(-1, 3)
-        slack = (x[slack0: slack0 + 6 * n] - x[slack0 + 6 * n:]).reshape(n, 6)
+    slack. docs/planning.md gives the QP. Where one linearisation has no solution, the
+    dynamics get a slack with an exact penalty from then on: slack left at the fixed point
+    marks the instants no admissible force can carry (status ``"infeasible"``)."""
+    qp = _PlanQP(nominal, cycle_time, stance, footholds, mass, gravity, settings)
+    path, exact = nominal, dynamics(nominal)
+    forces, slack = np.zeros((len(nominal.t), 4, 3)), np.zeros((len(nominal.t), 6))
+    with_slack, converged, iterations = False, False, 0
+    for iterations in range(1, settings.max_iterations + 1):
+        x = None if with_slack else qp.solve(path, exact, slack=False)
+        if x is None:
+            with_slack = True
+            x = qp.solve(path, exact, slack=True)
+        if x is None:
+            raise ConfigError(f"the trunk plan's QP ({settings.solver}) found no solution at linearisation {iterations}, "
+                              f"even with slack on the dynamics")
+        new, forces, slack = qp.unpack(x, with_slack)
         step = max(np.abs(new.position - path.position).max(), np.abs(new.angles - path.angles).max())
         path, exact = new, dynamics(new)
-        bad = np.abs(slack).max(axis=1) > SLACK_TOLERANCE * weight
-        import os
-        if os.environ.get("PLANDEBUG"):
-            gap = np.abs(exact.wrench - contact_wrench(forces, footholds, path.position)); kk, cc = np.unravel_index(np.argmax(gap), gap.shape)
-            print(iterations, step, np.abs(slack).max(), gap.max(), kk, cc, stance[kk].astype(int), np.round(gap.max(0), 4))
-        if step < s.tolerance:
-            infeasible = np.flatnonzero(bad)
-            status = "infeasible" if bad.any() else "optimal"
+        if step < settings.tolerance:
+            converged = True
             break
     residual = float(np.abs(exact.wrench - contact_wrench(forces, footholds, path.position)).max())
-    reason = ""
-    if status == "infeasible":
-        reason = (f"{len(infeasible)} of {n} instants need a wrench no stance forces inside the friction pyramid "
-                  f"(mu = {s.mu}) with {s.fz_min:g} N <= fz <= {s.fz_max:g} N can make, however the trunk moves "
-                  f"(first at t = {nominal.t[infeasible[0]]:.4g} s, {int(stance[infeasible[0]].sum())} feet down)")
-    elif status == "not-converged":
-        reason = f"the trunk path still moved after {s.max_iterations} linearisations"
-    return TrunkPlan(path, forces, status, iterations, residual, infeasible, reason)
+    bad = np.flatnonzero(np.abs(slack).max(axis=1) > SLACK_TOLERANCE * mass * gravity)
+    s = settings
+    if len(bad):
+        status = "infeasible"
+        reason = (f"{len(bad)} of {len(path.t)} instants need a wrench no stance forces inside the friction "
+                  f"octagon (mu = {s.mu}) with {s.fz_min:g} N <= fz <= {s.fz_max:g} N can make, however the trunk "
+                  f"moves: first at t = {path.t[bad[0]]:.4g} s with {int(stance[bad[0]].sum())} feet down, short by "
+                  f"{np.abs(slack[bad[0]]).max():.3g} N or N m")
+    elif not converged:
+        status, reason = "not-converged", f"the trunk path still moved by {step:.3g} after {iterations} linearisations"
+    else:
+        status, reason = "optimal", ""
+    return TrunkPlan(path, forces, status, iterations, residual, bad, reason)
 
 
-def _dynamics_rows(path: TrunkPath, exact: Dynamics, contacts, footholds, mass, gravity, n_var, force0, slack0):
-    """The 6 rows per sample of the dynamics linearised about ``path`` (module docstring of
-    docs/planning.md): the contact wrench of the forces minus the linear model = its constant."""
+class _PlanQP:
+    """The QP of one linearisation (docs/planning.md): its fixed parts built once."""
+
+    def __init__(self, nominal, cycle_time, stance, footholds, mass, gravity, settings: PlanSettings):
+        self.nominal, self.footholds, self.mass, self.gravity, self.settings = nominal, footholds, mass, gravity, settings
+        n = self.n = len(nominal.t)
+        self.contacts = np.argwhere(stance)  # (n_c, 2): sample, leg
+        self.n_state, self.n_force = STATE * n, 3 * len(self.contacts)
+        self.A_col, self.b_col = _collocation(n, cycle_time / n, nominal.drift(cycle_time))
+        weight, s = mass * gravity, settings
+        n_var = self.n_state + self.n_force
+        diag, target = np.full(n_var, 1e-12), np.zeros(n_var)  # the rates: only through the spline
+        for block, w, goal in ((P, s.position_weight, nominal.position), (E, s.orientation_weight, nominal.angles),
+                               (PDD, s.acceleration_weight, nominal.acceleration),
+                               (EDD, s.angular_acceleration_weight, nominal.angle_accelerations)):
+            idx = (STATE * np.arange(n)[:, None] + np.arange(block.start, block.stop)).ravel()
+            diag[idx], target[idx] = 2 * w / n, goal.ravel()
+        diag[self.n_state:] = 2 * FORCE_REGULARISATION / (n * weight ** 2)
+        self.diag, self.linear = diag, -diag * target
+        # the friction octagon and the fz bounds, G x <= h
+        rows, cols, vals, h = [], [], [], []
+        r = 0
+        for j in range(len(self.contacts)):
+            fx = self.n_state + 3 * j
+            for d in OCTAGON:
+                for sign in (1.0, -1.0):
+                    rows += [r, r, r]
+                    cols += [fx, fx + 1, fx + 2]
+                    vals += [sign * d[0], sign * d[1], -s.mu * INRADIUS]
+                    h.append(0.0)
+                    r += 1
+            rows.append(r), cols.append(fx + 2), vals.append(-1.0), h.append(-s.fz_min)
+            r += 1
+            if np.isfinite(s.fz_max):
+                rows.append(r), cols.append(fx + 2), vals.append(1.0), h.append(s.fz_max)
+                r += 1
+        self.G, self.h = sp.csr_matrix((vals, (rows, cols)), shape=(r, n_var)), np.array(h)
+
+    def solve(self, path: TrunkPath, exact: Dynamics, *, slack: bool) -> np.ndarray | None:
+        """The QP's solution linearised about ``path``, or None where it has none."""
+        import qpsolvers
+
+        n, n_var = self.n, self.n_state + self.n_force
+        A_dyn, b_dyn = _dynamics_rows(path, exact, self.contacts, self.footholds, self.mass, self.gravity, n_var,
+                                      self.n_state)
+        A_col = sp.hstack([self.A_col, sp.csr_matrix((self.A_col.shape[0], self.n_force))])
+        P_cost, q, G, h = sp.diags(self.diag), self.linear, self.G, self.h
+        if slack:  # A_dyn x + s_plus - s_minus = b, s >= 0, penalised linearly
+            n_slack = 12 * n
+            eye = sp.identity(6 * n, format="csr")
+            A_dyn = sp.hstack([A_dyn, eye, -eye])
+            A_col = sp.hstack([A_col, sp.csr_matrix((A_col.shape[0], n_slack))])
+            P_cost = sp.diags(np.concatenate([self.diag, np.zeros(n_slack)]))
+            q = np.concatenate([q, np.full(n_slack, SLACK_PENALTY / (n * self.mass * self.gravity))])
+            G = sp.vstack([sp.hstack([G, sp.csr_matrix((G.shape[0], n_slack))]),
+                           sp.hstack([sp.csr_matrix((n_slack, n_var)), -sp.identity(n_slack)])])
+            h = np.concatenate([h, np.zeros(n_slack)])
+        A = sp.vstack([A_col, A_dyn]).tocsc()
+        problem = qpsolvers.Problem(P_cost.tocsc(), q, G.tocsc(), h, A, np.concatenate([self.b_col, b_dyn]))
+        with warnings.catch_warnings():  # an infeasible linearisation is an outcome: the slack takes it
+            warnings.simplefilter("ignore")
+            solution = qpsolvers.solve_problem(problem, solver=self.settings.solver)
+        return solution.x if solution.found and solution.x is not None else None
+
+    def unpack(self, x: np.ndarray, slack: bool) -> tuple[TrunkPath, np.ndarray, np.ndarray]:
+        """The path, the forces (N, 4, 3) [N] and the dynamics' slack (N, 6) in a solution."""
+        n, n_var = self.n, self.n_state + self.n_force
+        z = x[: self.n_state].reshape(n, 6, 3)
+        forces = np.zeros((n, 4, 3))
+        forces[self.contacts[:, 0], self.contacts[:, 1]] = x[self.n_state: n_var].reshape(-1, 3)
+        gap = (x[n_var: n_var + 6 * n] - x[n_var + 6 * n:]).reshape(n, 6) if slack else np.zeros((n, 6))
+        return TrunkPath(self.nominal.t, *(z[:, i] for i in range(6))), forces, gap
+
+
+def _dynamics_rows(path: TrunkPath, exact: Dynamics, contacts, footholds, mass, gravity, n_var, force0):
+    """The 6 rows per sample of the dynamics linearised about ``path`` (docs/planning.md,
+    "Centroidal plan"): the forces' contact wrench, linearised in p, plus ``coef`` times the
+    state equals the exact wrench plus ``coef`` times the previous state."""
     n = len(path.t)
     Ebar = rate_matrix(path.angles)
     g_bar = skew(path.acceleration + gravity * UP)
@@ -378,10 +396,5 @@ def _dynamics_rows(path: TrunkPath, exact: Dynamics, contacts, footholds, mass, 
     for row in range(3):
         for axis in range(3):
             rows.append(6 * k + 3 + row), cols.append(force0 + 3 * j + axis), vals.append(arm[:, row, axis])
-    # slack: + s_plus - s_minus
-    all_rows = np.arange(6 * n)
-    rows += [all_rows, all_rows]
-    cols += [slack0 + all_rows, slack0 + 6 * n + all_rows]
-    vals += [np.ones(6 * n), -np.ones(6 * n)]
     A = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(6 * n, n_var))
     return A, b.ravel()
