@@ -1,0 +1,145 @@
+"""The trunk plans' table (docs/planning.md, "Numbers"): for each robot and gait, how the
+centroidal plan does against the level one.
+
+Per (robot, gait): the plan's status and linearisations, the time to plan one cycle, the
+share of instants where ``qp-force`` at the plan's mu is ``OPTIMAL`` on the centroidal plan
+and on the level plan of the same gait, the worst floating-base equation-of-motion residual
+of the trunk rows with the allocated forces at the planned state (Pinocchio's RNEA, read
+here from the URDF on its own) as a share of the weight, and the trunk's sway (lateral and
+vertical peak-to-peak, the largest fore-aft lag behind the nominal path) and tilt (largest
+roll, pitch, yaw).
+
+    python -m footforce.benchmarks.plans [ROBOT ...] [--gaits wave trot ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+from tempfile import TemporaryDirectory
+
+import numpy as np
+import pandas as pd
+
+from footforce import dynamics
+from footforce.allocation import BatchProblem, get_allocator
+from footforce.dynamics.urdf import pinocchio
+
+#: robots described by the two [robot] keys alone (example-robot-data names), beside the presets
+URDF_ROBOTS = {
+    "anymal_c": ("anymal_c_simple_description/anymal", ["LF_FOOT", "RF_FOOT", "LH_FOOT", "RH_FOOT"]),
+    "anymal_b": ("anymal_b_simple_description/anymal", ["LF_FOOT", "RF_FOOT", "LH_FOOT", "RH_FOOT"]),
+    "hyq": ("hyq_no_sensors", ["lf_foot", "rf_foot", "lh_foot", "rh_foot"]),
+    "go2": ("go2", ["FL_foot", "FR_foot", "RL_foot", "RR_foot"]),
+    "b1": ("b1", ["FL_foot", "FR_foot", "RL_foot", "RR_foot"]),
+    "laikago": ("laikago", ["FL_foot", "FR_foot", "RL_foot", "RR_foot"]),
+}
+PRESETS = ("go1", "a1", "solo12")
+GAITS = ("wave", "trot")
+ALLOCATOR = "qp-force"
+
+
+def robot_config(robot: str, gait: str, folder: Path) -> dynamics.Config:
+    """A preset by name, or a URDF robot of :data:`URDF_ROBOTS` from a file holding its two
+    ``[robot]`` keys alone (written to ``folder``), with its named gait ``gait``."""
+    if robot in PRESETS:
+        return dynamics.load_config(robot, gait=gait)
+    urdf, feet = URDF_ROBOTS[robot]
+    path = Path(folder) / f"{robot}.toml"
+    path.write_text(f'[robot]\nurdf = "{urdf}"\nfeet = {feet!r}\n'.replace("'", '"'))
+    return dynamics.load_config(path, gait=gait)
+
+
+def _normals(trajectory) -> np.ndarray:
+    """The world's vertical in the body frame, R^T e_z, per sample and foot (N, 4, 3)."""
+    R = trajectory.base_orientation
+    return np.broadcast_to(np.transpose(R, (0, 2, 1))[:, None, :, 2], trajectory.feet.shape)
+
+
+def ok_share(trajectory, mu: float) -> tuple[float, np.ndarray]:
+    """The share of instants ``qp-force`` at ``mu`` solves OPTIMAL, and its forces (N, 4, 3) [N]."""
+    problem = BatchProblem(trajectory.feet, trajectory.stance, trajectory.wrench, mu=mu, normals=_normals(trajectory))
+    result = get_allocator(ALLOCATOR).allocate_batch(problem)
+    return float(result.ok_mask.mean()), result.forces
+
+
+def equation_of_motion_residual(trajectory, forces: np.ndarray) -> float:
+    """max_k |rnea(q, v, a)[:6] - sum_i J_i^T F_i [:6]| over the cycle [N, N m], Pinocchio
+    read from the URDF here, the trunk where ``trajectory`` plans it."""
+    pin = pinocchio()
+    robot = trajectory.config.robot
+    model = pin.buildModelFromUrdf(str(robot.path), pin.JointModelFreeFlyer())
+    model.gravity.linear = np.array([0.0, 0.0, -trajectory.config.wrench.gravity])
+    data = model.createData()
+    joints = [[model.joints[model.getJointId(str(name))] for name in leg] for leg in robot.joint_names]
+    iq = np.array([[j.idx_q for j in leg] for leg in joints])
+    iv = np.array([[j.idx_v for j in leg] for leg in joints])
+    frames = [model.getFrameId(name) for name in robot.feet]
+    worst = 0.0
+    for k in range(len(trajectory)):
+        R = trajectory.base_orientation[k]
+        q = pin.neutral(model)
+        q[:3], q[3:7], q[iq] = trajectory.base_position[k], pin.Quaternion(R).coeffs(), trajectory.q[k]
+        v, a = np.zeros(model.nv), np.zeros(model.nv)
+        v[:3], v[3:6] = R.T @ trajectory.base_velocity[k], R.T @ trajectory.base_angular_velocity[k]
+        a[:3] = R.T @ trajectory.base_acceleration[k] - np.cross(v[3:6], v[:3])
+        a[3:6] = R.T @ trajectory.base_angular_acceleration[k]
+        v[iv], a[iv] = trajectory.qd[k], trajectory.qdd[k]
+        tau = pin.rnea(model, data, q, v, a)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        made = sum(pin.getFrameJacobian(model, data, f, pin.LOCAL_WORLD_ALIGNED)[:3].T @ (R @ forces[k, leg])
+                   for leg, f in enumerate(frames))
+        worst = max(worst, float(np.abs(tau[:6] - made[:6]).max()))
+    return worst
+
+
+def plan_row(config: dynamics.Config) -> dict:
+    """One row of the table for ``config`` (its ``[plan]``, centroidal)."""
+    start = time.perf_counter()
+    trajectory = dynamics.walk(config)
+    seconds = time.perf_counter() - start
+    mu = config.plan.mu
+    share, forces = ok_share(trajectory, mu)
+    level = dynamics.walk(config.with_overrides({"plan.method": "level"}))
+    weight = config.robot.total_mass * config.wrench.gravity
+    g, p = config.gait, trajectory.base_position
+    angles = np.degrees(np.abs(trajectory.plan.path.angles).max(axis=0))
+    return {
+        "robot": config.name.split("/")[0], "gait": config.name.split("/")[-1], "mass_kg": config.robot.total_mass,
+        "samples": len(trajectory), "status": trajectory.plan.status, "linearisations": trajectory.plan.iterations,
+        "plan_s": seconds, "mu": mu, "ok_share": share, "level_ok_share": ok_share(level, mu)[0],
+        "eom_residual_per_weight": equation_of_motion_residual(trajectory, forces) / weight,
+        "sway_y_mm": 1e3 * np.ptp(p[:, 1]), "heave_z_mm": 1e3 * np.ptp(p[:, 2]),
+        "surge_mm": 1e3 * np.abs(p[:, 0] - g.body_speed * trajectory.t).max(),
+        "roll_deg": angles[0], "pitch_deg": angles[1], "yaw_deg": angles[2],
+    }
+
+
+def plans_table(robots=PRESETS + tuple(URDF_ROBOTS), gaits=GAITS) -> pd.DataFrame:
+    """:func:`plan_row` for every robot and gait; a gait that cannot be planned is a row
+    with its error."""
+    rows = []
+    with TemporaryDirectory() as folder:
+        for robot in robots:
+            for gait in gaits:
+                try:
+                    rows.append(plan_row(robot_config(robot, gait, Path(folder))))
+                except dynamics.ConfigError as exc:
+                    rows.append({"robot": robot, "gait": gait, "status": f"error: {exc}"})
+    return pd.DataFrame(rows)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m footforce.benchmarks.plans", description=__doc__.split("\n\n")[0])
+    parser.add_argument("robots", nargs="*", default=list(PRESETS + tuple(URDF_ROBOTS)))
+    parser.add_argument("--gaits", nargs="+", default=list(GAITS))
+    args = parser.parse_args(argv)
+    table = plans_table(args.robots, args.gaits)
+    with pd.option_context("display.width", 200, "display.max_columns", 30, "display.max_colwidth", 120):
+        print(table.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
+
+
+if __name__ == "__main__":
+    main()
