@@ -160,6 +160,11 @@ def _cmd_list(args) -> int:
     from footforce.allocation import allocator_options, available_allocators, available_solvers
     from footforce.benchmarks.sweep import GRIDS_DIR
 
+    if args.config is not None:  # one config in full, what was derived marked
+        from footforce.dynamics.derive import config_lines
+
+        print("\n".join(config_lines(dynamics.load_config(args.config, gait=args.gait))))
+        return EXIT_OK
     print("presets:    " + " ".join(dynamics.available_presets()))
     print("solvers:    " + " ".join(available_solvers()))
     print("allocators (NAME:KEY=VALUE,...; each option with its default [unit]; "
@@ -312,6 +317,8 @@ def build_parser() -> argparse.ArgumentParser:
     rep.set_defaults(func=_cmd_reproduce)
 
     lst = _command(sub, "list", help="presets, allocators with their options, installed solvers, shipped sweep grids")
+    lst.add_argument("--config", help="print this preset or TOML file's every key instead, the derived ones marked")
+    lst.add_argument("--gait", help="with --config: one of its named gaits (stand, wave, trot, pace, bound, ...)")
     lst.set_defaults(func=_cmd_list)
 
     bench = _command(sub, "bench", help="energy, timing and closed-loop benchmarks of the allocators (CSV reports)")

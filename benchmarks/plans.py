@@ -23,7 +23,8 @@ import numpy as np
 import pandas as pd
 
 from footforce import dynamics
-from footforce.allocation import BatchProblem, get_allocator
+from footforce.allocation import get_allocator
+from footforce.benchmarks.problems import batch_problem
 from footforce.dynamics.urdf import pinocchio
 
 #: robots described by the two [robot] keys alone (example-robot-data names), beside the presets
@@ -51,16 +52,9 @@ def robot_config(robot: str, gait: str, folder: Path) -> dynamics.Config:
     return dynamics.load_config(path, gait=gait)
 
 
-def _normals(trajectory) -> np.ndarray:
-    """The world's vertical in the body frame, R^T e_z, per sample and foot (N, 4, 3)."""
-    R = trajectory.base_orientation
-    return np.broadcast_to(np.transpose(R, (0, 2, 1))[:, None, :, 2], trajectory.feet.shape)
-
-
 def ok_share(trajectory, mu: float) -> tuple[float, np.ndarray]:
     """The share of instants ``qp-force`` at ``mu`` solves OPTIMAL, and its forces (N, 4, 3) [N]."""
-    problem = BatchProblem(trajectory.feet, trajectory.stance, trajectory.wrench, mu=mu, normals=_normals(trajectory))
-    result = get_allocator(ALLOCATOR).allocate_batch(problem)
+    result = get_allocator(ALLOCATOR).allocate_batch(batch_problem(trajectory, mu=mu))
     return float(result.ok_mask.mean()), result.forces
 
 

@@ -13,7 +13,12 @@ def batch_problem(trajectory, *, mu=None, fz_min: float = 0.0, fz_max: float = n
     """Every sample of ``trajectory`` as one :class:`allocation.BatchProblem` (4 legs,
     stance mask per sample), with the friction coefficient and bounds given and the
     robot's Joule weights ``config.robot.joule_weights`` (4, 3) [W/(N m)^2] (the
-    ``min-joule`` and ``qp-joule`` objectives)."""
+    ``min-joule`` and ``qp-joule`` objectives). On a planned trunk (``trajectory.plan``) the
+    ground's normal is the world's vertical in the body frame, R^T e_z, per sample."""
+    normals = None
+    if trajectory.plan is not None:
+        normals = np.broadcast_to(np.transpose(trajectory.base_orientation, (0, 2, 1))[:, None, :, 2],
+                                  trajectory.feet.shape)
     return BatchProblem(
         trajectory.feet,
         trajectory.stance,
@@ -27,6 +32,7 @@ def batch_problem(trajectory, *, mu=None, fz_min: float = 0.0, fz_max: float = n
         fz_max=fz_max,
         torque_limits=torque_limits,
         joule_weights=trajectory.config.robot.joule_weights,
+        normals=normals,
     )
 
 

@@ -176,15 +176,21 @@ def rigid_inertia(mass: float, com: np.ndarray, inertia: np.ndarray) -> tuple[np
     return np.concatenate([top, bottom], axis=-2), np.concatenate([eye, -S], axis=-1)
 
 
+#: ``[plan] method``: today's level trunk, or the trunk planned here
+PLAN_METHODS = ("level", "centroidal")
+
+
 @dataclass(frozen=True)
 class PlanSettings:
-    """The plan's contact model and cost (config ``[plan]``): ``mu`` the friction the feet
-    may use [-]; ``fz_min`` / ``fz_max`` each stance foot's vertical force bounds [N];
-    weights of the squared deviations from the nominal path, per sample: ``position_weight``
-    [1/m^2], ``orientation_weight`` [1/rad^2], ``acceleration_weight`` [s^4/m^2],
-    ``angular_acceleration_weight`` [s^4/rad^2]; ``solver`` a qpsolvers backend;
-    the iterations stop when the path moves less than ``tolerance`` [m, rad]."""
+    """How the trunk is planned (config ``[plan]``): ``method`` one of :data:`PLAN_METHODS`;
+    for ``"centroidal"``, ``mu`` the friction the feet may use [-]; ``fz_min`` / ``fz_max``
+    each stance foot's vertical force bounds [N]; weights of the squared deviations from the
+    nominal path, per sample: ``position_weight`` [1/m^2], ``orientation_weight``
+    [1/rad^2], ``acceleration_weight`` [s^4/m^2], ``angular_acceleration_weight``
+    [s^4/rad^2]; ``solver`` a qpsolvers backend; the linearisations stop when the path moves
+    less than ``tolerance`` [m, rad], or after ``max_iterations``."""
 
+    method: str = "centroidal"
     mu: float = 0.5
     fz_min: float = 0.0
     fz_max: float = np.inf
@@ -195,6 +201,18 @@ class PlanSettings:
     solver: str = "clarabel"
     max_iterations: int = 30
     tolerance: float = 1e-10
+
+    def __post_init__(self):
+        if self.method not in PLAN_METHODS:
+            raise ConfigError(f"plan.method = {self.method!r} is not one of {list(PLAN_METHODS)}")
+        if not self.mu > 0:
+            raise ConfigError(f"plan.mu must be > 0, got {self.mu}")
+        if not 0 <= self.fz_min < self.fz_max:
+            raise ConfigError(f"plan.fz_min and plan.fz_max must satisfy 0 <= fz_min < fz_max, got "
+                              f"{self.fz_min} and {self.fz_max} N")
+        for key in ("position_weight", "orientation_weight", "acceleration_weight", "angular_acceleration_weight"):
+            if not getattr(self, key) >= 0:
+                raise ConfigError(f"plan.{key} must be >= 0, got {getattr(self, key)}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -257,6 +275,11 @@ def plan_trunk(nominal: TrunkPath, cycle_time: float, stance: np.ndarray, footho
     slack. docs/planning.md gives the QP. Where one linearisation has no solution, the
     dynamics get a slack with an exact penalty from then on: slack left at the fixed point
     marks the instants no admissible force can carry (status ``"infeasible"``)."""
+    import qpsolvers
+
+    if settings.solver not in qpsolvers.available_solvers:
+        raise ConfigError(f"plan.solver = {settings.solver!r} is not an installed qpsolvers backend; installed: "
+                          f"{sorted(qpsolvers.available_solvers)}")
     qp = _PlanQP(nominal, cycle_time, stance, footholds, mass, gravity, settings)
     path, exact = nominal, dynamics(nominal)
     forces, slack = np.zeros((len(nominal.t), 4, 3)), np.zeros((len(nominal.t), 6))

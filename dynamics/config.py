@@ -8,13 +8,17 @@ naming it. Values are SI; ``*_deg`` keys are degrees.
 
 A robot is either the paper's kind, a DH leg with link tables (:data:`DH_KEYS`), or a
 URDF read by Pinocchio (:data:`URDF_KEYS`: ``robot.urdf`` and ``robot.feet``); a config
-gives the keys of one kind only. :data:`OPTIONAL` keys have defaults.
+gives the keys of one kind only. :data:`OPTIONAL` keys have defaults. A URDF robot's
+``[gait]`` keys are optional too: those left out are derived from its model
+(:mod:`footforce.dynamics.derive`), and ``[plan]`` says how its trunk is planned
+(:mod:`footforce.dynamics.centroidal`; docs/planning.md).
 """
 
 from __future__ import annotations
 
 import math
 import tomllib
+import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -22,9 +26,12 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from footforce.dynamics import derive
+from footforce.dynamics.centroidal import PLAN_METHODS, PlanSettings
 from footforce.dynamics.kinematics import KNEE_BRANCHES
 from footforce.dynamics.leg import STANDARD_GRAVITY, LegModel
-from footforce.dynamics.motors import DEFAULT_GEAR_RATIO, DEFAULT_TORQUE_CONSTANT, DEFAULT_WINDING_RESISTANCE, Motors
+from footforce.dynamics.motors import (DEFAULT_GEAR_RATIO, DEFAULT_TORQUE_CONSTANT, DEFAULT_WINDING_RESISTANCE,
+                                       MotorDataWarning, Motors)
 from footforce.dynamics.urdf import LEG_NAMES, UrdfRobot, resolve_urdf
 from footforce.errors import ConfigError, ModelError
 
@@ -40,7 +47,8 @@ LEG_KEYS = frozenset({"robot.link_lengths", "robot.link_twists_deg", "robot.link
 
 WRENCH_MODELS = ("static", "floating-base")
 
-# section -> key -> (kind, shape or choices); kinds: "number", "array", "choice", "string", "names"
+# section -> key -> (kind, shape or choices); kinds: "number", "limit" (a number or +inf),
+# "array", "choice", "string", "names"
 SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
     "robot": {
         "urdf": ("string", None),
@@ -78,18 +86,41 @@ SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
         "gravity": ("number", None),
         "model": ("choice", WRENCH_MODELS),
     },
+    "plan": {
+        "method": ("choice", PLAN_METHODS),
+        "mu": ("number", None),
+        "fz_min": ("number", None),
+        "fz_max": ("limit", None),
+        "position_weight": ("number", None),
+        "orientation_weight": ("number", None),
+        "acceleration_weight": ("number", None),
+        "angular_acceleration_weight": ("number", None),
+        "solver": ("string", None),
+    },
 }
 #: the keys of a robot from a URDF, and of the paper's kind (DH rows); a config has one set
 URDF_KEYS = frozenset({"robot.urdf", "robot.feet"})
 DH_KEYS = LEG_KEYS | {"robot.trunk_mass", "robot.hip_spacing", "robot.mounting", "robot.knee"}
+MOTOR_KEYS = ("robot.gear_ratios", "robot.torque_constants", "robot.winding_resistances")
 #: keys that may be left out, with their defaults (wrench.model: "static" for a DH robot,
-#: "floating-base" for a URDF one)
+#: "floating-base" for a URDF one; plan.method: "level" for a DH robot, "centroidal" for a
+#: URDF one; plan.fz_min: :data:`FZ_MIN_SHARE` of the robot's weight)
 OPTIONAL: dict[str, Any] = {
     "robot.gear_ratios": [DEFAULT_GEAR_RATIO] * 3,
     "robot.torque_constants": [DEFAULT_TORQUE_CONSTANT] * 3,
     "robot.winding_resistances": [DEFAULT_WINDING_RESISTANCE] * 3,
     "wrench.model": None,
+    "wrench.weight": "total",
+    "wrench.moment_about": "origin",
+    "wrench.gravity": STANDARD_GRAVITY,
+    "plan.method": None,
+    "plan.fz_min": None,
+    **{f"plan.{key}": getattr(PlanSettings(), key) for key in ("mu", "fz_max", "position_weight", "orientation_weight",
+                                                              "acceleration_weight", "angular_acceleration_weight",
+                                                              "solver")},
 }
+#: the plan's least vertical force per stance foot by default, a share of the robot's weight
+FZ_MIN_SHARE = 0.02
 
 
 def _check_value(where: str, value: Any, kind: str, spec: Any) -> Any:
@@ -101,10 +132,10 @@ def _check_value(where: str, value: Any, kind: str, spec: Any) -> Any:
         if not isinstance(value, list) or len(value) != spec or not all(isinstance(x, str) and x for x in value):
             raise ConfigError(f"{where} must be a list of {spec} names, got {value!r}")
         return tuple(value)
-    if kind == "number":
+    if kind in ("number", "limit"):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"{where} must be a number, got {value!r} ({type(value).__name__})")
-        if not math.isfinite(value):
+        if not (math.isfinite(value) or (kind == "limit" and value == math.inf)):
             raise ConfigError(f"{where} must be finite, got {value!r}")
         return float(value)
     if kind == "choice":
@@ -269,10 +300,18 @@ class Config:
     gait: Gait
     wrench: WrenchSpec
     values: Mapping[str, Any] = field(repr=False)
+    #: how the trunk is planned (``[plan]``)
+    plan: PlanSettings = field(default_factory=lambda: PlanSettings(method="level"))
+    #: the keys of ``values`` derived from the robot's model (not given), and the named gait
+    #: they were derived for
+    derived: frozenset = frozenset()
+    gait_name: str = derive.DEFAULT_GAIT
 
     def with_overrides(self, overrides: Mapping[str, Any], name: str | None = None) -> "Config":
         """A new config with ``{"section.key": value}`` replaced (validated like a file)."""
-        tree = {section: dict(keys) for section, keys in _tree(self.values).items()}
+        robot_changed = any(key.startswith("robot.") for key in overrides)
+        kept = {k: v for k, v in self.values.items() if not (robot_changed and k in self.derived)}
+        tree = {section: dict(keys) for section, keys in _tree(kept).items()}
         for dotted, value in overrides.items():
             section, _, key = dotted.partition(".")
             if section not in SCHEMA or key not in SCHEMA[section]:
@@ -280,8 +319,9 @@ class Config:
             tree[section][key] = value.tolist() if isinstance(value, np.ndarray) else value
         name = name or f"{self.name}+overrides"
         if isinstance(self.robot, UrdfRobot):
-            same_robot = not any(key.startswith("robot.") for key in overrides)
-            return build_config(tree, name, urdf_robot=self.robot if same_robot else None)
+            derived = self.derived - set(overrides)
+            return build_config(tree, name, urdf_robot=None if robot_changed else self.robot, gait_name=self.gait_name,
+                                derived=frozenset() if robot_changed else derived)
         same_leg = not any(key in LEG_KEYS for key in overrides)  # keep the built (and reported) leg
         leg = self.robot.leg
         return build_config(tree, name, leg=leg if same_leg else None, warn_unphysical=leg.warn_unphysical)
@@ -337,10 +377,16 @@ def _check_tree(tree: Mapping[str, Any], name: str) -> dict[str, Any]:
                 default = OPTIONAL[dotted]
                 if dotted == "wrench.model":
                     default = "floating-base" if urdf else "static"
-                v[dotted] = _check_value(dotted, default, kind, spec)
-            else:
+                if dotted == "plan.method":
+                    default = "centroidal" if urdf else "level"
+                if default is not None:  # plan.fz_min: from the robot's weight (build_config)
+                    v[dotted] = _check_value(dotted, default, kind, spec)
+            elif not (urdf and section == "gait"):  # a URDF robot's gait keys are derived (build_config)
                 raise ConfigError(f"missing key {dotted} in config {name!r}")
     _positive("wrench.gravity", v["wrench.gravity"], allow_zero=True)
+    if v["plan.method"] == "centroidal" and (not urdf or v["wrench.model"] != "floating-base"):
+        raise ConfigError(f"plan.method = 'centroidal' in config {name!r} needs a robot from a URDF (robot.urdf) with "
+                          f"wrench.model = 'floating-base'; the DH robot and the static wrench have plan.method = 'level'")
     if v["wrench.model"] == "floating-base":
         if not urdf:
             raise ConfigError(f"wrench.model = 'floating-base' in config {name!r} needs a robot from a URDF (robot.urdf); "
@@ -363,19 +409,55 @@ def _build_urdf_robot(v: Mapping[str, Any], name: str) -> UrdfRobot:
         raise ConfigError(f"config {name!r}: {exc}") from exc
 
 
+def _plan(v: Mapping[str, Any]) -> PlanSettings:
+    keys = {k.split(".", 1)[1]: val for k, val in v.items() if k.startswith("plan.")}
+    try:
+        return PlanSettings(**keys)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from exc
+
+
+def _derive_gait(v: dict[str, Any], robot: UrdfRobot, gait_name: str) -> set[str]:
+    """Fill the gait keys and plan.fz_min ``v`` lacks from ``robot``'s model; the keys filled."""
+    filled = set()
+    for key, value in derive.derived_gait(robot, gait_name, v["wrench.gravity"]).items():
+        dotted = f"gait.{key}"
+        if dotted not in v:
+            v[dotted] = _check_value(dotted, value, *SCHEMA["gait"][key])
+            filled.add(dotted)
+    if "plan.fz_min" not in v:
+        v["plan.fz_min"] = FZ_MIN_SHARE * robot.total_mass * v["wrench.gravity"]
+        filled.add("plan.fz_min")
+    return filled
+
+
 def build_config(tree: Mapping[str, Any], name: str, leg: LegModel | None = None, *,
-                 warn_unphysical: bool = True, urdf_robot: UrdfRobot | None = None) -> Config:
-    """Validate a complete ``{section: {key: value}}`` tree and build the :class:`Config`
-    (``leg``: an already built leg for unchanged ``robot.link_*`` values; else a new one,
-    built with ``warn_unphysical``, see :class:`~dynamics.leg.LegModel`; ``urdf_robot``:
-    an already built URDF robot for unchanged ``robot.*`` values)."""
+                 warn_unphysical: bool = True, urdf_robot: UrdfRobot | None = None,
+                 gait_name: str = derive.DEFAULT_GAIT, derived: frozenset = frozenset()) -> Config:
+    """Validate a ``{section: {key: value}}`` tree and build the :class:`Config` (``leg``:
+    an already built leg for unchanged ``robot.link_*`` values; else a new one, built with
+    ``warn_unphysical``, see :class:`~dynamics.leg.LegModel`; ``urdf_robot``: an already
+    built URDF robot for unchanged ``robot.*`` values). A URDF robot's missing gait keys
+    come from its model for the named gait ``gait_name`` (:func:`dynamics.derive.derived_gait`);
+    ``derived``: keys of ``tree`` that were derived before (kept as derived)."""
     v = _check_tree(tree, name)
+    if "robot.urdf" in v:
+        robot = urdf_robot or _build_urdf_robot(v, name)
+        if urdf_robot is None and not any(key.split(".")[1] in tree.get("robot", {}) for key in MOTOR_KEYS):
+            warnings.warn(MotorDataWarning(
+                f"config {name!r}: robot.urdf = {tree['robot']['urdf']!r} comes with no motor data (robot.gear_ratios, "
+                f"robot.torque_constants, robot.winding_resistances): Joule losses use the defaults G = "
+                f"{DEFAULT_GEAR_RATIO:g}, k_t = {DEFAULT_TORQUE_CONSTANT:g} N m/A, R = {DEFAULT_WINDING_RESISTANCE:g} ohm "
+                f"(dynamics/motors.py)"), stacklevel=3)
+        derived = frozenset(derived | _derive_gait(v, robot, gait_name))
     gait = Gait(**{k.split(".", 1)[1]: val for k, val in v.items() if k.startswith("gait.")})
     wrench = WrenchSpec(v["wrench.weight"], v["wrench.moment_about"], v["wrench.gravity"], v["wrench.model"])
+    if "plan.fz_min" not in v:  # the level plan does not use it; recorded for the record
+        v["plan.fz_min"] = 0.0
     values = {k: (val.tolist() if isinstance(val, np.ndarray) else list(val) if isinstance(val, tuple) else val)
               for k, val in v.items()}
     if "robot.urdf" in v:
-        return Config(name, urdf_robot or _build_urdf_robot(v, name), gait, wrench, values)
+        return Config(name, robot, gait, wrench, values, _plan(v), derived, gait_name)
     _positive("robot.trunk_mass", v["robot.trunk_mass"], allow_zero=True)
     if leg is None:
         try:
@@ -392,7 +474,7 @@ def build_config(tree: Mapping[str, Any], name: str, leg: LegModel | None = None
         except ModelError as exc:
             raise ConfigError(f"config {name!r}: robot.{exc}") from exc
     robot = Robot(leg, v["robot.trunk_mass"], v["robot.hip_spacing"], v["robot.mounting"], v["robot.knee"], _motors(v))
-    return Config(name, robot, gait, wrench, values)
+    return Config(name, robot, gait, wrench, values, _plan(v))
 
 
 def available_presets() -> list[str]:
@@ -433,6 +515,11 @@ def _resolve(name_or_path: str | Path, seen: tuple[str, ...] = ()) -> tuple[dict
     if from_file and base.endswith(".toml") and not Path(base).is_absolute():
         base = str(path.parent / base)  # a relative base file is found beside this file
     merged, _ = _resolve(base, seen + (text,))
+    child_urdf = tree.get("robot", {}).get("urdf") if isinstance(tree.get("robot"), Mapping) else None
+    if child_urdf is not None and child_urdf != merged.get("robot", {}).get("urdf"):
+        # another robot: nothing of the base's robot (its motors, links, gaits) carries over
+        for section in ("robot", "gait", "gaits"):
+            merged.pop(section, None)
     for section, keys in tree.items():
         if not isinstance(keys, Mapping):
             raise ConfigError(f"[{section}] in config {text!r} must be a table, got {keys!r}")
@@ -440,10 +527,18 @@ def _resolve(name_or_path: str | Path, seen: tuple[str, ...] = ()) -> tuple[dict
     return merged, name
 
 
+def _is_urdf(tree: Mapping[str, Any]) -> bool:
+    robot = tree.get("robot", {})
+    return isinstance(robot, Mapping) and "urdf" in robot
+
+
 def gait_names(name_or_path: str | Path) -> list[str]:
-    """The named gaits a preset or file offers (its ``[gaits.NAME]`` tables), for ``gait=``."""
-    gaits = _resolve(name_or_path)[0].get("gaits", {})
-    return sorted(gaits) if isinstance(gaits, Mapping) else []
+    """The named gaits a preset or file offers, for ``gait=``: its ``[gaits.NAME]`` tables
+    and, for a URDF robot, every gait :data:`dynamics.derive.GAITS` derives."""
+    tree = _resolve(name_or_path)[0]
+    gaits = tree.get("gaits", {})
+    names = set(gaits) if isinstance(gaits, Mapping) else set()
+    return sorted(names | (set(derive.GAITS) if _is_urdf(tree) else set()))
 
 
 def load_config(name_or_path: str | Path = "paper", overrides: Mapping[str, Any] | None = None, *,
@@ -452,8 +547,11 @@ def load_config(name_or_path: str | Path = "paper", overrides: Mapping[str, Any]
     overrides on top. Raises :class:`~footforce.errors.ConfigError` naming any bad key.
 
     ``gait``: one of the file's named gaits, a ``[gaits.NAME]`` table of ``[gait]`` keys put
-    over its ``[gait]`` (e.g. ``"trot"`` for go1, whose ``[gait]`` is a wave walk); the config is
-    named ``NAME/GAIT`` then. None: the ``[gait]`` table as it is.
+    over its ``[gait]``; for a URDF robot also any gait of :data:`dynamics.derive.GAITS`
+    (``stand``, ``wave``, ``trot``, ``pace``, ``bound``), whose keys the file's ``[gait]`` and
+    ``[gaits.NAME]`` do not give are derived from the model; the config is named
+    ``NAME/GAIT`` then. None: the ``[gait]`` table as it is (a URDF robot's missing keys
+    those of :data:`dynamics.derive.DEFAULT_GAIT`, the wave walk).
 
     ``warn_unphysical``: emit a :class:`~dynamics.leg.PhysicalConsistencyWarning` for a
     link inertia no rigid body can have (the paper's link 3); False for callers that
@@ -463,14 +561,17 @@ def load_config(name_or_path: str | Path = "paper", overrides: Mapping[str, Any]
     gaits = tree.pop("gaits", {})
     if not isinstance(gaits, Mapping) or not all(isinstance(g, Mapping) for g in gaits.values()):
         raise ConfigError(f"[gaits] in config {name!r} must hold tables of [gait] keys, got {gaits!r}")
+    urdf = _is_urdf(tree)
     if gait is not None:
-        if gait not in gaits:
-            raise ConfigError(f"gait {gait!r} is not a gait of config {name!r}; its gaits: {sorted(gaits)}")
-        for key in gaits[gait]:
+        if gait not in gaits and not (urdf and gait in derive.GAITS):
+            known = sorted(set(gaits) | (set(derive.GAITS) if urdf else set()))
+            raise ConfigError(f"gait {gait!r} is not a gait of config {name!r}; its gaits: {known}")
+        for key in gaits.get(gait, {}):
             if key not in SCHEMA["gait"]:
                 raise ConfigError(f"unknown key gaits.{gait}.{key} in config {name!r}; known keys of [gait]: "
                                   f"{sorted(SCHEMA['gait'])}")
-        tree.setdefault("gait", {}).update(gaits[gait])
+        tree.setdefault("gait", {}).update(gaits.get(gait, {}))
         name = f"{name}/{gait}"
-    config = build_config(tree, name, warn_unphysical=warn_unphysical)
+    gait_name = gait if gait in derive.GAITS else derive.DEFAULT_GAIT
+    config = build_config(tree, name, warn_unphysical=warn_unphysical, gait_name=gait_name)
     return config.with_overrides(overrides, name) if overrides else config

@@ -150,3 +150,16 @@ def describe(robot: UrdfRobot, gait: str = DEFAULT_GAIT, gravity: float = 9.81) 
         f"stroke_offset = {values['stroke_offset']} m, step_height = {rule.step} l -> {values['step_height']} m, "
         f"dt = {values['dt']} s ({round(values['cycle_time'] / values['dt'])} samples)",
     ]
+
+
+def config_lines(config) -> list[str]:
+    """What a :class:`~dynamics.config.Config` holds, one ``section.key = value`` a line, the
+    keys derived from the model marked, after what the rules read off a URDF robot's model
+    (``footforce list --config FILE``)."""
+    lines = [f"config {config.name!r}: {config.robot.total_mass:.3f} kg"]
+    if isinstance(config.robot, UrdfRobot):
+        lines += ["  " + line for line in describe(config.robot, config.gait_name, config.wrench.gravity)]
+    sections = ("robot", "gait", "wrench", "plan")
+    for key, value in sorted(config.values.items(), key=lambda item: sections.index(item[0].split(".")[0])):
+        lines.append(f"  {key} = {value!r}" + ("  (derived)" if key in config.derived else ""))
+    return lines

@@ -15,6 +15,10 @@ import numpy as np
 
 from footforce.errors import ConfigError
 
+class MotorDataWarning(UserWarning):
+    """A robot comes without motor data: its Joule losses use the defaults below."""
+
+
 #: illustrative defaults of a small hobby-servo class motor (the paper gives none)
 DEFAULT_GEAR_RATIO, DEFAULT_TORQUE_CONSTANT, DEFAULT_WINDING_RESISTANCE = 100.0, 0.02, 2.0
 

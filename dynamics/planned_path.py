@@ -20,9 +20,12 @@ def stance_offsets(config: Config, stance_time: np.ndarray, legs: np.ndarray) ->
 
 def planned_base(config: Config, t: np.ndarray) -> dict[str, np.ndarray]:
     """The planned trunk: level, at height h, moving at v along x from the world origin at
-    t = 0; ``base_position``, ``base_velocity``, ``base_acceleration`` (N, 3) world frame."""
+    t = 0; ``base_position``, ``base_velocity``, ``base_acceleration`` (N, 3) world frame,
+    ``base_orientation`` (N, 3, 3) identities, ``base_angular_velocity`` and
+    ``base_angular_acceleration`` (N, 3) zeros."""
     gait, n = config.gait, len(t)
     position = np.zeros((n, 3))
     position[:, 0], position[:, 2] = gait.body_speed * t, gait.body_height
     return dict(base_position=position, base_velocity=np.tile([gait.body_speed, 0.0, 0.0], (n, 1)),
-                base_acceleration=np.zeros((n, 3)))
+                base_acceleration=np.zeros((n, 3)), base_orientation=np.tile(np.eye(3), (n, 1, 1)),
+                base_angular_velocity=np.zeros((n, 3)), base_angular_acceleration=np.zeros((n, 3)))

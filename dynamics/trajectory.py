@@ -11,7 +11,10 @@ vectorised over samples (no Python loop per sample):
 - ``wrench`` is what the stance feet must supply (docs/conventions.md, "Body wrench").
 
 A robot from a URDF walks the same schedule and foot paths through
-:mod:`footforce.dynamics.urdf_gait` (docs/conventions.md, "Real robots").
+:mod:`footforce.dynamics.urdf_gait` (docs/conventions.md, "Real robots") under the level
+trunk (``[plan] method = "level"``), or on the trunk planned against its floating-base
+dynamics (``"centroidal"``, its default: :mod:`footforce.dynamics.planned_walk`,
+docs/planning.md).
 """
 
 from __future__ import annotations
@@ -23,7 +26,9 @@ import numpy as np
 from footforce.dynamics import kinematics, lagrange_euler, swing
 from footforce.dynamics.config import LEG_NAMES, Config
 from footforce.dynamics.gait import sample_times, schedule
+from footforce.dynamics.centroidal import TrunkPlan
 from footforce.dynamics.planned_path import planned_base, stance_offsets
+from footforce.dynamics.planned_walk import planned_arrays
 from footforce.dynamics.urdf import UrdfRobot
 from footforce.dynamics.urdf_gait import urdf_arrays
 from footforce.errors import ConfigError, UnreachableError
@@ -38,8 +43,13 @@ class Trajectory:
     ``jacobians`` (N, 4, 3, 3) leg frame; ``rotations`` (4, 3, 3) leg->body;
     ``free_torques`` (N, 4, 3) [N m]; ``base_position``, ``base_velocity``,
     ``base_acceleration`` (N, 3) the planned trunk (body origin) in the world frame [m, m/s,
-    m/s^2]; ``config`` the scenario it came from. For a URDF robot the leg frames are the
-    body frame: ``rotations`` are identities (docs/conventions.md, "Real robots").
+    m/s^2]; ``base_orientation`` (N, 3, 3) world from body, ``base_angular_velocity``,
+    ``base_angular_acceleration`` (N, 3) world frame [rad/s, rad/s^2] (identities and zeros
+    for a level trunk); ``config`` the scenario it came from; ``plan`` the centroidal plan
+    (:class:`~dynamics.centroidal.TrunkPlan`), None for a level trunk. For a URDF robot the
+    leg frames are the body frame: ``rotations`` are identities (docs/conventions.md, "Real
+    robots"). On a tilted trunk the ground's normal in the body frame is
+    ``base_orientation[k].T @ (0, 0, 1)``.
     """
 
     t: np.ndarray
@@ -55,7 +65,11 @@ class Trajectory:
     base_position: np.ndarray
     base_velocity: np.ndarray
     base_acceleration: np.ndarray
+    base_orientation: np.ndarray
+    base_angular_velocity: np.ndarray
+    base_angular_acceleration: np.ndarray
     config: Config
+    plan: TrunkPlan | None = None
 
     @property
     def dt(self) -> float:
@@ -163,14 +177,18 @@ def walk(config: Config) -> Trajectory:
     robot, gait = config.robot, config.gait
     t = sample_times(gait.cycle_time, gait.dt)
     sched = schedule(t, gait.cycle_time, gait.duty_factor, gait.liftoff_phases)
-    if isinstance(robot, UrdfRobot):
-        arrays = urdf_arrays(config, sched)
+    plan = None
+    if config.plan.method == "centroidal":
+        arrays, plan = planned_arrays(config, sched, config.plan)
+        if plan.status != "optimal":
+            raise ConfigError(f"config {config.name!r}: the centroidal trunk plan is {plan.status}: {plan.reason}")
     else:
-        arrays = _dh_arrays(config, sched)
-    arrays.update(planned_base(config, t), t=t, stance=sched.stance)
+        arrays = urdf_arrays(config, sched) if isinstance(robot, UrdfRobot) else _dh_arrays(config, sched)
+        arrays.update(planned_base(config, t))
+    arrays.update(t=t, stance=sched.stance)
     for array in arrays.values():
         array.setflags(write=False)
-    return Trajectory(config=config, **arrays)
+    return Trajectory(config=config, plan=plan, **arrays)
 
 
 def _dh_arrays(config: Config, sched) -> dict[str, np.ndarray]:
