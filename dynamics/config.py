@@ -103,8 +103,8 @@ URDF_KEYS = frozenset({"robot.urdf", "robot.feet"})
 DH_KEYS = LEG_KEYS | {"robot.trunk_mass", "robot.hip_spacing", "robot.mounting", "robot.knee"}
 MOTOR_KEYS = ("robot.gear_ratios", "robot.torque_constants", "robot.winding_resistances")
 #: keys that may be left out, with their defaults (wrench.model: "static" for a DH robot,
-#: "floating-base" for a URDF one; plan.method: "level" for a DH robot, "centroidal" for a
-#: URDF one; plan.fz_min: :data:`FZ_MIN_SHARE` of the robot's weight)
+#: "floating-base" for a URDF one; plan.method: "centroidal" for a URDF robot with the
+#: floating-base wrench, else "level"; plan.fz_min: :data:`FZ_MIN_SHARE` of the robot's weight)
 OPTIONAL: dict[str, Any] = {
     "robot.gear_ratios": [DEFAULT_GEAR_RATIO] * 3,
     "robot.torque_constants": [DEFAULT_TORQUE_CONSTANT] * 3,
@@ -310,7 +310,7 @@ class Config:
     def with_overrides(self, overrides: Mapping[str, Any], name: str | None = None) -> "Config":
         """A new config with ``{"section.key": value}`` replaced (validated like a file)."""
         robot_changed = any(key.startswith("robot.") for key in overrides)
-        kept = {k: v for k, v in self.values.items() if not (robot_changed and k in self.derived)}
+        kept = {k: v for k, v in self.values.items() if k not in self.derived}  # derived again from the new values
         tree = {section: dict(keys) for section, keys in _tree(kept).items()}
         for dotted, value in overrides.items():
             section, _, key = dotted.partition(".")
@@ -319,9 +319,7 @@ class Config:
             tree[section][key] = value.tolist() if isinstance(value, np.ndarray) else value
         name = name or f"{self.name}+overrides"
         if isinstance(self.robot, UrdfRobot):
-            derived = self.derived - set(overrides)
-            return build_config(tree, name, urdf_robot=None if robot_changed else self.robot, gait_name=self.gait_name,
-                                derived=frozenset() if robot_changed else derived)
+            return build_config(tree, name, urdf_robot=None if robot_changed else self.robot, gait_name=self.gait_name)
         same_leg = not any(key in LEG_KEYS for key in overrides)  # keep the built (and reported) leg
         leg = self.robot.leg
         return build_config(tree, name, leg=leg if same_leg else None, warn_unphysical=leg.warn_unphysical)
@@ -378,7 +376,7 @@ def _check_tree(tree: Mapping[str, Any], name: str) -> dict[str, Any]:
                 if dotted == "wrench.model":
                     default = "floating-base" if urdf else "static"
                 if dotted == "plan.method":
-                    default = "centroidal" if urdf else "level"
+                    default = "centroidal" if urdf and v.get("wrench.model") == "floating-base" else "level"
                 if default is not None:  # plan.fz_min: from the robot's weight (build_config)
                     v[dotted] = _check_value(dotted, default, kind, spec)
             elif not (urdf and section == "gait"):  # a URDF robot's gait keys are derived (build_config)
@@ -433,14 +431,16 @@ def _derive_gait(v: dict[str, Any], robot: UrdfRobot, gait_name: str) -> set[str
 
 def build_config(tree: Mapping[str, Any], name: str, leg: LegModel | None = None, *,
                  warn_unphysical: bool = True, urdf_robot: UrdfRobot | None = None,
-                 gait_name: str = derive.DEFAULT_GAIT, derived: frozenset = frozenset()) -> Config:
+                 gait_name: str = derive.DEFAULT_GAIT) -> Config:
     """Validate a ``{section: {key: value}}`` tree and build the :class:`Config` (``leg``:
     an already built leg for unchanged ``robot.link_*`` values; else a new one, built with
     ``warn_unphysical``, see :class:`~dynamics.leg.LegModel`; ``urdf_robot``: an already
     built URDF robot for unchanged ``robot.*`` values). A URDF robot's missing gait keys
-    come from its model for the named gait ``gait_name`` (:func:`dynamics.derive.derived_gait`);
-    ``derived``: keys of ``tree`` that were derived before (kept as derived)."""
+    come from its model for the named gait ``gait_name`` (:func:`dynamics.derive.derived_gait`).
+    :attr:`Config.derived` names the keys filled from the robot or the other keys."""
     v = _check_tree(tree, name)
+    plan = tree.get("plan", {})
+    derived = frozenset() if isinstance(plan, Mapping) and "method" in plan else frozenset({"plan.method"})
     if "robot.urdf" in v:
         robot = urdf_robot or _build_urdf_robot(v, name)
         if urdf_robot is None and not any(key.split(".")[1] in tree.get("robot", {}) for key in MOTOR_KEYS):
@@ -449,7 +449,7 @@ def build_config(tree: Mapping[str, Any], name: str, leg: LegModel | None = None
                 f"robot.torque_constants, robot.winding_resistances): Joule losses use the defaults G = "
                 f"{DEFAULT_GEAR_RATIO:g}, k_t = {DEFAULT_TORQUE_CONSTANT:g} N m/A, R = {DEFAULT_WINDING_RESISTANCE:g} ohm "
                 f"(dynamics/motors.py)"), stacklevel=3)
-        derived = frozenset(derived | _derive_gait(v, robot, gait_name))
+        derived |= _derive_gait(v, robot, gait_name)
     gait = Gait(**{k.split(".", 1)[1]: val for k, val in v.items() if k.startswith("gait.")})
     wrench = WrenchSpec(v["wrench.weight"], v["wrench.moment_about"], v["wrench.gravity"], v["wrench.model"])
     if "plan.fz_min" not in v:  # the level plan does not use it; recorded for the record
@@ -457,7 +457,7 @@ def build_config(tree: Mapping[str, Any], name: str, leg: LegModel | None = None
     values = {k: (val.tolist() if isinstance(val, np.ndarray) else list(val) if isinstance(val, tuple) else val)
               for k, val in v.items()}
     if "robot.urdf" in v:
-        return Config(name, robot, gait, wrench, values, _plan(v), derived, gait_name)
+        return Config(name, robot, gait, wrench, values, _plan(v), frozenset(derived), gait_name)
     _positive("robot.trunk_mass", v["robot.trunk_mass"], allow_zero=True)
     if leg is None:
         try:
@@ -474,7 +474,7 @@ def build_config(tree: Mapping[str, Any], name: str, leg: LegModel | None = None
         except ModelError as exc:
             raise ConfigError(f"config {name!r}: robot.{exc}") from exc
     robot = Robot(leg, v["robot.trunk_mass"], v["robot.hip_spacing"], v["robot.mounting"], v["robot.knee"], _motors(v))
-    return Config(name, robot, gait, wrench, values, _plan(v))
+    return Config(name, robot, gait, wrench, values, _plan(v), frozenset(derived))
 
 
 def available_presets() -> list[str]:
@@ -518,8 +518,12 @@ def _resolve(name_or_path: str | Path, seen: tuple[str, ...] = ()) -> tuple[dict
     child_urdf = tree.get("robot", {}).get("urdf") if isinstance(tree.get("robot"), Mapping) else None
     if child_urdf is not None and child_urdf != merged.get("robot", {}).get("urdf"):
         # another robot: nothing of the base's robot (its motors, links, gaits) carries over
+        # but its foot names (the new URDF is checked for them)
+        feet = merged.get("robot", {}).get("feet")
         for section in ("robot", "gait", "gaits"):
             merged.pop(section, None)
+        if feet is not None:
+            merged["robot"] = {"feet": feet}
     for section, keys in tree.items():
         if not isinstance(keys, Mapping):
             raise ConfigError(f"[{section}] in config {text!r} must be a table, got {keys!r}")

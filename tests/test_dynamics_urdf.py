@@ -26,6 +26,8 @@ dt = {dt}
 weight = "total"
 moment_about = "origin"
 gravity = 9.81
+[plan]
+method = "level"
 """
 #: four-legged URDFs example-robot-data ships that are no preset, described by the two keys
 OTHERS = {
@@ -35,6 +37,13 @@ OTHERS = {
             dict(T=2.0, h=0.6, v=0.1, R0=0.05, hs=0.04, xo=0.0, dt=0.008)),
 }
 PRESETS = ["go1", "a1", "solo12"]
+#: the level trunk, on the gaits the presets were hand-tuned to before the centroidal plan
+#: (every instant admissible at mu = 0.6 on a level trunk): this file checks the level path
+LEVEL = {
+    "go1": {"gait.duty_factor": 0.85, "gait.stroke_offset": 0.0},
+    "a1": {"gait.duty_factor": 0.85, "gait.cycle_time": 3.0},
+    "solo12": {"gait.duty_factor": 0.85, "gait.cycle_time": 3.0, "gait.body_speed": 0.08, "gait.stroke_offset": -0.02},
+}
 
 
 def other_config(tmp_path_factory, name):
@@ -47,7 +56,10 @@ def other_config(tmp_path_factory, name):
 @pytest.fixture(scope="module", params=PRESETS + list(OTHERS))
 def walked(request, tmp_path_factory):
     name = request.param
-    config = dynamics.load_config(name) if name in PRESETS else other_config(tmp_path_factory, name)
+    if name in PRESETS:
+        config = dynamics.load_config(name, {"plan.method": "level", **LEVEL[name]})
+    else:
+        config = other_config(tmp_path_factory, name)
     return dynamics.walk(config), UrdfReference.of(config)
 
 

@@ -27,13 +27,17 @@ class UrdfReference:
         return cls(robot.path, robot.feet, robot.joint_names, config.wrench.gravity)
 
     def state(self, trajectory, k):
-        """Pinocchio (q, v, a) of sample k: trunk at ``base_position``, level, moving at
-        ``base_velocity`` (free-flyer rates are body-frame, equal to world for a level trunk)."""
+        """Pinocchio (q, v, a) of sample k: trunk at ``base_position`` turned by
+        ``base_orientation`` R, moving as planned; free-flyer rates are body-frame:
+        v = R^T [p', w], a = R^T [p'', w'] - [w_b x v_b, 0]."""
+        R = trajectory.base_orientation[k]
         q = pin.neutral(self.model)
-        q[:3] = trajectory.base_position[k]
+        q[:3], q[3:7] = trajectory.base_position[k], pin.Quaternion(R).coeffs()
         q[self.iq] = trajectory.q[k]
         v, a = np.zeros(self.model.nv), np.zeros(self.model.nv)
-        v[:3], a[:3] = trajectory.base_velocity[k], trajectory.base_acceleration[k]
+        v[:3], v[3:6] = R.T @ trajectory.base_velocity[k], R.T @ trajectory.base_angular_velocity[k]
+        a[:3] = R.T @ trajectory.base_acceleration[k] - np.cross(v[3:6], v[:3])
+        a[3:6] = R.T @ trajectory.base_angular_acceleration[k]
         v[self.iv], a[self.iv] = trajectory.qd[k], trajectory.qdd[k]
         return q, v, a
 
