@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footforce.dynamics.urdf import UrdfRobot, pinocchio
+from footforce.dynamics.robot import Robot, pinocchio
 
 
 @dataclass(frozen=True)
@@ -88,7 +88,7 @@ class Measures:
     mass: float
 
 
-def measures(robot: UrdfRobot) -> Measures:
+def measures(robot: Robot) -> Measures:
     """The model's :class:`Measures` (Pinocchio, zero posture, trunk level at the origin)."""
     pin = pinocchio()
     model = robot.model
@@ -110,7 +110,7 @@ def _round(value: float, step: float) -> float:
     return round(round(value / step) * step, 10)
 
 
-def derived_gait(robot: UrdfRobot, gait: str = DEFAULT_GAIT, gravity: float = 9.81) -> dict[str, object]:
+def derived_gait(robot: Robot, gait: str = DEFAULT_GAIT, gravity: float = 9.81) -> dict[str, object]:
     """Every ``[gait]`` key of gait ``gait`` (one of :data:`GAITS`) for ``robot``, by the
     module's rules; ``gravity`` [m/s^2] sets the pendulum time and the Froude speed."""
     rule = GAITS[gait]
@@ -134,7 +134,7 @@ def derived_gait(robot: UrdfRobot, gait: str = DEFAULT_GAIT, gravity: float = 9.
     }
 
 
-def describe(robot: UrdfRobot, gait: str = DEFAULT_GAIT, gravity: float = 9.81) -> list[str]:
+def describe(robot: Robot, gait: str = DEFAULT_GAIT, gravity: float = 9.81) -> list[str]:
     """Lines saying what the rules read off ``robot`` and what they chose for ``gait``."""
     m = measures(robot)
     values = derived_gait(robot, gait, gravity)
@@ -150,3 +150,16 @@ def describe(robot: UrdfRobot, gait: str = DEFAULT_GAIT, gravity: float = 9.81) 
         f"stroke_offset = {values['stroke_offset']} m, step_height = {rule.step} l -> {values['step_height']} m, "
         f"dt = {values['dt']} s ({round(values['cycle_time'] / values['dt'])} samples)",
     ]
+
+
+def config_lines(config) -> list[str]:
+    """What a :class:`~dynamics.config.Config` holds, one ``section.key = value`` a line, the
+    keys derived from the model marked, after what the rules read off a URDF robot's model
+    (``footforce list --config FILE``)."""
+    lines = [f"config {config.name!r}: {config.robot.total_mass:.3f} kg"]
+    if config.robot.path is not None:  # a URDF robot (the rules are for URDF robots; the DH robot gives its gait)
+        lines += ["  " + line for line in describe(config.robot, config.gait_name, config.wrench.gravity)]
+    sections = ("robot", "gait", "wrench", "plan")
+    for key, value in sorted(config.values.items(), key=lambda item: sections.index(item[0].split(".")[0])):
+        lines.append(f"  {key} = {value!r}" + ("  (derived)" if key in config.derived else ""))
+    return lines

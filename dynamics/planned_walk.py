@@ -91,9 +91,9 @@ class PlannedState:
                 q[order, leg] = self.evaluator.inverse_kinematics(leg, targets[order, leg])
             except UnreachableError as exc:
                 raise ConfigError(
-                    f"the {robot.feet[leg]!r} foot is beyond the reach of the leg on the planned trunk (gait.body_height = "
-                    f"{gait.body_height} m, gait.foot_lateral_offset = {gait.foot_lateral_offset} m, stroke "
-                    f"{gait.stroke:.4g} m, gait.step_height = {gait.step_height} m): {exc}"
+                    f"the {robot.feet[leg]!r} foot cannot follow its stance path and swing from the planned trunk: "
+                    f"gait.body_height = {gait.body_height} m with gait.foot_lateral_offset = {gait.foot_lateral_offset} m, "
+                    f"stroke {gait.stroke:.4g} m and gait.step_height = {gait.step_height} m is beyond the leg's reach: {exc}"
                 ) from exc
         qd, qdd = np.zeros((n, 4, 3)), np.zeros((n, 4, 3))
         for k in range(n):
@@ -194,8 +194,10 @@ def planned_arrays(config, sched: Schedule, settings: PlanSettings) -> tuple[dic
     singular = first_singular(np.where(sched.stance[..., None, None], jacobians, np.eye(3)))
     if singular is not None:
         raise ConfigError(f"a stance posture on the planned trunk is singular ({singular[1]})")
-    arrays = dict(q=q, qd=qd, qdd=qdd, feet=feet, wrench=trunk, jacobians=jacobians,
-                  rotations=config.robot.rotations.copy(), free_torques=free_torques,
+    robot = config.robot
+    arrays = dict(q=q, qd=qd, qdd=qdd, feet=feet, wrench=trunk,
+                  jacobians=np.einsum("lji,nljk->nlik", robot.rotations, jacobians),  # R_i^T J: leg frames
+                  rotations=robot.rotations.copy(), free_torques=free_torques,
                   base_position=path.position, base_velocity=path.velocity, base_acceleration=path.acceleration,
                   base_orientation=path.orientation, base_angular_velocity=path.angular_velocity,
                   base_angular_acceleration=path.angular_acceleration)

@@ -12,6 +12,7 @@ from footforce.dynamics import derive
 from footforce.dynamics.centroidal import Dynamics, PlanSettings, TrunkPath, plan_trunk
 from footforce.dynamics.gait import sample_times, schedule
 from footforce.dynamics.planned_walk import planned_arrays
+from footforce.dynamics.urdf import resolve_urdf, urdf_robot
 from footforce_testing.urdf_reference import UrdfReference
 
 G = 9.81
@@ -240,7 +241,7 @@ def test_derived_gait_of_go1_is_its_preset():
 
 def test_derived_gait_scales_by_froude():
     """ANYmal C (leg 0.65 m): the cycle time scales with sqrt(l) and the speed too."""
-    robot = dynamics.UrdfRobot(dynamics.urdf.resolve_urdf("anymal_c_simple_description/anymal"),
+    robot = urdf_robot(resolve_urdf("anymal_c_simple_description/anymal"),
                                ("LF_FOOT", "RF_FOOT", "LH_FOOT", "RH_FOOT"))
     l = derive.measures(robot).leg_length
     g = derive.derived_gait(robot, "trot")
