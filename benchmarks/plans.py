@@ -26,6 +26,7 @@ from footforce import dynamics
 from footforce.allocation import get_allocator
 from footforce.benchmarks.problems import batch_problem
 from footforce.dynamics.robot import pinocchio
+from footforce.errors import ConfigError
 
 #: robots described by the two [robot] keys alone (example-robot-data names), beside the presets
 URDF_ROBOTS = {
@@ -120,7 +121,7 @@ def plans_table(robots=PRESETS + tuple(URDF_ROBOTS), gaits=GAITS) -> pd.DataFram
             for gait in gaits:
                 try:
                     rows.append(plan_row(robot_config(robot, gait, Path(folder))))
-                except dynamics.ConfigError as exc:
+                except ConfigError as exc:
                     rows.append({"robot": robot, "gait": gait, "status": f"error: {exc}"})
     return pd.DataFrame(rows)
 

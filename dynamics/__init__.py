@@ -9,7 +9,7 @@ from footforce.dynamics.config import LEG_NAMES, Config, Gait, WrenchSpec, avail
 from footforce.dynamics.dh_model import dh_robot
 from footforce.dynamics.gait import Schedule, sample_times, schedule
 from footforce.dynamics.leg import LegModel, PhysicalConsistencyWarning
-from footforce.dynamics.motors import Motors
+from footforce.dynamics.motors import MotorDataWarning, Motors
 from footforce.dynamics.robot import Robot
 from footforce.dynamics.trajectory import Trajectory, walk
 from footforce.dynamics.urdf import urdf_robot
@@ -19,6 +19,7 @@ __all__ = [
     "Config",
     "Gait",
     "LegModel",
+    "MotorDataWarning",
     "Motors",
     "PhysicalConsistencyWarning",
     "Robot",

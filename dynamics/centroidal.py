@@ -40,6 +40,9 @@ FORCE_REGULARISATION = 1e-6
 SLACK_PENALTY = 1e5
 #: slack above this share of m g (N, or N m per m of leg) marks an instant infeasible
 SLACK_TOLERANCE = 1e-6
+#: the linearisations have converged when the exact wrench at the new path is within this
+#: share of m g of the forces' wrench there (or the path moved less than the tolerance)
+GAP_TOLERANCE = 1e-9
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -221,7 +224,7 @@ class TrunkPlan:
     stance forces that make the linearised wrench (zero for swing feet) [N]; ``status``
     ``"optimal"``, ``"infeasible"`` (``infeasible`` lists the instants no admissible force
     can carry, ``reason`` says why) or ``"not-converged"``; ``iterations``; ``residual``
-    max |wrench - contact wrench of ``forces``| at the last path [N, N m]."""
+    max |wrench - contact wrench of ``forces`` - slack| at the last path [N, N m]."""
 
     path: TrunkPath
     forces: np.ndarray
@@ -295,10 +298,10 @@ def plan_trunk(nominal: TrunkPath, cycle_time: float, stance: np.ndarray, footho
         new, forces, slack = qp.unpack(x, with_slack)
         step = max(np.abs(new.position - path.position).max(), np.abs(new.angles - path.angles).max())
         path, exact = new, dynamics(new)
-        if step < settings.tolerance:
+        residual = float(np.abs(exact.wrench - contact_wrench(forces, footholds, path.position) - slack).max())
+        if step < settings.tolerance or residual < GAP_TOLERANCE * mass * gravity:
             converged = True
             break
-    residual = float(np.abs(exact.wrench - contact_wrench(forces, footholds, path.position)).max())
     bad = np.flatnonzero(np.abs(slack).max(axis=1) > SLACK_TOLERANCE * mass * gravity)
     s = settings
     if len(bad):

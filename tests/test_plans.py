@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from footforce import dynamics
+from footforce import dynamics, errors
 from footforce.allocation import BatchProblem, get_allocator
 from footforce.dynamics import derive
 from footforce.dynamics.centroidal import Dynamics, PlanSettings, TrunkPath, plan_trunk
@@ -248,3 +248,79 @@ def test_derived_gait_scales_by_froude():
     assert g["cycle_time"] == pytest.approx(2.4 * np.sqrt(l / G), abs=0.05)
     assert g["body_speed"] == pytest.approx(np.sqrt(0.0215 * G * l), abs=0.005)
     assert g["cycle_time"] / g["dt"] >= derive.MIN_SAMPLES
+
+
+# ---------------------------------------------------------------------- configs from two keys
+HYQ = '[robot]\nurdf = "hyq_no_sensors"\nfeet = ["lf_foot", "rf_foot", "lh_foot", "rh_foot"]\n'
+
+
+def test_two_keys_walk_on_a_derived_gait(tmp_path):
+    path = tmp_path / "hyq.toml"
+    path.write_text(HYQ)
+    with pytest.warns(dynamics.MotorDataWarning, match=r"no motor data .* defaults G = 100"):
+        config = dynamics.load_config(path, gait="trot")
+    assert config.name == "hyq/trot" and config.plan.method == "centroidal"
+    assert {"gait.cycle_time", "gait.body_height", "plan.fz_min"} <= config.derived
+    assert config.plan.fz_min == pytest.approx(0.02 * config.robot.total_mass * G)
+    trajectory = dynamics.walk(config)
+    assert trajectory.plan.status == "optimal"
+    assert trajectory.base_orientation.shape == (len(trajectory), 3, 3)
+    # an override is the user's; the rest is derived again
+    faster = config.with_overrides({"gait.body_speed": 0.2})
+    assert faster.gait.body_speed == 0.2 and "gait.body_speed" not in faster.derived
+    assert faster.gait.cycle_time == config.gait.cycle_time
+
+
+def test_named_gaits_exist_for_every_urdf_robot(tmp_path):
+    path = tmp_path / "hyq.toml"
+    path.write_text(HYQ)
+    assert dynamics.config.gait_names(path) == ["bound", "pace", "stand", "trot", "wave"]
+    for gait in derive.GAITS:
+        config = dynamics.load_config(path, gait=gait)
+        rule = derive.GAITS[gait]
+        assert config.gait.duty_factor == rule.duty_factor
+        np.testing.assert_array_equal(config.gait.liftoff_phases, rule.liftoff_phases)
+    with pytest.raises(errors.ConfigError, match="gallop"):
+        dynamics.load_config(path, gait="gallop")
+
+
+def test_base_preset_with_another_urdf_takes_nothing_of_its_robot(tmp_path):
+    path = tmp_path / "robot.toml"
+    path.write_text('base = "go1"\n[robot]\nurdf = "hyq_no_sensors"\nfeet = ["lf_foot", "rf_foot", "lh_foot", "rh_foot"]\n')
+    with pytest.warns(dynamics.MotorDataWarning):
+        config = dynamics.load_config(path)
+    assert config.robot.motors.gear_ratios.tolist() == [100.0] * 3  # not Go1's 6.33
+    assert config.gait.body_height == derive.derived_gait(config.robot)["body_height"] != 0.28
+    go1 = dynamics.load_config("go1")
+    assert go1.robot.motors.gear_ratios.tolist() == [6.33, 6.33, 9.495]
+
+
+def test_infeasible_gait_is_a_config_error_naming_the_instants():
+    config = dynamics.load_config("go1", {"plan.fz_min": 0.6 * 13.1 * G}, gait="trot")
+    # two feet each above 0.6 m g: the trunk can bounce to make it part of the time, not always
+    with pytest.raises(errors.ConfigError, match=r"the centroidal trunk plan is infeasible: [1-9]\d* of 125 instants need "
+                                                 r"a wrench no stance forces .* first at t = \S+ s with 2 feet down, "
+                                                 r"short by \S+ N"):
+        dynamics.walk(config)
+
+
+def test_the_paper_keeps_its_level_plan():
+    config = dynamics.load_config("paper", warn_unphysical=False)
+    assert config.plan.method == "level"
+    trajectory = dynamics.walk(config)
+    assert trajectory.plan is None
+    np.testing.assert_array_equal(trajectory.base_orientation, np.broadcast_to(np.eye(3), (len(trajectory), 3, 3)))
+    assert not trajectory.base_angular_velocity.any() and not trajectory.base_angular_acceleration.any()
+    with pytest.raises(errors.ConfigError, match=r"plan\.method = 'centroidal' .* needs wrench\.model = 'floating-base'"):
+        dynamics.load_config("paper", {"plan.method": "centroidal"}, warn_unphysical=False)
+
+
+def test_list_config_marks_the_derived_keys(tmp_path, capsys):
+    from footforce.benchmarks.cli import main
+
+    path = tmp_path / "hyq.toml"
+    path.write_text(HYQ + "[gait]\nbody_height = 0.5\n")
+    assert main(["list", "--config", str(path), "--gait", "trot", "-q"]) == 0
+    out = capsys.readouterr().out
+    assert "leg length l = 0.6960 m" in out
+    assert "gait.body_height = 0.5\n" in out and "gait.cycle_time = 0.6  (derived)" in out
