@@ -42,7 +42,7 @@ SLACK_PENALTY = 1e5
 SLACK_TOLERANCE = 1e-6
 #: the linearisations have converged when the exact wrench at the new path is within this
 #: share of m g of the forces' wrench there (or the path moved less than the tolerance)
-GAP_TOLERANCE = 1e-9
+GAP_TOLERANCE = 1e-8
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -203,7 +203,7 @@ class PlanSettings:
     angular_acceleration_weight: float = 0.1
     solver: str = "clarabel"
     max_iterations: int = 30
-    tolerance: float = 1e-10
+    tolerance: float = 1e-9
 
     def __post_init__(self):
         if self.method not in PLAN_METHODS:

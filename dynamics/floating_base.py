@@ -120,12 +120,13 @@ class Evaluator:
             start[2] = np.clip(start[2] + bend, lower[2] + margin[2], upper[2] - margin[2])
         return start
 
-    def inverse_kinematics(self, leg: int, targets: np.ndarray) -> np.ndarray:
+    def inverse_kinematics(self, leg: int, targets: np.ndarray, starts: np.ndarray | None = None) -> np.ndarray:
         """Joint angles (n, 3) [rad] putting foot ``leg``'s frame at ``targets`` (n, 3) [m,
         body frame]: the leg's closed form where it has one (the paper's leg,
         :attr:`~dynamics.robot.Robot.closed_form_ik`), else damped Newton to
         :data:`IK_TOLERANCE`, each solve warm-started from the previous one (targets along a
-        path). Raises UnreachableError naming the foot."""
+        path), or from its own row of ``starts`` (n, 3) [rad] where given (a path solved
+        before, moved a little). Raises UnreachableError naming the foot."""
         pin, model, data, robot = self.pin, self.model, self.data, self.robot
         if robot.closed_form_ik is not None:
             return robot.closed_form_ik(leg, targets)
@@ -134,6 +135,8 @@ class Evaluator:
         q_legs[leg] = self.ik_start(leg)
         out = np.zeros((len(targets), 3))
         for n, target in enumerate(targets):
+            if starts is not None:
+                q_legs[leg] = starts[n]
             for _ in range(IK_MAX_ITERATIONS):
                 q = self.configuration(q_legs)
                 pin.computeJointJacobians(model, data, q)

@@ -58,6 +58,7 @@ class PlannedState:
         self.pin = self.evaluator.pin
         self.feet, self.feet_velocity, self.feet_acceleration = foot_paths(config, sched)
         self.footholds = np.where(sched.stance[..., None], self.feet, 0.0)
+        self._last = None  # the legs of the last path: where the next one's IK starts
 
     # ------------------------------------------------------------------ legs
     def _configuration(self, p, R, q_legs):
@@ -84,17 +85,20 @@ class PlannedState:
         targets = np.einsum("nji,nlj->nli", R, self.feet - path.position[:, None])
         q = np.zeros((n, 4, 3))
         for leg in range(4):
-            # one warm-started sweep from the touch-down (the level plan's first target: its knee branch)
+            # the first path: one warm-started sweep from the touch-down (the level plan's first target:
+            # its knee branch); later paths: each sample from the last path's posture
             order = np.roll(np.arange(n), -int(np.argmin(np.where(self.sched.stance[:, leg], self.sched.stance_time[:, leg],
                                                                   np.inf))))
+            starts = None if self._last is None else self._last[order, leg]  # the previous path's, nearby
             try:
-                q[order, leg] = self.evaluator.inverse_kinematics(leg, targets[order, leg])
+                q[order, leg] = self.evaluator.inverse_kinematics(leg, targets[order, leg], starts)
             except UnreachableError as exc:
                 raise ConfigError(
                     f"the {robot.feet[leg]!r} foot cannot follow its stance path and swing from the planned trunk: "
                     f"gait.body_height = {gait.body_height} m with gait.foot_lateral_offset = {gait.foot_lateral_offset} m, "
                     f"stroke {gait.stroke:.4g} m and gait.step_height = {gait.step_height} m is beyond the leg's reach: {exc}"
                 ) from exc
+        self._last = q
         qd, qdd = np.zeros((n, 4, 3)), np.zeros((n, 4, 3))
         for k in range(n):
             qk = self._configuration(path.position[k], R[k], q[k])

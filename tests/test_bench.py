@@ -194,7 +194,10 @@ def test_baselines_and_qp_force_solve_the_same_qp():
         x, _, exitflag, _ = daqp.solve(*_pyramid_qp_by_hand(problem))
         assert exitflag == 1
         np.testing.assert_allclose(x.reshape(-1, 3), allocator.allocate(problem).forces, rtol=0, atol=1e-9)
-    go1 = make_scenario("go1", 6, mu=0.6).problems
+    import dataclasses
+
+    # Go1's planned trunk tilts (the problems' normals R^T e_z); the QP by hand has them along +z
+    go1 = [dataclasses.replace(problem, normals=None) for problem in make_scenario("go1", 6, mu=0.6).problems]
     limited = _binding(go1, allocator, "torque_limits", 0.95)
     for problem in limited:  # the torque limit binding, against the same QP written by hand
         x, _, exitflag, _ = daqp.solve(*_pyramid_qp_by_hand(problem))
