@@ -28,14 +28,19 @@ from footforce.benchmarks.problems import batch_problem
 from footforce.dynamics.robot import pinocchio
 from footforce.errors import ConfigError
 
-#: robots described by the two [robot] keys alone (example-robot-data names), beside the presets
+#: robots described by the two [robot] keys alone (example-robot-data names), beside the presets;
+#: ``*-urdf``: a preset's robot so, its gaits all derived (the wave walk at 3/4)
+UNITREE_FEET = ["FL_foot", "FR_foot", "RL_foot", "RR_foot"]
 URDF_ROBOTS = {
+    "go1-urdf": ("go1", UNITREE_FEET),
+    "a1-urdf": ("a1", UNITREE_FEET),
+    "solo12-urdf": ("solo12", ["FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"]),
     "anymal_c": ("anymal_c_simple_description/anymal", ["LF_FOOT", "RF_FOOT", "LH_FOOT", "RH_FOOT"]),
     "anymal_b": ("anymal_b_simple_description/anymal", ["LF_FOOT", "RF_FOOT", "LH_FOOT", "RH_FOOT"]),
     "hyq": ("hyq_no_sensors", ["lf_foot", "rf_foot", "lh_foot", "rh_foot"]),
-    "go2": ("go2", ["FL_foot", "FR_foot", "RL_foot", "RR_foot"]),
-    "b1": ("b1", ["FL_foot", "FR_foot", "RL_foot", "RR_foot"]),
-    "laikago": ("laikago", ["FL_foot", "FR_foot", "RL_foot", "RR_foot"]),
+    "go2": ("go2", UNITREE_FEET),
+    "b1": ("b1", UNITREE_FEET),
+    "laikago": ("laikago", UNITREE_FEET),
 }
 PRESETS = ("go1", "a1", "solo12")
 GAITS = ("wave", "trot")

@@ -202,7 +202,7 @@ class PlanSettings:
     acceleration_weight: float = 1.0
     angular_acceleration_weight: float = 0.1
     solver: str = "clarabel"
-    max_iterations: int = 30
+    max_iterations: int = 60
     tolerance: float = 1e-9
 
     def __post_init__(self):

@@ -498,8 +498,9 @@ def load_config(name_or_path: str | Path = "paper", overrides: Mapping[str, Any]
     over its ``[gait]``; for a URDF robot also any gait of :data:`dynamics.derive.GAITS`
     (``stand``, ``wave``, ``trot``, ``pace``, ``bound``), whose keys the file's ``[gait]`` and
     ``[gaits.NAME]`` do not give are derived from the model; the config is named
-    ``NAME/GAIT`` then. None: the ``[gait]`` table as it is (a URDF robot's missing keys
-    those of :data:`dynamics.derive.DEFAULT_GAIT`, the wave walk).
+    ``NAME/GAIT`` then. None: the ``[gait]`` table as it is; for a URDF robot its default
+    gait, :data:`dynamics.derive.DEFAULT_GAIT` (the wave walk: ``[gaits.wave]`` over
+    ``[gait]``, the rest derived), the config keeping its name.
 
     ``warn_unphysical``: emit a :class:`~dynamics.leg.PhysicalConsistencyWarning` for a
     link inertia no rigid body can have (the paper's link 3); False for callers that
@@ -510,15 +511,17 @@ def load_config(name_or_path: str | Path = "paper", overrides: Mapping[str, Any]
     if not isinstance(gaits, Mapping) or not all(isinstance(g, Mapping) for g in gaits.values()):
         raise ConfigError(f"[gaits] in config {name!r} must hold tables of [gait] keys, got {gaits!r}")
     urdf = _is_urdf(tree)
+    if gait is not None and gait not in gaits and not (urdf and gait in derive.GAITS):
+        known = sorted(set(gaits) | (set(derive.GAITS) if urdf else set()))
+        raise ConfigError(f"gait {gait!r} is not a gait of config {name!r}; its gaits: {known}")
+    # no name: a URDF robot walks its default gait, the derived wave walk with its [gaits.wave]
+    table = gait if gait is not None else (derive.DEFAULT_GAIT if urdf else None)
+    for key in gaits.get(table, {}):
+        if key not in SCHEMA["gait"]:
+            raise ConfigError(f"unknown key gaits.{table}.{key} in config {name!r}; known keys of [gait]: "
+                              f"{sorted(SCHEMA['gait'])}")
+    tree.setdefault("gait", {}).update(gaits.get(table, {}))
     if gait is not None:
-        if gait not in gaits and not (urdf and gait in derive.GAITS):
-            known = sorted(set(gaits) | (set(derive.GAITS) if urdf else set()))
-            raise ConfigError(f"gait {gait!r} is not a gait of config {name!r}; its gaits: {known}")
-        for key in gaits.get(gait, {}):
-            if key not in SCHEMA["gait"]:
-                raise ConfigError(f"unknown key gaits.{gait}.{key} in config {name!r}; known keys of [gait]: "
-                                  f"{sorted(SCHEMA['gait'])}")
-        tree.setdefault("gait", {}).update(gaits.get(gait, {}))
         name = f"{name}/{gait}"
     gait_name = gait if gait in derive.GAITS else derive.DEFAULT_GAIT
     config = build_config(tree, name, warn_unphysical=warn_unphysical, gait_name=gait_name)

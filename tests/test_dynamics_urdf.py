@@ -37,13 +37,6 @@ OTHERS = {
             dict(T=2.0, h=0.6, v=0.1, R0=0.05, hs=0.04, xo=0.0, dt=0.008)),
 }
 PRESETS = ["go1", "a1", "solo12"]
-#: the level trunk, on the gaits the presets were hand-tuned to before the centroidal plan
-#: (every instant admissible at mu = 0.6 on a level trunk): this file checks the level path
-LEVEL = {
-    "go1": {"gait.duty_factor": 0.85, "gait.stroke_offset": 0.0},
-    "a1": {"gait.duty_factor": 0.85, "gait.cycle_time": 3.0},
-    "solo12": {"gait.duty_factor": 0.85, "gait.cycle_time": 3.0, "gait.body_speed": 0.08, "gait.stroke_offset": -0.02},
-}
 
 
 def other_config(tmp_path_factory, name):
@@ -57,7 +50,7 @@ def other_config(tmp_path_factory, name):
 def walked(request, tmp_path_factory):
     name = request.param
     if name in PRESETS:
-        config = dynamics.load_config(name, {"plan.method": "level", **LEVEL[name]})
+        config = dynamics.load_config(name, {"plan.method": "level"})  # this file checks the level trunk
     else:
         config = other_config(tmp_path_factory, name)
     return dynamics.walk(config), UrdfReference.of(config)

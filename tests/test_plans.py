@@ -324,3 +324,18 @@ def test_list_config_marks_the_derived_keys(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "leg length l = 0.6960 m" in out
     assert "gait.body_height = 0.5\n" in out and "gait.cycle_time = 0.6  (derived)" in out
+
+
+def test_presets_follow_the_rules_but_for_their_stated_overrides():
+    """go1: the rules but for the wave's duty factor 0.85 and stroke_offset 0 (go1.toml says why)."""
+    robot = dynamics.load_config("go1").robot
+    for gait, overrides in (("wave", {"duty_factor": 0.85, "stroke_offset": 0.0}), ("trot", {"stroke_offset": 0.0}),
+                            ("pace", {"stroke_offset": 0.0})):
+        config = dynamics.load_config("go1", gait=gait)
+        expected = {**derive.derived_gait(robot, gait), **overrides}
+        for key, value in expected.items():
+            assert np.all(np.asarray(config.values[f"gait.{key}"]) == np.asarray(value)), (gait, key)
+        assert {f"gait.{key}" for key in overrides}.isdisjoint(config.derived)
+    # no gait named: the wave walk, [gaits.wave] included, under the preset's own name
+    default = dynamics.load_config("go1")
+    assert default.name == "go1" and default.gait == dynamics.load_config("go1", gait="wave").gait
