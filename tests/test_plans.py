@@ -338,4 +338,4 @@ def test_presets_follow_the_rules_but_for_their_stated_overrides():
         assert {f"gait.{key}" for key in overrides}.isdisjoint(config.derived)
     # no gait named: the wave walk, [gaits.wave] included, under the preset's own name
     default = dynamics.load_config("go1")
-    assert default.name == "go1" and default.gait == dynamics.load_config("go1", gait="wave").gait
+    assert default.name == "go1" and default.values == dynamics.load_config("go1", gait="wave").values
