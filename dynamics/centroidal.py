@@ -129,26 +129,6 @@ class TrunkPath:
         """w', world frame, (N, 3) [rad/s^2]."""
         return self._angular[1]
 
-    def at(self, times: np.ndarray, cycle_time: float) -> "TrunkPath":
-        """The path at other ``times`` [s] (any, the cycle repeating with its advance): on
-        each interval between samples the cubic whose acceleration is linear between them."""
-        t0, dt, n = self.t[0], self.t[1] - self.t[0] if len(self.t) > 1 else cycle_time, len(self.t)
-        times = np.asarray(times, dtype=float)
-        steps = np.floor((times - t0) / dt).astype(int)
-        k, cycles = np.mod(steps, n), np.floor_divide(steps, n)
-        k1 = (k + 1) % n
-        drift = self.drift(cycle_time)
-        s = (times - (t0 + steps * dt))[:, None]
-        out = []
-        for x, xd, xdd, moves in ((self.position, self.velocity, self.acceleration, True),
-                                  (self.angles, self.angle_rates, self.angle_accelerations, False)):
-            a0, a1 = xdd[k], xdd[k1]
-            jerk = (a1 - a0) / dt
-            base = x[k] + (cycles[:, None] * drift if moves else 0.0)
-            out += [base + xd[k] * s + a0 * s ** 2 / 2 + jerk * s ** 3 / 6, xd[k] + a0 * s + jerk * s ** 2 / 2,
-                    a0 + jerk * s]
-        return TrunkPath(times, *out)
-
     def drift(self, cycle_time: float) -> np.ndarray:
         """How far the trunk advances in one cycle, (3,) [m]: the mean velocity times T."""
         return self.velocity.mean(axis=0) * cycle_time
@@ -166,17 +146,6 @@ class Dynamics(NamedTuple):
     wrench: np.ndarray
     inertia: np.ndarray
     com_jacobian: np.ndarray
-
-
-def rigid_inertia(mass: float, com: np.ndarray, inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """A rigid body's spatial inertia (..., 6, 6) about a point and its centre of mass's
-    Jacobian (..., 3, 6), from its ``mass`` [kg], centre of mass ``com`` (..., 3) relative
-    to the point and ``inertia`` (..., 3, 3) about the point [kg m^2], one frame."""
-    S = skew(com)
-    eye = np.broadcast_to(np.eye(3), S.shape)
-    top = np.concatenate([mass * eye, -mass * S], axis=-1)
-    bottom = np.concatenate([mass * S, inertia], axis=-1)
-    return np.concatenate([top, bottom], axis=-2), np.concatenate([eye, -S], axis=-1)
 
 
 #: ``[plan] method``: today's level trunk, or the trunk planned here
