@@ -1,7 +1,7 @@
 """The trunk plans' table (docs/planning.md, "Numbers"): for each robot and gait, how the
 centroidal plan does against the level one.
 
-Per (robot, gait): the plan's status and linearisations, the time to plan one cycle, the
+Per (robot, gait), on the centroidal plan: the plan's status and linearisations, the time to plan one cycle, the
 share of instants where ``qp-force`` at the plan's mu is ``OPTIMAL`` on the centroidal plan
 and on the level plan of the same gait, the worst floating-base equation-of-motion residual
 of the trunk rows with the allocated forces at the planned state (Pinocchio's RNEA, read
@@ -96,7 +96,9 @@ def equation_of_motion_residual(trajectory, forces: np.ndarray) -> float:
 
 
 def plan_row(config: dynamics.Config) -> dict:
-    """One row of the table for ``config`` (its ``[plan]``, centroidal)."""
+    """One row of the table for ``config`` on the centroidal plan (``[plan]`` as it gives,
+    ``method = "centroidal"`` where it says "level", as the presets do)."""
+    config = config.with_overrides({"plan.method": "centroidal"}, config.name)
     start = time.perf_counter()
     trajectory = dynamics.walk(config)
     seconds = time.perf_counter() - start

@@ -296,7 +296,7 @@ def test_base_preset_with_another_urdf_takes_nothing_of_its_robot(tmp_path):
 
 
 def test_infeasible_gait_is_a_config_error_naming_the_instants():
-    config = dynamics.load_config("go1", {"plan.fz_min": 0.6 * 13.1 * G}, gait="trot")
+    config = dynamics.load_config("go1", {"plan.method": "centroidal", "plan.fz_min": 0.6 * 13.1 * G}, gait="trot")
     # two feet each above 0.6 m g: the trunk can bounce to make it part of the time, not always
     with pytest.raises(errors.ConfigError, match=r"the centroidal trunk plan is infeasible: [1-9]\d* of 125 instants need "
                                                  r"a wrench no stance forces .* first at t = \S+ s with 2 feet down, "
