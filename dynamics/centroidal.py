@@ -255,7 +255,8 @@ def plan_trunk(nominal: TrunkPath, cycle_time: float, stance: np.ndarray, footho
     qp = _PlanQP(nominal, cycle_time, stance, footholds, mass, gravity, settings)
     path, exact = nominal, dynamics(nominal)
     forces, slack = np.zeros((len(nominal.t), 4, 3)), np.zeros((len(nominal.t), 6))
-    with_slack, converged, iterations = False, False, 0
+    with_slack, converged, iterations, short = False, False, 0, None
+    limit = SLACK_TOLERANCE * mass * gravity
     for iterations in range(1, settings.max_iterations + 1):
         x = None if with_slack else qp.solve(path, exact, slack=False)
         if x is None:
@@ -271,7 +272,13 @@ def plan_trunk(nominal: TrunkPath, cycle_time: float, stance: np.ndarray, footho
         if step < settings.tolerance or residual < GAP_TOLERANCE * mass * gravity:
             converged = True
             break
-    bad = np.flatnonzero(np.abs(slack).max(axis=1) > SLACK_TOLERANCE * mass * gravity)
+        # with slack, the same instants short twice running: infeasible there (iterating on
+        # would move the trunk to wherever the linear model errs in its favour)
+        now = np.flatnonzero(np.abs(slack).max(axis=1) > limit)
+        if len(now) and short is not None and np.array_equal(now, short):
+            break
+        short = now if with_slack else None
+    bad = np.flatnonzero(np.abs(slack).max(axis=1) > limit)
     s = settings
     if len(bad):
         status = "infeasible"

@@ -9,7 +9,7 @@ import pytest
 from footforce import dynamics, errors
 from footforce.allocation import BatchProblem, get_allocator
 from footforce.dynamics import derive
-from footforce.dynamics.centroidal import Dynamics, PlanSettings, TrunkPath, plan_trunk
+from footforce.dynamics.centroidal import GAP_TOLERANCE, Dynamics, PlanSettings, TrunkPath, plan_trunk
 from footforce.dynamics.gait import sample_times, schedule
 from footforce.dynamics.planned_walk import planned_arrays
 from footforce.dynamics.urdf import resolve_urdf, urdf_robot
@@ -77,7 +77,7 @@ def test_rigid_plan_meets_newton_euler(rigid_plan):
     wrench = body.newton_euler(path.orientation, path.acceleration, path.angular_velocity, path.angular_acceleration)
     forces = plan.forces
     made = np.concatenate([forces.sum(1), np.cross(feet - path.position[:, None], forces).sum(1)], axis=1)
-    assert np.abs(made - wrench).max() <= 1e-9 * body.mass * G
+    assert np.abs(made - wrench).max() <= GAP_TOLERANCE * body.mass * G  # the plan's convergence test
     on = sched.stance
     assert not forces[~on].any()
     fz, tangential = forces[on][:, 2], np.linalg.norm(forces[on][:, :2], axis=1)
