@@ -7,7 +7,9 @@ the contact model (per-foot friction coefficient and contact normal, the frictio
 and the constraints (normal-force bounds, joint-torque limits). It is built once and
 solved by any allocator, so closed forms and QPs are compared on the very same instance;
 ``problem.save(path)`` writes it to an ``.npz`` file and ``AllocationProblem.load(path)``
-gives it back, so a failing instance can be replayed.
+gives it back, so a failing instance can be replayed. ``problem.update(feet, wrench,
+...)`` makes the next control tick's problem from new numbers, checked cheaply (what the
+controller's problem builder calls every tick).
 
 Conventions (docs/conventions.md): body frame x forward, y left, z up; ``F_i`` is the ground
 reaction force *on* foot i in body-frame components [N]; W = (Fx, Fy, Fz, Mx, My, Mz)
@@ -24,13 +26,14 @@ from typing import NamedTuple
 
 import numpy as np
 
-from footforce.allocation.arrays import as_array, read_only
-from footforce.allocation.legs import LegData, check_scalars, cross
+from footforce.allocation.arrays import MAX_MAGNITUDE, as_array, read_only
+from footforce.allocation.legs import (UNIT_NORMAL_TOL, LegData, _rotations, _unit_normals,
+                                      check_scalars, cross)
 from footforce.errors import ProblemError
 
-__all__ = ["AllocationProblem", "QPStructure", "check_scalars", "cross",
-           "equilibrium_matrices", "read_only", "require_batch", "require_problem",
-           "wrench_residuals"]
+__all__ = ["AllocationProblem", "QPStructure", "check_scalars", "cross", "dependent_rows",
+           "equilibrium_matrices", "reachable_part", "read_only", "require_batch",
+           "require_problem", "wrench_residuals"]
 
 
 def wrench_residuals(feet: np.ndarray, forces: np.ndarray, wrench: np.ndarray) -> np.ndarray:
@@ -43,6 +46,31 @@ def wrench_residuals(feet: np.ndarray, forces: np.ndarray, wrench: np.ndarray) -
 #: singular values of C below this times the largest are dependent equilibrium
 #: directions (one or two feet, collinear or coincident feet)
 RANK_RTOL = 1e-9
+
+
+def dependent_rows(C: np.ndarray) -> bool:
+    """True if the six rows of C (6, 3n) are linearly dependent (fewer than three,
+    collinear or coincident feet): its smallest singular value not above ``RANK_RTOL``
+    times its largest."""
+    singular_values = np.linalg.svd(C, compute_uv=False)
+    return len(singular_values) < 6 or bool(singular_values[-1] <= RANK_RTOL * singular_values[0])
+
+
+def reachable_part(C: np.ndarray, W: np.ndarray, root_weights: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """(R, W - P W): the independent rows R (r, 6) of the equilibrium C F = W and the
+    part of the wrench they leave out (6,) [N, N m], in the metric diag(S), S =
+    ``root_weights``^2 the wrench weights (Fx, Fy, Fz, Mx, My, Mz).
+
+    With diag(S)^(1/2) C = U Sigma V^T and U_r its numerical range (the singular values
+    above ``RANK_RTOL`` times the largest), R = U_r^T diag(S)^(1/2): R C F = R W holds
+    exactly where C F = P W, W's projection onto C's range in the metric diag(S) (the
+    least-squares wrench: (C F - W)^T diag(S) (C F - W) least); the part left out is 0
+    where W is in the feet's reach."""
+    U, singular_values, _ = np.linalg.svd(root_weights[:, None] * C)
+    span = U[:, :int((singular_values > RANK_RTOL * singular_values[0]).sum())]
+    weighted = root_weights * W
+    return span.T * root_weights, (weighted - span @ (span.T @ weighted)) / root_weights
 
 
 def equilibrium_matrices(feet: np.ndarray) -> np.ndarray:
@@ -181,6 +209,54 @@ class AllocationProblem(LegData):
             low if type(low) is float else tuple(low.tolist()),
             high if type(high) is float else tuple(high.tolist()), self.torque_limits is not None))
 
+    def update(self, feet: np.ndarray, wrench: np.ndarray, **numbers) -> AllocationProblem:
+        """A new problem over as many feet as this one, with new numbers: ``feet``,
+        ``wrench`` and, keyword-only, any of ``jacobians``, ``rotations``,
+        ``joint_rates``, ``free_torques``, ``normals`` and ``previous_forces`` (the
+        fields that change from one control tick to the next); every other field --
+        mu, the fz bounds, the cone, torque limits, Joule and foot weights -- and each
+        array not given is this problem's. This problem is unchanged.
+
+        The same checks as the constructor, made cheap for the hot path: a float64
+        array of the field's shape is copied and checked with one reduction (finite,
+        within ``MAX_MAGNITUDE``); normals are checked to be unit vectors and
+        rotations to be rotations as on construction; anything else (lists, other
+        shapes or dtypes, a failed check) takes the constructor's path, so a bad value
+        is the same :class:`ProblemError` naming it. The QP cache sees the same
+        :class:`QPStructure` object while mu, the normals and the bounds are unchanged.
+        """
+        n = self.feet.shape[0]
+        for name in numbers:
+            if name not in _UPDATABLE:
+                raise ProblemError(f"update() takes new feet, wrench and {sorted(_UPDATABLE)}; "
+                                   f"{name} is fixed by the problem (build a new one)")
+            if getattr(self, name) is None and name not in ("normals", "previous_forces"):
+                raise ProblemError(f"update() changes {name}, which this problem has "
+                                   "none of (build a new one)")
+        checked = _checked_arrays(("feet", "wrench", *numbers),
+                                  (feet, wrench, *numbers.values()), _update_shapes(n))
+        wrench = checked["wrench"]
+        if n < 2 and wrench.any():
+            raise ProblemError(
+                f"{n} stance feet cannot supply the nonzero wrench {wrench.tolist()}")
+        if "normals" in checked:
+            checked["normals"] = _fast_unit_normals(checked["normals"])
+        if "rotations" in checked:
+            checked["rotations"] = _rotations(checked["rotations"], (n,))
+        problem = object.__new__(type(self))
+        attributes = problem.__dict__  # frozen: written past __setattr__
+        attributes.update(self.__dict__)
+        attributes.update(checked)
+        attributes["_C"] = read_only(equilibrium_matrices(checked["feet"]))
+        attributes["_scale"] = max(1.0, *map(abs, wrench.tolist()))
+        if "jacobians" in numbers or "rotations" in numbers:
+            attributes["_B"], attributes["_regular"] = None, False
+        if "normals" in numbers:
+            old = self._structure
+            attributes["_structure"] = QPStructure(old.n_feet, old.mu, checked["normals"].tobytes(),
+                                                   old.fz_min, old.fz_max, old.has_torque_limits)
+        return problem
+
     @property
     def n_feet(self) -> int:
         """Number of stance feet n."""
@@ -218,6 +294,58 @@ class AllocationProblem(LegData):
     def wrench_residual(self, forces: np.ndarray) -> float:
         """||C F - W||_inf [N or N m] of forces F (n, 3) or stacked (3n,) [N]."""
         return float(np.abs(self._C @ forces.ravel() - self.wrench).max())
+
+
+#: the fields :meth:`AllocationProblem.update` changes -> their shape after the feet's (n,)
+_UPDATABLE = {"jacobians": (3, 3), "rotations": (3, 3), "joint_rates": (3,),
+              "free_torques": (3,), "normals": (3,), "previous_forces": (3,)}
+#: MAX_MAGNITUDE squared: a sum of squares at most this has every entry within the bound
+_MAX_SQUARED = MAX_MAGNITUDE * MAX_MAGNITUDE
+_FLOAT = np.dtype(np.float64)
+#: the squared norms of normals within UNIT_NORMAL_TOL of 1
+_UNIT_LOW, _UNIT_HIGH = (1.0 - UNIT_NORMAL_TOL) ** 2, (1.0 + UNIT_NORMAL_TOL) ** 2
+
+
+@functools.cache
+def _update_shapes(n: int) -> dict[str, tuple[int, ...]]:
+    """The shape of every field :meth:`AllocationProblem.update` takes, for n feet."""
+    return {"feet": (n, 3), "wrench": (6,), **{name: (n,) + tail
+                                              for name, tail in _UPDATABLE.items()}}
+
+
+def _checked_arrays(names: tuple[str, ...], values: tuple, shapes: dict
+                    ) -> dict[str, np.ndarray]:
+    """``values`` (by ``names``) as read-only float64 arrays of their ``shapes``, copied
+    into one block: float64 arrays of their shapes are checked together with one product
+    (a sum of squares within ``MAX_MAGNITUDE`` squared has every entry finite and within
+    the bound; NaN and inf fail the comparison); anything else, or a failed check, goes
+    through :func:`as_array` field by field, which names the bad value (or passes entries
+    close to the bound that the sum overstated)."""
+    for name, value in zip(names, values):
+        if (type(value) is not np.ndarray or value.dtype is not _FLOAT
+                or value.shape != shapes[name]):
+            break
+    else:
+        block = np.concatenate(values, axis=None)
+        if block @ block <= _MAX_SQUARED:
+            block.flags.writeable = False
+            checked, start = {}, 0
+            for name, value in zip(names, values):
+                end = start + value.size
+                checked[name] = block[start:end].reshape(value.shape)
+                start = end
+            return checked
+    return {name: as_array(name, value, shapes[name]) for name, value in zip(names, values)}
+
+
+def _fast_unit_normals(normals: np.ndarray) -> np.ndarray:
+    """Checked (n, 3) ``normals`` normalised, as the constructor's check: each norm within
+    ``UNIT_NORMAL_TOL`` of 1 (the constructor's message if one is not)."""
+    squares = (normals * normals).sum(axis=-1)  # as the constructor's, to the last bit
+    values = squares.tolist()  # a few feet: Python's min and max beat two reductions
+    if not (_UNIT_LOW <= min(values, default=1.0) and max(values, default=1.0) <= _UNIT_HIGH):
+        _unit_normals(normals, normals.shape[:1])  # raises, naming the normal
+    return read_only(normals / np.sqrt(squares)[:, None])
 
 
 def require_problem(value, who: str, *, foot_weights: bool = False) -> None:

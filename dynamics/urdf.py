@@ -77,7 +77,7 @@ def resolve_urdf(value: str) -> Path:
     if found:
         names = _full_names(by_name, found)
         raise ConfigError(f"robot.urdf = {value!r} is ambiguous: example-robot-data ships {len(found)} robots of that "
-                          f"name; name one of {names}")
+                          f"name; give one of {names}")
     close = []  # a close name two robots share stands for both of their full names
     for name in difflib.get_close_matches(value, by_name, n=5, cutoff=0.5):
         close += [name] if len(by_name[name]) == 1 else _full_names(by_name, by_name[name])

@@ -1,5 +1,6 @@
-"""Closed loop in MuJoCo: the paper preset walks on any allocator, and friction matters;
-URDF robots trot and walk on the trunk controller, and take a push.
+"""Closed loop in MuJoCo, one runner and one trunk controller for every robot: the paper
+preset walks its wave gait on the friction-constrained allocators, and friction matters;
+URDF robots trot and walk, and take a push.
 
 Each 3-cycle run is 12 000 control steps at 1 kHz (MuJoCo at 0.5 ms); runs are shared
 between tests through a module-level cache so every (allocator, mu) is simulated once
@@ -18,9 +19,9 @@ from footforce.dynamics.config import LEG_NAMES
 from footforce.errors import AllocatorNotFound, ConfigError
 
 pytest.importorskip("mujoco")
-from footforce.benchmarks.closed_loop import TIMING_KEYS, SimOptions, SimulationResult, default_gait, simulate  # noqa: E402
+from footforce.control.simulation import TIMING_KEYS, SimOptions, SimulationResult, default_gait, simulate  # noqa: E402
 from footforce.benchmarks.defaults import Bounds  # noqa: E402
-from footforce.benchmarks.trunk_controller import TrunkGains  # noqa: E402
+from footforce.control.trunk_controller import TrunkGains  # noqa: E402
 from footforce_testing.urdf_configs import anymal_c  # noqa: E402
 
 # simulate reports the paper's link-3 inertia in model_report, never as a warning
@@ -38,13 +39,16 @@ def _run(allocator: str, mu: float, seed: int = 0) -> SimulationResult:
 run = lru_cache(maxsize=None)(_run)
 
 
-@pytest.mark.parametrize("allocator", ["min-force", "qp-force"])
+@pytest.mark.parametrize("allocator", ["qp-force", "qp-torque"])
 def test_walks_three_cycles(allocator):
+    """The paper robot on the trunk controller (gains from its mass and inertia, as every
+    robot's): >= 95 % of the planned distance, no fall, the trunk within 5 degrees of level
+    (3 cycles, mu = 0.6, seed 0: qp-force 100.3 %, qp-torque 100.3 %)."""
     result = run(allocator, 0.6)
     s = result.summary
     assert not s["fell"], s["failure"]
     assert s["steps"] == CYCLES * 4000
-    assert s["distance_m"] >= 0.9 * s["planned_distance_m"], s
+    assert s["distance_m"] >= 0.95 * s["planned_distance_m"], s
     assert s["roll_max_deg"] < 5.0 and s["pitch_max_deg"] < 5.0, s
     assert s["height_error_max_m"] < 0.01, s
     steps = result.steps
@@ -53,26 +57,28 @@ def test_walks_three_cycles(allocator):
 
 
 def test_same_seed_same_run():
-    first, second = run("min-force", 0.6), _run("min-force", 0.6)
+    first, second = run("qp-force", 0.6), _run("qp-force", 0.6)
     a = pd.Series({k: v for k, v in first.summary.items() if k not in TIMING_KEYS})
     b = pd.Series({k: v for k, v in second.summary.items() if k not in TIMING_KEYS})
     assert a.equals(b), pd.concat([a, b], axis=1)[a.ne(b) & ~(a.isna() & b.isna())]  # NaN == NaN here
     pd.testing.assert_frame_equal(first.steps.drop(columns="alloc_us"), second.steps.drop(columns="alloc_us"))
 
 
-def test_friction_constrained_allocator_slips_less_at_low_friction():
-    """At mu = 0.3 the friction constraint halves the slip (3 cycles, seed 0: qp-torque
-    33.9 mm, min-torque 73.2 mm). At mu = 0.5 slip does not tell them apart: seed 0
-    36.30 vs 36.72 mm, seed 1 40.05 vs 40.50, seed 2 39.99 vs 35.67 (touch-down slip of the
-    paper's instant load transfer dominates); see the next test for what holds there."""
+def test_friction_constrained_allocator_walks_where_the_closed_form_slides_and_falls():
+    """At mu = 0.3 the friction constraint is what keeps the paper robot up (3 cycles, seed
+    0): qp-torque walks (100.3 %, 109 mm of slip), min-torque, the same objective without
+    friction or fz >= 0, uses the whole friction cone (measured forces reach mu), slides
+    (over 1 m of slip) and falls. (On the trunk controller the closed forms fall on the
+    paper's wave gait at mu = 0.6 too: the gait has no stability margin, a stance foot is
+    left nearly unloaded on the support diagonal, and one that ignores fz >= 0 asks it to
+    pull; docs/closed-loop.md.)"""
     mu = 0.3
     free, constrained = run("min-torque", mu), run("qp-torque", mu)
-    for result in (free, constrained):
-        assert not result.summary["fell"], result.summary["failure"]
-    # the unconstrained closed form uses the whole friction cone (measured forces reach mu)
+    assert not constrained.summary["fell"], constrained.summary["failure"]
+    assert constrained.summary["distance_m"] >= 0.95 * constrained.summary["planned_distance_m"]
     assert free.summary["max_friction_ratio"] >= 0.95 * mu
     slip_free, slip_qp = free.summary["slip_total_m"], constrained.summary["slip_total_m"]
-    assert slip_qp <= slip_free, (
+    assert free.summary["fell"] or slip_qp <= slip_free, (
         f"mu = {mu}: qp-torque slipped {slip_qp * 1e3:.2f} mm, min-torque {slip_free * 1e3:.2f} mm"
     )
 
@@ -95,7 +101,8 @@ def recorded(allocator: str, mu: float) -> tuple[SimulationResult, Recorder]:
     options = {"cone": "pyramid", "fallback": "soft"} if allocator.startswith("qp-") else {}
     recorder = Recorder(get_allocator(allocator, **options))
     result = simulate("paper", recorder, cycles=1, mu=mu, progress=False)
-    assert not result.summary["fell"], result.summary["failure"]
+    if allocator.startswith("qp-"):  # the closed forms may fall (test above): their commands still count
+        assert not result.summary["fell"], result.summary["failure"]
     return result, recorder
 
 
@@ -142,11 +149,11 @@ def test_feet_push_the_allocated_forces():
 
 
 def test_write(tmp_path):
-    result = run("min-force", 0.6)
+    result = run("qp-force", 0.6)
     files = result.write(tmp_path / "sim")
     assert sorted(p.name for p in files) == ["steps.csv", "summary.csv"]
     summary = pd.read_csv(tmp_path / "sim" / "summary.csv")
-    assert len(summary) == 1 and summary["allocator"][0] == "min-force"
+    assert len(summary) == 1 and summary["allocator"][0] == "qp-force"
     assert math.isclose(summary["distance_m"][0], result.summary["distance_m"], rel_tol=1e-12)
     steps = pd.read_csv(tmp_path / "sim" / "steps.csv")
     assert len(steps) == len(result.steps)
@@ -172,14 +179,16 @@ def test_bad_cycles(cycles):
 def test_bounds_reach_every_problem_and_the_summary():
     """``SimOptions.bounds`` (the CLI's --fz-min/--fz-max/--torque-limit) is on every
     problem the controller poses, every admissible allocation keeps within it, and the
-    summary records it. 1 cycle of qp-force, fz >= 0.5 N, |tau| <= 0.45 N m."""
+    summary records it. 1 cycle of qp-force, fz >= 0.5 N, |tau| <= 0.45 N m (the trunk
+    controller's wrench is often out of the bounded feet's reach at the paper gait's zero
+    margin: 23 % of the allocations OPTIMAL, the rest soft fallbacks, observed)."""
     recorder = Recorder(get_allocator("qp-force", cone="pyramid", fallback="soft"))
     bounds = Bounds(fz_min=0.5, torque_limit=0.45)
     result = simulate("paper", recorder, cycles=1, mu=0.6, progress=False, options=SimOptions(bounds=bounds))
     problems = [a.problem for a in recorder.allocations]
     assert all(p.fz_min == 0.5 and p.fz_max == math.inf and np.all(p.torque_limits == 0.45) for p in problems)
     ok = [a for a in recorder.allocations if a.status.ok]
-    assert len(ok) > 0.5 * len(recorder.allocations)
+    assert len(ok) > 0.1 * len(recorder.allocations)
     assert min(a.forces[:, 2].min() for a in ok) >= 0.5 - 1e-9
     assert max(np.abs(a.joint_torques()).max() for a in ok) <= 0.45 + 1e-9
     s = result.summary
@@ -278,7 +287,7 @@ def test_sway_path_is_smooth_periodic_and_towards_the_support():
     offset while a leg swings points from the centre of mass towards its support triangle's
     centroid (positive projection)."""
     from footforce import dynamics
-    from footforce.benchmarks.trunk_controller import TrunkController
+    from footforce.control.trunk_controller import TrunkController
     from footforce.dynamics.floating_base import Evaluator
 
     config = dynamics.load_config("a1", gait="wave").with_overrides({"gait.dt": 1e-3}, "a1")
@@ -323,9 +332,10 @@ def test_bench_closed_loop_rows_are_the_summaries_and_resume(tmp_path):
     assert list(table["gait"]) == ["trot", "wave"] and not table[CACHED].any() and (table["error"] == "").all()
     for row in table.itertuples(index=False):
         result = simulate("solo12", "qp-force", cycles=1, gait=row.gait, progress=False)
-        expected = pd.Series({c: result.summary[c] for c in SUMMARY_COLUMNS})
-        got = pd.Series({c: getattr(row, c) for c in SUMMARY_COLUMNS})
-        assert got.astype(object).equals(expected.astype(object)), pd.concat([got, expected], axis=1)
+        missing = lambda v: None if pd.isna(v) else v  # noqa: E731 -- NaN (summary) and <NA> (a boolean column) alike
+        expected = pd.Series({c: missing(result.summary[c]) for c in SUMMARY_COLUMNS}, dtype=object)
+        got = pd.Series({c: missing(getattr(row, c)) for c in SUMMARY_COLUMNS}, dtype=object)
+        assert got.equals(expected), pd.concat([got, expected], axis=1)
         shortfall = result.steps[[f"shortfall_{a}_{u}" for a, u in (("fx", "N"), ("fy", "N"), ("fz", "N"))]]
         if row.gait == "wave":
             assert shortfall[result.steps["alloc_ok"]].to_numpy().max() < 1e-9
@@ -414,7 +424,7 @@ def test_reachable_wrench_is_the_allocators_weighted_projection():
     is OPTIMAL."""
     from footforce import dynamics
     from footforce.allocation import AllocationProblem, Status
-    from footforce.benchmarks.trunk_controller import TrunkController
+    from footforce.control.trunk_controller import TrunkController
 
     controller = TrunkController(dynamics.walk(dynamics.load_config("go1", gait="trot")), TrunkGains())
     w = controller.gains.moment_weight
@@ -427,3 +437,14 @@ def test_reachable_wrench_is_the_allocators_weighted_projection():
     assert weighted.status is Status.OUT_OF_REACH and asked.status is Status.OPTIMAL, (weighted.reason, asked.reason)
     np.testing.assert_allclose(weighted.forces, asked.forces, atol=1e-9)
     np.testing.assert_allclose(weighted.wrench_error, reachable - wrench, atol=1e-9)
+
+
+def test_push_recovered_is_the_documented_rule():
+    """docs/closed-loop.md: a push counts as survived only with no fall and >= 90 % of the
+    planned distance; no push, no verdict (NaN). The summary and bench closed-loop use it."""
+    from footforce.control.simulation import PUSH_RECOVERY_SHARE, push_recovered
+
+    assert PUSH_RECOVERY_SHARE == 0.9
+    assert math.isnan(push_recovered(0.0, False, 1.0))
+    assert push_recovered(40.0, False, 0.9) is True and push_recovered(-40.0, False, 1.2) is True
+    assert push_recovered(40.0, False, 0.899) is False and push_recovered(40.0, True, 1.0) is False
