@@ -14,7 +14,7 @@ roll, pitch, yaw).
 
 from __future__ import annotations
 
-import argparse
+import sys
 import time
 from pathlib import Path
 from tempfile import TemporaryDirectory
@@ -134,11 +134,18 @@ def plans_table(robots=PRESETS + tuple(URDF_ROBOTS), gaits=GAITS) -> pd.DataFram
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m footforce.benchmarks.plans", description=__doc__.split("\n\n")[0])
-    parser.add_argument("robots", nargs="*", default=list(PRESETS + tuple(URDF_ROBOTS)))
-    parser.add_argument("--gaits", nargs="+", default=list(GAITS))
-    args = parser.parse_args(argv)
-    table = plans_table(args.robots, args.gaits)
+    """Print :func:`plans_table`: ``[ROBOT ...] [--gaits GAIT ...]`` (default: every robot,
+    wave and trot); the command line proper is :mod:`footforce.benchmarks.cli`'s."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    gaits = GAITS
+    if "--gaits" in args:
+        at = args.index("--gaits")
+        args, gaits = args[:at], tuple(args[at + 1:])
+    known = PRESETS + tuple(URDF_ROBOTS)
+    unknown = [robot for robot in args if robot not in known]
+    if unknown:
+        raise SystemExit(f"unknown robots {unknown}; known: {list(known)}")
+    table = plans_table(tuple(args) or known, gaits)
     with pd.option_context("display.width", 200, "display.max_columns", 30, "display.max_colwidth", 120):
         print(table.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
 
