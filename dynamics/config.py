@@ -461,13 +461,12 @@ def _resolve(name_or_path: str | Path, seen: tuple[str, ...] = ()) -> tuple[dict
     merged, _ = _resolve(base, seen + (text,))
     child_urdf = tree.get("robot", {}).get("urdf") if isinstance(tree.get("robot"), Mapping) else None
     if child_urdf is not None and child_urdf != merged.get("robot", {}).get("urdf"):
-        # another robot: nothing of the base's robot (its motors, links, gaits) carries over
-        # but its foot names (the new URDF is checked for them)
-        feet = merged.get("robot", {}).get("feet")
-        for section in ("robot", "gait", "gaits"):
-            merged.pop(section, None)
-        if feet is not None:
-            merged["robot"] = {"feet": feet}
+        # another robot: what the base file says carries over (its gait keys, wrench, plan,
+        # foot names), but not its robot's motors or links; the keys no file gives are
+        # derived from the new robot's model
+        robot = merged.get("robot", {})
+        for dotted in MOTOR_KEYS + tuple(DH_KEYS):
+            robot.pop(dotted.split(".", 1)[1], None)
     for section, keys in tree.items():
         if not isinstance(keys, Mapping):
             raise ConfigError(f"[{section}] in config {text!r} must be a table, got {keys!r}")

@@ -284,13 +284,14 @@ def test_named_gaits_exist_for_every_urdf_robot(tmp_path):
         dynamics.load_config(path, gait="gallop")
 
 
-def test_base_preset_with_another_urdf_takes_nothing_of_its_robot(tmp_path):
+def test_base_preset_with_another_urdf_takes_its_file_not_its_motors(tmp_path):
     path = tmp_path / "robot.toml"
     path.write_text('base = "go1"\n[robot]\nurdf = "hyq_no_sensors"\nfeet = ["lf_foot", "rf_foot", "lh_foot", "rh_foot"]\n')
     with pytest.warns(dynamics.MotorDataWarning):
         config = dynamics.load_config(path)
     assert config.robot.motors.gear_ratios.tolist() == [100.0] * 3  # not Go1's 6.33
-    assert config.gait.body_height == derive.derived_gait(config.robot)["body_height"] != 0.28
+    assert config.gait.body_height == derive.derived_gait(config.robot)["body_height"] != 0.28  # derived, not go1's
+    assert config.gait.duty_factor == 0.85 and config.plan.method == "level"  # what go1.toml says
     go1 = dynamics.load_config("go1")
     assert go1.robot.motors.gear_ratios.tolist() == [6.33, 6.33, 9.495]
 
