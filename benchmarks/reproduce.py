@@ -10,6 +10,8 @@ On another robot (``go1``, a user's URDF or DH leg) the same tables come without
 from __future__ import annotations
 
 import multiprocessing
+import signal
+import threading
 from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -110,13 +112,14 @@ class Reproduction:
         cols = ["approach", "allocator", "power_W", *(["paper_W", "rel_error"] if self.paper_robot else []),
                 "above_bound", "outside_pyramid_share", "solved_share"]
         shown = shown[cols].rename(
-            columns={"rel_error": "vs paper", "above_bound": "vs bound", "outside_pyramid_share": "slip risk", "solved_share": "solved"}
+            columns={"rel_error": "vs paper", "above_bound": "vs LP bound", "outside_pyramid_share": "slip risk",
+                     "solved_share": "solved"}
         )
         fmt = {
             "power_W": "{:.4f}".format,
             "paper_W": lambda v: "" if np.isnan(v) else f"{v:.4f}",
             "vs paper": lambda v: "" if np.isnan(v) else f"{v:+.2%}",
-            "vs bound": lambda v: f"{v:+.1%}",
+            "vs LP bound": lambda v: f"{v:+.1%}",
             "slip risk": lambda v: "" if np.isnan(v) else f"{v:.0%}",
             "solved": "{:.0%}".format,
         }
@@ -127,16 +130,23 @@ class Reproduction:
         head = (f"Average mechanical power over one cycle, eq. (20) with thetadot ({name}, "
                 f"mu = {r.mu:g}, {r.fz_min_N:g} <= fz <= {r.fz_max_N:g} N, torque limit {limit})")
         note = (
-            "vs bound: above the per-instant minimum of the same metric (min-abs-power); "
+            "vs LP bound: above min-abs-power, the per-instant minimum of the same metric within the run's "
+            "constraints (friction pyramid at mu, fz bounds, torque limit), an LP; the closed forms (approaches 1-3) "
+            "are not held to those constraints and so can sit below it; "
             "slip risk: share of stance samples outside the friction pyramid; "
             "solved: share of samples whose forces meet the equilibrium, admissible (OPTIMAL) or not "
             "(INADMISSIBLE: outside the fz bounds, the friction cone or the torque limit); power is blank "
             "unless all are solved"
         )
         failures = [f"  {r.allocator}: {r.error}" for r in self.comparison.itertuples() if r.error]
+        below = [f"approach {r.approach} ({r.allocator}) is {-r.above_bound:.1%} below the LP bound: its forces break "
+                 f"the constraints the bound keeps (outside the pyramid on {r.outside_pyramid_share:.0%} of stance "
+                 f"samples, pulling (fz < 0) on {r.negative_normal_share:.0%})"
+                 for r in self.comparison.itertuples() if r.approach in ("1", "2", "3") and r.above_bound < 0]
         table = shown.to_string(index=False, formatters=fmt, na_rep="")
         paper = [] if self.paper_robot else [f"Table 3 is the paper robot's; {name} shown without it"]
-        return "\n".join([head, *paper, table, note, *(["not solved everywhere:", *failures] if failures else [])])
+        return "\n".join([head, *paper, table, note, *below,
+                          *(["not solved everywhere:", *failures] if failures else [])])
 
 
 def _tidy_forces(trajectory, name: str, forces: np.ndarray) -> pd.DataFrame:
@@ -274,14 +284,34 @@ def draw_figures(trajectory, forces: dict, torques: dict, folder: Path) -> list[
 def _side_process(wanted: bool):
     """``run(fn, *args) -> Future``: ``fn`` in one process forked from this one, so the
     figures are drawn while the allocations go on (a second core's work); where fork is
-    not available, ``fn`` runs at once. None unless ``wanted`` (nothing to draw)."""
+    not available, ``fn`` runs at once. None unless ``wanted`` (nothing to draw). The
+    process ignores Ctrl-C (it is forked with SIGINT ignored, :func:`_interrupts_ignored`):
+    the terminal sends it to both, and the caller's KeyboardInterrupt is the one to act on."""
     if not wanted:
         yield None
     elif "fork" not in multiprocessing.get_all_start_methods():
         yield _at_once
     else:
         with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("fork")) as pool:
-            yield pool.submit
+            def submit(fn, *args) -> Future:
+                with _interrupts_ignored():  # the process is forked by the first submit
+                    return pool.submit(fn, *args)
+
+            yield submit
+
+
+@contextmanager
+def _interrupts_ignored():
+    """SIGINT ignored inside the block, in the main thread (elsewhere nothing changes:
+    only the main thread may set handlers); a process forked inside keeps ignoring it."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _at_once(fn, *args) -> Future:
