@@ -21,6 +21,10 @@ path for every robot (:class:`~dynamics.robot.Robot`, through its Pinocchio mode
 
 The paper's Lagrange-Euler dynamics (:mod:`footforce.dynamics.lagrange_euler`) give the
 same free torques on the DH robot (tested to 1e-12 relative along the whole gait).
+
+That is the level trunk (``[plan] method = "level"``, the DH robot's default). On the trunk
+planned against the robot's floating-base dynamics (``"centroidal"``, a URDF robot's
+default) the arrays come from :mod:`footforce.dynamics.planned_walk` (docs/planning.md).
 """
 
 from __future__ import annotations
@@ -31,9 +35,11 @@ import numpy as np
 
 from footforce.dynamics import swing
 from footforce.dynamics.config import LEG_NAMES, Config
+from footforce.dynamics.centroidal import TrunkPlan
 from footforce.dynamics.floating_base import Evaluator
 from footforce.dynamics.gait import Schedule, sample_times, schedule
 from footforce.dynamics.planned_path import planned_base, stance_offsets
+from footforce.dynamics.planned_walk import planned_arrays
 from footforce.errors import ConfigError, UnreachableError
 from footforce.jacobians import first_singular
 
@@ -46,9 +52,14 @@ class Trajectory:
     ``jacobians`` (N, 4, 3, 3) leg frame; ``rotations`` (4, 3, 3) leg->body;
     ``free_torques`` (N, 4, 3) [N m]; ``base_position``, ``base_velocity``,
     ``base_acceleration`` (N, 3) the planned trunk (body origin) in the world frame [m, m/s,
-    m/s^2]; ``config`` the scenario it came from. The leg frames are the robot's
-    (:attr:`~dynamics.robot.Robot.rotations`): the paper leg's frame {0} for the DH robot, the
-    body frame for a URDF robot (``rotations`` identities; docs/conventions.md, "Real robots").
+    m/s^2]; ``base_orientation`` (N, 3, 3) world from body, ``base_angular_velocity``,
+    ``base_angular_acceleration`` (N, 3) world frame [rad/s, rad/s^2] (identities and zeros
+    for a level trunk); ``config`` the scenario it came from; ``plan`` the centroidal plan
+    (:class:`~dynamics.centroidal.TrunkPlan`), None for a level trunk. The leg frames are the
+    robot's (:attr:`~dynamics.robot.Robot.rotations`): the paper leg's frame {0} for the DH
+    robot, the body frame for a URDF robot (``rotations`` identities; docs/conventions.md,
+    "Real robots"). On a tilted trunk the ground's normal in the body frame is
+    ``base_orientation[k].T @ (0, 0, 1)``.
     """
 
     t: np.ndarray
@@ -64,7 +75,11 @@ class Trajectory:
     base_position: np.ndarray
     base_velocity: np.ndarray
     base_acceleration: np.ndarray
+    base_orientation: np.ndarray
+    base_angular_velocity: np.ndarray
+    base_angular_acceleration: np.ndarray
     config: Config
+    plan: TrunkPlan | None = None
 
     @property
     def dt(self) -> float:
@@ -216,8 +231,15 @@ def walk(config: Config) -> Trajectory:
     gait = config.gait
     t = sample_times(gait.cycle_time, gait.dt)
     sched = schedule(t, gait.cycle_time, gait.duty_factor, gait.liftoff_phases)
-    arrays = gait_arrays(config, sched)
-    arrays.update(planned_base(config, t), t=t, stance=sched.stance)
+    plan = None
+    if config.plan.method == "centroidal":
+        arrays, plan = planned_arrays(config, sched, config.plan)
+        if plan.status != "optimal":
+            raise ConfigError(f"config {config.name!r}: the centroidal trunk plan is {plan.status}: {plan.reason}")
+    else:
+        arrays = gait_arrays(config, sched)
+        arrays.update(planned_base(config, t))
+    arrays.update(t=t, stance=sched.stance)
     for array in arrays.values():
         array.setflags(write=False)
-    return Trajectory(config=config, **arrays)
+    return Trajectory(config=config, plan=plan, **arrays)

@@ -26,6 +26,8 @@ dt = {dt}
 weight = "total"
 moment_about = "origin"
 gravity = 9.81
+[plan]
+method = "level"
 """
 #: four-legged URDFs example-robot-data ships that are no preset, described by the two keys
 OTHERS = {
@@ -47,7 +49,10 @@ def other_config(tmp_path_factory, name):
 @pytest.fixture(scope="module", params=PRESETS + list(OTHERS))
 def walked(request, tmp_path_factory):
     name = request.param
-    config = dynamics.load_config(name) if name in PRESETS else other_config(tmp_path_factory, name)
+    if name in PRESETS:
+        config = dynamics.load_config(name, {"plan.method": "level"})  # this file checks the level trunk
+    else:
+        config = other_config(tmp_path_factory, name)
     return dynamics.walk(config), UrdfReference.of(config)
 
 
