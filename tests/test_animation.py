@@ -7,15 +7,15 @@ import numpy as np
 import pytest
 
 from footforce.dynamics.config import LEG_NAMES
-from footforce.dynamics.mujoco_model import load_model
+from footforce.control.mujoco_model import load_model
 from footforce.errors import ConfigError
 
 mujoco = pytest.importorskip("mujoco")
 from PIL import Image  # noqa: E402
 
-from footforce.benchmarks.animation import animate, joint_columns, stick_figure  # noqa: E402
+from footforce.control.animation import animate, joint_columns, stick_figure  # noqa: E402
 from footforce.benchmarks.reports import ReportError  # noqa: E402
-from footforce.benchmarks.closed_loop import simulate  # noqa: E402
+from footforce.control.simulation import simulate  # noqa: E402
 
 pytestmark = [pytest.mark.sim, pytest.mark.slow, pytest.mark.filterwarnings("error::footforce.dynamics.leg.PhysicalConsistencyWarning")]
 
@@ -45,7 +45,7 @@ def test_stick_figure_is_mujocos_pose(result):
     trunk, legs = stick_figure(steps, result.config)
     model = load_model(result.config, warn_unphysical=False)
     data = mujoco.MjData(model)
-    box = model.geom("trunk")
+    box = model.geom("trunk_collision0")  # the trunk box, the paper robot's collision shape
     corners = np.array([[(c >> k & 1) * 2 - 1 for k in range(3)] for c in range(8)]) * box.size  # (8, 3)
     for k, (_, row) in enumerate(steps.iterrows()):
         data.qpos[:3] = row[["x_m", "y_m", "z_m"]].to_numpy(float)
@@ -53,9 +53,9 @@ def test_stick_figure_is_mujocos_pose(result):
         data.qpos[7:] = row[[c for n in LEG_NAMES for c in joint_columns(n)]].to_numpy(float)
         mujoco.mj_kinematics(model, data)
         for leg, name in enumerate(LEG_NAMES):
-            chain = [data.body(f"{name}_link{j}").xpos for j in (1, 2, 3)] + [data.site(f"{name}_foot").xpos]
+            chain = [data.body(f"{name}_q{j}_body").xpos for j in (1, 2, 3)] + [data.site(f"{name}_foot").xpos]
             np.testing.assert_allclose(legs[k, leg], chain, rtol=0, atol=1e-12)
-        xpos, xmat = data.geom("trunk").xpos, data.geom("trunk").xmat.reshape(3, 3)
+        xpos, xmat = data.geom("trunk_collision0").xpos, data.geom("trunk_collision0").xmat.reshape(3, 3)
         np.testing.assert_allclose(trunk[k], xpos + corners @ xmat.T, rtol=0, atol=1e-12)
 
 
@@ -91,7 +91,7 @@ def test_animate_bad_input(result, tmp_path):
 
 
 def test_cli_simulate_animate(result, tmp_path, monkeypatch):
-    from footforce.benchmarks import closed_loop
+    from footforce.control import simulation as closed_loop
     from footforce.benchmarks.cli import main
 
     short = closed_loop.SimulationResult(result.steps.iloc[:300], result.summary, result.config)  # 0.3 s: 8 frames
