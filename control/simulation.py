@@ -50,6 +50,7 @@ from scipy.spatial.transform import Rotation
 
 from footforce import dynamics
 from footforce.allocation import AllocationProblem, get_allocator, parse_spec
+from footforce.control.mpc_controller import MPCController, MPCSettings
 from footforce.control.mujoco_model import CONTACT_TIMECONST, IMPRATIO, TIMESTEP, build_model, import_mujoco, to_pinocchio
 from footforce.control.trunk_controller import TrunkController, TrunkGains
 from footforce.dynamics.config import LEG_NAMES, Config, gait_names
@@ -59,6 +60,8 @@ from footforce.files import write_atomic
 from footforce.problem_defaults import MU, Bounds
 
 FRAMES = ("level", "body")
+#: what drives the stance legs: the trunk controller with an allocator, or the convex MPC
+CONTROLLERS = ("trunk", "mpc")
 #: one control step of the log, as measured after the step (world axes; legs LF RF LH RH):
 #: :meth:`_Runner.steps_frame` turns these into :attr:`SimulationResult.steps`
 STEP_RECORD = np.dtype([
@@ -151,7 +154,9 @@ class SimOptions:
     after its touch-down and back down over this time before its lift-off (as TSID does),
     so the load moves between feet smoothly instead of at the switch; 0: off. It needs
     overlapping stance (a walk, duty factor > 0.5): in a trot at duty 0.5 the pair that
-    lifts and the pair that lands would both be near 0 at the switch.
+    lifts and the pair that lands would both be near 0 at the switch. ``mpc``: the MPC
+    controller's settings (:class:`~footforce.control.mpc_controller.MPCSettings`), for
+    ``simulate(controller="mpc")``.
     """
 
     timestep: float = TIMESTEP
@@ -168,6 +173,7 @@ class SimOptions:
     urdf_foot_radius: float | None = None
     friction_margin: float = 0.7
     load_ramp: float = 0.0
+    mpc: MPCSettings = MPCSettings()
 
 
 @dataclass(eq=False)
@@ -292,6 +298,7 @@ def simulate(
     gains: Gains | None = None,
     trunk_gains: TrunkGains | None = None,
     options: SimOptions | None = None,
+    controller: str = "trunk",
 ) -> SimulationResult:
     """Walk ``cycles`` gait cycles of ``config`` in MuJoCo on friction ``mu``.
 
@@ -322,6 +329,12 @@ def simulate(
         :class:`~footforce.control.trunk_controller.TrunkGains` of the trunk controller
         (:mod:`footforce.control.trunk_controller`); ``options``: :class:`SimOptions`
         (defaults when None).
+    controller : what drives the stance legs (:data:`CONTROLLERS`): ``"trunk"`` (default),
+        the trunk controller's wrench split by ``allocator``; ``"mpc"``, the convex MPC
+        (:mod:`footforce.control.mpc_controller`, ``SimOptions.mpc``) at its own rate, its
+        first forces through ``tau = free - J^T F``, the swing legs on the trunk
+        controller's law; the robot settles on the trunk controller and ``allocator`` either
+        way. The summary's ``controller``, and its ``allocator`` the MPC's name.
 
     Two stance feet (a trot) cannot supply every wrench (the moment about the line through
     them): the trunk controller asks for the part they can
@@ -338,6 +351,8 @@ def simulate(
     options = options or SimOptions()
     _check_inputs(mu, cycles, dt_control, options)
     _check_push(push)
+    if controller not in CONTROLLERS:
+        raise ConfigError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
     if not isinstance(config, Config):
         config = dynamics.load_config(config, warn_unphysical=False, gait=gait)  # reported in model_report
     elif gait is not None:
@@ -358,6 +373,9 @@ def simulate(
     data = mujoco.MjData(model)
     runner = _Runner(config, trajectory, built, model, data, mujoco, alloc, trunk_gains or TrunkGains(), options, mu,
                      dt_control)
+    if controller == "mpc":
+        runner.use_mpc()
+        alloc_name = runner.mpc.name
     try:
         runner.start(np.random.default_rng(seed))
     except ProblemError as exc:
@@ -387,7 +405,7 @@ def simulate(
             bar.close()
     wall = time.perf_counter() - wall
     steps = runner.steps_frame()
-    summary = runner.summary(steps, alloc_name, cycles, seed, wall)
+    summary = runner.summary(steps, alloc_name, cycles, seed, wall) | {"controller": controller}
     return SimulationResult(steps, summary, config, built.report)
 
 
@@ -439,6 +457,12 @@ class _Runner:
         self.joule_weights = np.asarray(robot.joule_weights, dtype=float).ravel()  # [W/(N m)^2]
         self.torque_hits = 0  # steps with a commanded torque at or beyond its motor's limit
         self.energy = np.zeros(2)  # [J] mechanical sum |tau qd| dt, Joule sum w tau^2 dt
+        self.mpc: MPCController | None = None  # the stance legs' controller where not the allocator's
+
+    def use_mpc(self) -> None:
+        """Drive the stance legs by the convex MPC (``SimOptions.mpc``) once settled."""
+        self.mpc = MPCController(self.controller, self.options.mpc, mu=self.mu_allocation,
+                                 fz_min=self.bounds["fz_min"], fz_max=self.bounds["fz_max"], dt_control=self.dt)
 
     # ------------------------------------------------------------------ state
     def _trunk(self) -> Rotation:
@@ -522,10 +546,8 @@ class _Runner:
         i = k % self.N
         traj = self.traj
         stance = traj.stance[i]
-        allocation = self._command(t, i)
-        status, problem = allocation.status, allocation.problem
-        shortfall = np.abs(problem.equilibrium_matrix() @ allocation.forces.ravel() - self.asked_wrench)
-        self.alloc_fallback += bool(status.is_fallback)
+        status, solve_us, shortfall, solved = (self._command if self.mpc is None else self._mpc_command)(t, i)
+        self.alloc_fallback += bool(solved and status.is_fallback)
         ctrl = self.data.ctrl
         self.torque_hits += bool(np.any((ctrl >= self.ctrl_high) | (ctrl <= self.ctrl_low)))
         tau = np.clip(ctrl, self.ctrl_low, self.ctrl_high)  # what MuJoCo's motors apply
@@ -553,7 +575,7 @@ class _Runner:
         pos = self.data.qpos[:3]
         yaw, pitch, roll = self._trunk().as_euler("ZYX")
         self.records.append((t + self.dt, pos.copy(), (roll, pitch, yaw), power, stance, contact, forces, slip,
-                             self.data.qpos[self.q_adr], status.ok, allocation.solve_time * 1e6, shortfall))
+                             self.data.qpos[self.q_adr], status.ok, solve_us, shortfall))
         if self._diverged():
             self.fail(t + self.dt, "the simulation diverged (MuJoCo: bad qacc)")
         elif pos[2] < self.options.fall_height * self.h:
@@ -700,13 +722,34 @@ class _Runner:
         return lambda: self._control(stance, self.traj.feet[0], zero, free, wrench, target, np.zeros(3), None)
 
     def _command(self, t: float, i: int):
-        """Control step at time t [s] on planned sample i; returns its :class:`~allocation.Allocation`."""
+        """Control step at time t [s] on planned sample i on the allocator: its status, solve
+        time [us], shortfall |C F - W| (6,) and True (it solved)."""
         traj = self.traj
         base, base_velocity = self.controller.reference(t, i, self.origin)
         sway = self.controller.sway[:, i]  # the trunk's sway: footholds stay put, its acceleration is asked for
         feedforward = traj.wrench[i] + np.r_[self.controller.mass * sway[2], 0.0, 0.0, 0.0]
-        return self._control(traj.stance[i], traj.feet[i] - sway[0], traj.qd[i], traj.free_torques[i], feedforward,
-                             base, base_velocity, i)
+        allocation = self._control(traj.stance[i], traj.feet[i] - sway[0], traj.qd[i], traj.free_torques[i],
+                                   feedforward, base, base_velocity, i)
+        shortfall = np.abs(allocation.problem.equilibrium_matrix() @ allocation.forces.ravel() - self.asked_wrench)
+        return allocation.status, allocation.solve_time * 1e6, shortfall, True
+
+    def _mpc_command(self, t: float, i: int):
+        """Control step at time t [s] on planned sample i on the MPC: the status of the plan
+        its forces come from, the solve time [us] (NaN where none was due), no shortfall (no
+        wrench is asked: NaN) and whether it solved."""
+        traj, ctl, robot = self.traj, self.controller, self.config.robot
+        q, v = to_pinocchio(robot, self.data.qpos, self.data.qvel, self.q_adr, self.v_adr)
+        feet, J = ctl.kinematics(q)
+        stance = traj.stance[i]
+        forces, solved = self.mpc.forces(t, q, v, feet, stance, self.origin)
+        tau = self.mpc.joint_torques(traj.free_torques[i], J, forces, stance)
+        R = Rotation.from_quat(q[3:7]).as_matrix()
+        base_velocity = ctl.reference(t, i, self.origin)[1]
+        self._drive(tau, stance, feet, J, v[robot.v_index], traj.feet[i] - ctl.sway[0, i], traj.qd[i], i,
+                    R @ v[:3] - base_velocity)
+        result = self.mpc.result
+        return result.status, math.nan if solved is None else result.solve_time * 1e6, np.full(6, math.nan), \
+            solved is not None
 
     def _control(self, stance, planned_feet, qd_ref, free, feedforward, base, base_velocity, i):
         """One control step towards planned sample ``i`` (None: settling on four feet)."""
@@ -728,8 +771,13 @@ class _Runner:
         allocation = self.allocator.allocate(problem)
         tau = np.array(free, dtype=float, copy=True)
         tau[idx] = allocation.joint_torques()  # eq. (10): free - J^T F
+        self._drive(tau, stance, feet, J, qd_legs, planned_feet, qd_ref, i, R @ v[:3] - base_velocity)
+        return allocation
+
+    def _drive(self, tau, stance, feet, J, qd_legs, planned_feet, qd_ref, i, velocity_error) -> None:
+        """Command the stance legs' torques ``tau`` (4, 3) [N m], the swing legs' plus the
+        trunk controller's swing law at planned sample ``i`` (None: settling)."""
         swing_time = np.zeros(4) if i is None else self.swing_times[i]
-        swing = ctl.swing_torques(feet, J, qd_legs, planned_feet, qd_ref, swing_time, R @ v[:3] - base_velocity)
+        swing = self.controller.swing_torques(feet, J, qd_legs, planned_feet, qd_ref, swing_time, velocity_error)
         tau[~stance] += swing[~stance]
         self.data.ctrl[:] = tau.ravel()
-        return allocation
