@@ -1,7 +1,12 @@
 """The closed-loop comparison, for ``footforce bench closed-loop``: configs x gaits x
-allocators x solvers x mu x pushes, each walked by :func:`~footforce.control.simulation.simulate`,
-into ``closed_loop.csv`` (docs/reports.md): one row per (config, gait, allocator, solver,
-settings, mu, push, cycles) with the columns of the run's summary that compare allocators.
+controllers (x allocators x solvers for the trunk controller) x mu x pushes, each walked by
+:func:`~footforce.control.simulation.simulate`, into ``closed_loop.csv`` (docs/reports.md):
+one row per (config, gait, controller, allocator, solver, settings, mu, push, cycles) with
+the columns of the run's summary that compare allocators. The ``mpc`` controller's rows
+(``simulate(controller="mpc")``, the default :class:`~footforce.control.mpc_controller.MPCSettings`)
+are one per (config, gait, mu, push): allocator :data:`MPC_ALLOCATOR`, solver its backend.
+A report written before the ``controller`` column is read as the trunk controller's.
+:func:`largest_pushes` gives the largest push survived per run.
 
 Rows are resumable as in ``energy.csv`` (:mod:`footforce.benchmarks.energy_bench`): rows
 already in the report are skipped by key unless ``rerun`` (and returned marked
@@ -22,9 +27,11 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from footforce.benchmarks.defaults import CLOSED_LOOP_ALLOCATORS, MU
-from footforce.benchmarks.reports import Schema, ensure_folder, merge_rows, read_existing, this_call, write_report
+from footforce.benchmarks.reports import (Schema, ensure_folder, key_set, merge_rows, read_existing, read_report,
+                                          this_call, write_report)
 from footforce.benchmarks.specs import Entry, expand_allocators
-from footforce.control.simulation import WRENCH_AXES, _check_push, default_gait, simulate
+from footforce.control.mpc_controller import MPCSettings
+from footforce.control.simulation import CONTROLLERS, WRENCH_AXES, _check_push, default_gait, simulate
 from footforce.dynamics.config import gait_names
 from footforce.errors import ConfigError, FootforceError
 
@@ -42,26 +49,69 @@ SUMMARY_COLUMNS = {
     "cost_of_transport": "float64", "steps": "int64",
 }
 CLOSED_LOOP = Schema(
-    {"config": "string", "gait": "string", "allocator": "string", "solver": "string", "settings": "string",
-     "mu": "float64", "push_N": "float64", "cycles": "int64", "error": "string", **SUMMARY_COLUMNS},
-    keys=("config", "gait", "allocator", "solver", "settings", "mu", "push_N", "cycles"),
+    {"config": "string", "gait": "string", "controller": "string", "allocator": "string", "solver": "string",
+     "settings": "string", "mu": "float64", "push_N": "float64", "cycles": "int64", "error": "string",
+     **SUMMARY_COLUMNS},
+    keys=("config", "gait", "controller", "allocator", "solver", "settings", "mu", "push_N", "cycles"),
 )
+#: the ``controller`` of a row without one (a report written before the column)
+DEFAULT_CONTROLLER = "trunk"
+#: the ``allocator`` of the MPC's rows: the summary's (the MPC's name, its objective ||F||^2)
+MPC_ALLOCATOR = "mpc-force"
+#: the columns of a report written before the ``controller`` column
+_BEFORE_CONTROLLER = Schema({c: d for c, d in CLOSED_LOOP.columns.items() if c != "controller"},
+                            keys=tuple(k for k in CLOSED_LOOP.keys if k != "controller"))
 
 
-def closed_loop_row(config: str, gait: str, entry: Entry, mu: float, push: float, cycles: int) -> dict:
+def closed_loop_row(config: str, gait: str, entry: Entry | None, mu: float, push: float, cycles: int) -> dict:
     """The :data:`CLOSED_LOOP` columns of one run (key columns included): the summary's
-    values, or a FootforceError that kept it from running as ``error``."""
-    keys = {"config": config, "gait": gait, **entry.keys, "mu": mu, "push_N": push, "cycles": cycles}
-    options = dict(entry.spec.options) | ({"solver": entry.solver} if entry.solver and entry.spec.takes_solver else {})
+    values, or a FootforceError that kept it from running as ``error``. ``entry`` None: the
+    MPC's run (the robot settling on ``qp-force``)."""
+    keys = {"config": config, "gait": gait, **_controller_keys(entry), "mu": mu, "push_N": push, "cycles": cycles}
+    run = dict(cycles=cycles, mu=mu, progress=False, gait=None if gait == OWN_GAIT else gait, push=push)
     try:
-        summary = simulate(config, entry.spec.name, cycles=cycles, mu=mu, allocator_options=options, progress=False,
-                           gait=None if gait == OWN_GAIT else gait, push=push).summary
+        if entry is None:
+            summary = simulate(config, "qp-force", controller="mpc", **run).summary
+        else:
+            options = dict(entry.spec.options) | ({"solver": entry.solver} if entry.solver and entry.spec.takes_solver
+                                                  else {})
+            summary = simulate(config, entry.spec.name, allocator_options=options, **run).summary
     except FootforceError as exc:
         failed = {c: math.nan for c in SUMMARY_COLUMNS} | {"fell": True, "failure": "", "steps": 0,
                                                            "alloc_not_optimal": 0, "alloc_fallbacks": 0,
                                                            "torque_limit_hits": 0}
         return {**keys, "error": f"{type(exc).__name__}: {exc}", **failed}
     return {**keys, "error": "", **{c: summary[c] for c in SUMMARY_COLUMNS}}
+
+
+def _controller_keys(entry: Entry | None) -> dict:
+    """The controller, allocator, solver and settings keys of a trunk-controller entry, or
+    of the MPC's run (None)."""
+    if entry is None:
+        return {"controller": "mpc", "allocator": MPC_ALLOCATOR, "solver": MPCSettings().solver, "settings": "default"}
+    return {"controller": "trunk", **entry.keys}
+
+
+def _read_closed_loop(path: Path | None, rerun: bool) -> tuple[pd.DataFrame, set]:
+    """:func:`~footforce.benchmarks.reports.read_existing` of ``closed_loop.csv``; a report
+    without the ``controller`` column is the trunk controller's."""
+    if path is None or not path.exists() or "controller" in path.open().readline().strip().split(","):
+        return read_existing(path, CLOSED_LOOP, rerun)
+    table = CLOSED_LOOP.conform(read_report(path, _BEFORE_CONTROLLER).assign(controller=DEFAULT_CONTROLLER))
+    return table, (set() if rerun else key_set(table, CLOSED_LOOP))
+
+
+def largest_pushes(table: pd.DataFrame) -> pd.DataFrame:
+    """Per (config, gait, controller, allocator, solver, settings, mu, cycles) of a
+    closed-loop table: ``largest_push_N``, the largest |push| [N] whose run was survived
+    (``push_recovered``; NaN where none was), and ``pushes``, how many pushed runs there are."""
+    pushed = table[table.push_N != 0].assign(size=lambda t: t.push_N.abs(),
+                                             survived=lambda t: t.push_recovered.fillna(False).astype(bool))
+    group = [k for k in CLOSED_LOOP.keys if k != "push_N"]
+    return (pushed.groupby(group, dropna=False, sort=True)
+            .apply(lambda g: pd.Series({"largest_push_N": g.size[g.survived].max() if g.survived.any() else math.nan,
+                                        "pushes": len(g)}), include_groups=False)
+            .reset_index())
 
 
 def _gaits_of(config: str, gaits: Sequence[str] | None) -> list[str]:
@@ -87,9 +137,12 @@ def run_closed_loop(
     out: str | Path | None = "out/bench",
     rerun: bool = False,
     progress: bool = True,
+    controllers: Sequence[str] = (DEFAULT_CONTROLLER,),
 ) -> pd.DataFrame:
-    """Walk every (config, gait, allocator, solver, settings, mu, push) for ``cycles``
-    cycles in MuJoCo; with ``out`` merged into ``out/closed_loop.csv``.
+    """Walk every (config, gait, controller, allocator, solver, settings, mu, push) for
+    ``cycles`` cycles in MuJoCo; with ``out`` merged into ``out/closed_loop.csv``.
+    ``controllers``: ``"trunk"`` (the trunk controller on every allocator) and/or ``"mpc"``
+    (the convex MPC, one run per config, gait, mu and push).
 
     ``configs``: preset names or TOML paths; ``gaits``: named gaits (``[gaits.NAME]``, or
     ``"default"`` for the config's ``[gait]``) every config must have, None: each config's
@@ -106,16 +159,21 @@ def run_closed_loop(
             raise ConfigError(f"mu must be a finite number > 0, got {mu!r}")
     for push in pushes:
         _check_push(push)
-    entries = expand_allocators(allocators, solvers)
+    for controller in controllers:
+        if controller not in CONTROLLERS:
+            raise ConfigError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
+    entries = (expand_allocators(allocators, solvers) if "trunk" in controllers else []) + \
+        ([None] if "mpc" in controllers else [])
     runs = [(str(c), g) for c in configs for g in _gaits_of(str(c), gaits)]
     path = ensure_folder(out) / "closed_loop.csv" if out is not None else None
-    existing, done = read_existing(path, CLOSED_LOOP, rerun)
-    jobs = {CLOSED_LOOP.key_of({"config": c, "gait": g, **e.keys, "mu": mu, "push_N": p, "cycles": cycles}):
+    existing, done = _read_closed_loop(path, rerun)
+    jobs = {CLOSED_LOOP.key_of({"config": c, "gait": g, **_controller_keys(e), "mu": mu, "push_N": p,
+                                "cycles": cycles}):
             (c, g, e, mu, p) for c, g in runs for e in entries for mu in mus for p in pushes}
     todo = [job for key, job in jobs.items() if key not in done]
     with tqdm(total=len(todo), desc="bench closed-loop", disable=not progress, leave=False) as bar:
         for config, gait, entry, mu, push in todo:
-            bar.set_postfix_str(f"{config}/{gait} {entry.spec.name}")
+            bar.set_postfix_str(f"{config}/{gait} {entry.spec.name if entry is not None else MPC_ALLOCATOR}")
             row = closed_loop_row(config, gait, entry, mu, push, cycles)
             existing = merge_rows(existing, pd.DataFrame([row]), CLOSED_LOOP)
             if path is not None:  # one atomic write per run: a crash loses at most one run

@@ -12,12 +12,17 @@ switch, so that step 0's stance is the one in force until the next solve), from 
    (:meth:`~footforce.control.trunk_controller.TrunkController.reference`: the planned trunk
    from where the robot settled, its speed ramped up from rest) plus the planned posture's
    centre-of-mass offset; level, no turn (the plan's yaw 0, unwrapped next to the measured
-   yaw), omega 0.
+   yaw), omega 0. Its x and y move on by ``wi`` times the integral of the centre of mass's
+   horizontal error (``wi`` = :attr:`~footforce.control.trunk_controller.TrunkGains.integral`,
+   the shift at most :data:`INTEGRAL_SHIFT` h), as the trunk controller's integral term:
+   the legs' own inertia, which a single rigid body leaves out, would otherwise leave the
+   trunk behind its reference.
 3. **Schedule and feet** from the plan (:func:`~footforce.control.mpc_reference.plan_horizon`),
    step 0's stance the plan's of this instant; a foot on the ground now is held where it
    is measured for as long as its stance lasts in the horizon (relative to the centre of
    mass the reference moves on from the measured one), later stances at their planned
-   touch-downs relative to the planned centre of mass.
+   touch-downs relative to the planned centre of mass, moved by the swing law's Raibert
+   shift of the velocity error now (where the swing legs will put them).
 4. **Robot**: the whole robot's mass and its composite inertia about the centre of mass
    at the planned posture of t = 0 (``pinocchio.ccrba`` of the model MuJoCo simulates,
    :func:`~footforce.control.mujoco_model.physical_model`), as one rigid body.
@@ -37,19 +42,23 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from footforce.control.mpc import DEFAULT_FORCE_WEIGHT, DEFAULT_STEPS, DEFAULT_WEIGHTS, ConvexMPC, MPCResult, default_dt
+from footforce.control.mpc import DEFAULT_FORCE_WEIGHT, DEFAULT_STEPS, ConvexMPC, MPCResult, default_dt
 from footforce.control.mpc_reference import plan_horizon
 from footforce.control.mujoco_model import physical_model
-from footforce.control.trunk_controller import TrunkController
+from footforce.control.trunk_controller import MAX_SHIFT, TrunkController
 from footforce.errors import ConfigError
 
 __all__ = ["CLOSED_LOOP_WEIGHTS", "MAX_DEFAULT_DT", "MPCController", "MPCSettings", "composite_rigid_body"]
 
-#: Q of the closed loop: MIT's (:data:`~footforce.control.mpc.DEFAULT_WEIGHTS`) with the x,
-#: y, vx and vy weights 5 times theirs: the footholds here are the plan's, not re-planned
-#: every step, and on feet that stay put MIT's weights let the trunk drift sideways
-#: (docs/mpc.md, "The cost")
-CLOSED_LOOP_WEIGHTS = tuple(w * (5.0 if axis in (3, 4, 9, 10) else 1.0) for axis, w in enumerate(DEFAULT_WEIGHTS))
+#: Q of the closed loop (roll, pitch, yaw, x, y, z, wx, wy, wz, vx, vy, vz): MIT's
+#: (:data:`~footforce.control.mpc.DEFAULT_WEIGHTS`) with the x, y, vx and vy weights 5
+#: times theirs (the footholds here are the plan's, not re-planned every step, and on feet
+#: that stay put MIT's weights let the trunk drift sideways: docs/mpc.md, "The cost"), roll
+#: and pitch 20 times theirs and wx, wy 0.05: on a trot's two feet MIT's let Go1's trunk
+#: roll and pitch by 12-14 degrees (docs/closed-loop.md, "The convex MPC")
+CLOSED_LOOP_WEIGHTS = (5.0, 5.0, 10.0, 10.0, 10.0, 50.0, 0.05, 0.05, 0.3, 1.0, 1.0, 0.1)
+#: the largest shift of the reference by the integral term, as a share of the body height
+INTEGRAL_SHIFT = 0.2
 #: the longest MPC step by default [s] (a slow walk's cycle / 16 would be coarser than its swings)
 MAX_DEFAULT_DT = 0.05
 
@@ -117,6 +126,9 @@ class MPCController:
         self.every = settings.every if settings.every is not None else max(1, round(dt / dt_control))
         self.dt_control = dt_control
         self.result: MPCResult | None = None
+        self.solved_at = 0.0  # the time of the last solve [s]
+        self.error_integral = np.zeros(2)  # int (reference - measured centre of mass) dt over x, y [m s]
+        self.integral_limit = INTEGRAL_SHIFT * trunk.h / max(trunk.gains.integral, 1e-300)  # [m s]
         self.stance = np.zeros(4, bool)  # the stance of the last solve
         self.since = 0  # control steps since the last solve
 
@@ -150,7 +162,7 @@ class MPCController:
             self.since += 1
             return self.result.forces, None
         self.result = self.mpc.solve(*self.horizon(t, q, v, feet, stance, origin))
-        self.stance, self.since = stance.copy(), 1
+        self.stance, self.since, self.solved_at = stance.copy(), 1, t
         return self.result.forces, self.result
 
     def horizon(self, t, q, v, feet, stance, origin) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -163,6 +175,12 @@ class MPCController:
         reference = np.zeros((N, 12))
         reference[:, 2] = 2 * math.pi * round(x0[2] / (2 * math.pi))  # the plan's yaw 0, unwrapped
         reference[:, 3:6] = base[1:] + self.com_offset
+        # integral action on x, y: what the model leaves out (the legs' own inertia) would
+        # otherwise leave the trunk behind its reference (the trunk controller's integral term)
+        error = (base[0] + self.com_offset - x0[3:6])[:2]
+        limit = self.integral_limit
+        self.error_integral = np.clip(self.error_integral + (t - self.solved_at) * error, -limit, limit)
+        reference[:, 3:5] += self.trunk.gains.integral * self.error_integral
         reference[:, 9:12] = base_velocity
         schedule, planned = plan_horizon(t, N, dt, traj.base_position, traj.base_velocity, traj.stance, traj.feet,
                                          cycle_time=traj.cycle_time, com_offset=self.com_offset)[1:]
@@ -171,7 +189,12 @@ class MPCController:
         com = x0[3:6] + 0.5 * (base[:-1] + base[1:]) - base[0]  # (N, 3) at each step's middle
         held = np.logical_and.accumulate(schedule, axis=0) & stance
         measured = (q[:3] + feet)[None, :, :] - com[:, None, :]
-        return x0, reference, schedule, np.where(held[..., None], measured, planned)
+        # a later stance lands where the swing law puts it: the planned foothold moved by the
+        # Raibert shift of the trunk's velocity error (TrunkController.swing_torques)
+        shift = self.trunk.raibert * np.r_[(x0[9:11] - base_velocity[0, :2]), 0.0]
+        limit = MAX_SHIFT * self.trunk.h
+        shift *= min(1.0, limit / max(np.linalg.norm(shift), 1e-300))
+        return x0, reference, schedule, np.where(held[..., None], measured, planned + shift)
 
     def sample(self, t: float) -> int:
         """The plan's sample index of time t [s] (modulo the cycle)."""
