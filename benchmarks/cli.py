@@ -28,6 +28,9 @@ from pathlib import Path
 from footforce.benchmarks.defaults import CLOSED_LOOP_ALLOCATORS, ENERGY_ALLOCATORS, MU, ROBOT_TORQUE_LIMITS, SCENARIOS, TIMING_SCENARIOS, Bounds
 from footforce.errors import AllocatorNotFound, ConfigError, FootforceError, ProblemError, SolverNotFound
 
+#: footforce.control.simulation.CONTROLLERS, written out: importing the closed loop (MuJoCo) slows every command
+CONTROLLERS = ("trunk", "mpc")
+
 EXIT_OK, EXIT_UNEXPECTED, EXIT_INPUT, EXIT_OUTPUT, EXIT_CHECK = 0, 1, 2, 3, 4
 
 
@@ -237,9 +240,9 @@ def _cmd_closed_loop(args) -> int:
 
     table = run_closed_loop(args.configs, args.allocators, args.gaits, cycles=args.cycles, pushes=args.push,
                             mus=args.mu, solvers=args.solvers, out=args.out, rerun=args.rerun,
-                            progress=_progress(args))
+                            progress=_progress(args), controllers=args.controllers)
     if not args.quiet:
-        _print_table(table, ["config", "gait", "allocator", "solver", "settings", "push_N", "distance_ratio", "fell",
+        _print_table(table, ["config", "gait", "controller", "allocator", "solver", "settings", "push_N", "distance_ratio", "fell",
                              "slip_total_m", "alloc_fallbacks", "shortfall_max_fz_N", "energy_joule_J",
                              "cost_of_transport", CACHED])
         _print_written(table, args.out / "closed_loop.csv", f", {int(table.fell.sum())} fell or did not run")
@@ -273,7 +276,8 @@ def _cmd_simulate(args) -> int:
     options = simulation.SimOptions(bounds=bounds, load_ramp=args.load_ramp)
     result = simulation.simulate(args.config, args.allocator, cycles=args.cycles, mu=args.mu, seed=args.seed,
                                  progress=_progress(args), options=options, gait=gait, push=args.push,
-                                 trunk_gains=TrunkGains(sway=args.sway) if args.sway else None)
+                                 trunk_gains=TrunkGains(sway=args.sway) if args.sway else None,
+                                 controller=args.controller)
     files = result.write(args.out)
     if args.animate is not None:
         from footforce.control.animation import animate
@@ -380,6 +384,9 @@ def build_parser() -> argparse.ArgumentParser:
                       help="presets or TOML files (default: go1)")
     loop.add_argument("--allocators", nargs="+", default=list(CLOSED_LOOP_ALLOCATORS), metavar="ALLOCATOR",
                       help=f"allocators, each {spec_help} (default: {' '.join(CLOSED_LOOP_ALLOCATORS)})")
+    loop.add_argument("--controllers", nargs="+", choices=CONTROLLERS, default=["trunk"],
+                      help="trunk: the trunk controller on every allocator; mpc: the convex MPC, one run per robot, "
+                           "gait, mu and push (default: trunk)")
     loop.add_argument("--gaits", nargs="+", default=None, metavar="GAIT",
                       help="named gaits every config has ([gaits.NAME], e.g. trot wave; default for the config's "
                            "own [gait]) (default: trot where a config has one, else its [gait])")
@@ -416,6 +423,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim = _command(sub, "simulate", help="walk the robot in MuJoCo on any allocator")
     sim.add_argument("--config", default="paper", help="preset name or TOML file (default: paper)")
     sim.add_argument("--allocator", default="qp-force", help=f"allocator, {spec_help} (default: qp-force; min-force, the paper's approach 1, ignores friction)")
+    sim.add_argument("--controller", choices=CONTROLLERS, default="trunk",
+                     help="trunk: the trunk controller's wrench split by --allocator; mpc: the convex MPC "
+                          "(docs/closed-loop.md; the robot settles on --allocator) (default: trunk)")
     sim.add_argument("--cycles", type=_positive_int, default=3, help="gait cycles to walk (default: 3)")
     sim.add_argument("--mu", type=_positive_float, default=MU, help=f"floor friction coefficient (default: {MU:g})")
     sim.add_argument("--seed", type=int, default=0, help="seed of the initial trunk perturbation (default: 0)")
