@@ -161,25 +161,38 @@ class MPCController:
         if not due:
             self.since += 1
             return self.result.forces, None
-        self.result = self.mpc.solve(*self.horizon(t, q, v, feet, stance, origin))
+        x0 = self.state(q, v)
+        # integral action on x, y: what the model leaves out (the legs' own inertia) would
+        # otherwise leave the trunk behind its reference (the trunk controller's integral term)
+        error = (self.trunk.reference(t, self.sample(t), origin)[0] + self.com_offset - x0[3:6])[:2]
+        limit = self.integral_limit
+        self.error_integral = np.clip(self.error_integral + (t - self.solved_at) * error, -limit, limit)
+        self.result = self.mpc.solve(*self.horizon(t, x0, q[:3] + feet, stance, origin))
         self.stance, self.since, self.solved_at = stance.copy(), 1, t
         return self.result.forces, self.result
 
-    def horizon(self, t, q, v, feet, stance, origin) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(state, reference, schedule, feet) of the solve at time t (see :meth:`forces`)."""
+    def planned_horizon(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`horizon` at time t [s] of the plan from the planned state (the robot where
+        the plan puts it, from the world origin, at the planned speed), the integral term as
+        it is: the horizons ``footforce bench timing`` times."""
+        traj, evaluator, i = self.traj, self.trunk.evaluator, self.sample(t)
+        q = evaluator.configuration(traj.q[i])
+        q[:3] = traj.base_position[i] + math.floor(t / traj.cycle_time + 1e-9) * self.trunk.cycle_shift
+        v = evaluator.velocity(traj.qd[i], traj.base_velocity[i])
+        feet = self.trunk.kinematics(q)[0]
+        return self.horizon(t, self.state(q, v), q[:3] + feet, traj.stance[i], np.zeros(2))
+
+    def horizon(self, t, x0, feet, stance, origin) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(state, reference, schedule, feet) of the solve at time t [s] from the measured
+        state ``x0`` (12,), the feet ``feet`` (4, 3) [m, world], the planned ``stance`` now
+        and the ``origin`` (see :meth:`forces`)."""
         traj, N, dt = self.traj, self.mpc.steps, self.mpc.dt
-        x0 = self.state(q, v)
         times = t + dt * np.arange(N + 1)
         base = np.array([self.trunk.reference(s, self.sample(s), origin)[0] for s in times])
         base_velocity = np.array([self.trunk.reference(s, self.sample(s), origin)[1] for s in times[1:]])
         reference = np.zeros((N, 12))
         reference[:, 2] = 2 * math.pi * round(x0[2] / (2 * math.pi))  # the plan's yaw 0, unwrapped
         reference[:, 3:6] = base[1:] + self.com_offset
-        # integral action on x, y: what the model leaves out (the legs' own inertia) would
-        # otherwise leave the trunk behind its reference (the trunk controller's integral term)
-        error = (base[0] + self.com_offset - x0[3:6])[:2]
-        limit = self.integral_limit
-        self.error_integral = np.clip(self.error_integral + (t - self.solved_at) * error, -limit, limit)
         reference[:, 3:5] += self.trunk.gains.integral * self.error_integral
         reference[:, 9:12] = base_velocity
         schedule, planned = plan_horizon(t, N, dt, traj.base_position, traj.base_velocity, traj.stance, traj.feet,
@@ -188,7 +201,7 @@ class MPCController:
         # a foot on the ground now stays where it is, the centre of mass moving as the reference does
         com = x0[3:6] + 0.5 * (base[:-1] + base[1:]) - base[0]  # (N, 3) at each step's middle
         held = np.logical_and.accumulate(schedule, axis=0) & stance
-        measured = (q[:3] + feet)[None, :, :] - com[:, None, :]
+        measured = feet[None, :, :] - com[:, None, :]
         # a later stance lands where the swing law puts it: the planned foothold moved by the
         # Raibert shift of the trunk's velocity error (TrunkController.swing_torques)
         shift = self.trunk.raibert * np.r_[(x0[9:11] - base_velocity[0, :2]), 0.0]
