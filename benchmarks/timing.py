@@ -9,7 +9,9 @@
   ``daqp.solve`` on ``qp-force``'s own QP, and the same QP as a parametrised cvxpy
   Problem solved by Clarabel) and each row's median relative to both; and each row
   against its own reference, sampled alternately with it (:data:`REFERENCES`);
-- :func:`target_lines`: the speed targets (docs/performance.md), one line per row that has one.
+- :func:`target_lines`: the speed targets (docs/performance.md), one line per row that has one;
+- the convex MPC's row (scenario ``mpc:CONFIG``, :func:`mpc_row`): its solve time per call
+  on horizons of the config's planned walk.
 
 Every problem gets the run's :class:`~footforce.benchmarks.defaults.Bounds`, recorded in
 each row (key columns). Failures are rows (``found`` false, ``error`` says why); rows
@@ -370,6 +372,12 @@ def run_timing(
 
     jobs, asked = {}, []  # scenario -> [(key columns, Entry or baseline name)]; every key asked for
     for scenario in scenarios:
+        if scenario.startswith(MPC_PREFIX):  # the MPC's one row (mpc_row)
+            keys = {"scenario": scenario, "allocator": "mpc-force", "solver": "daqp", "settings": "cone=pyramid",
+                    "path": "single", **bounds.columns()}
+            asked.append(TIMING.key_of(keys))
+            jobs[scenario] = [(keys, None)] if TIMING.key_of(keys) not in done else []
+            continue
         mine = []
         for entry in entries:
             mine += [({"scenario": scenario, **entry.keys, "path": kind, **bounds.columns()}, entry)
@@ -382,11 +390,18 @@ def run_timing(
 
     walks = {}  # config -> its walk, each once; every scenario's config checked before any timing
     for name in scenarios:
-        if jobs[name] and scenario_config(name) not in walks:
+        if jobs[name] and name.startswith(MPC_PREFIX):
+            walks[name] = mpc_horizons(name, instants, mu, bounds)
+        elif jobs[name] and scenario_config(name) not in walks:
             walks[scenario_config(name)] = scenario_trajectory(name)
     bar = tqdm(total=sum(map(len, jobs.values())), desc="bench timing", disable=not progress, leave=False)
     for scenario_name, mine in jobs.items():
         if not mine:
+            continue
+        if scenario_name.startswith(MPC_PREFIX):
+            existing = merge_rows(existing, pd.DataFrame([{**mine[0][0], **mpc_row(walks[scenario_name], repeats)}]),
+                                  TIMING)
+            bar.update()
             continue
         trajectory = walks[scenario_config(scenario_name)]
         scenario = make_scenario(scenario_name, instants, mu=mu, seed=seed, trajectory=trajectory, bounds=bounds)
@@ -417,6 +432,57 @@ def run_timing(
     if path is not None:  # also when every row was there already
         write_report(existing, path, TIMING)
     return this_call(TIMING.conform(existing), TIMING, asked, done)
+
+
+# --------------------------------------------------------------------------- the MPC
+
+#: a scenario ``mpc:CONFIG``: the convex MPC's solves on CONFIG's planned walk
+MPC_PREFIX = "mpc:"
+
+
+def mpc_horizons(scenario: str, n: int, mu: float = MU, bounds: Bounds = Bounds()):
+    """The MPC controller of ``simulate(controller="mpc")`` for the config of ``scenario``
+    (``mpc:CONFIG``, in the gait ``footforce simulate`` walks: trot where it has one; the
+    problems' mu 0.7 x ``mu``, the fz bounds of ``bounds``) and ``n`` horizons of its
+    planned walk (:meth:`~footforce.control.mpc_controller.MPCController.planned_horizon`),
+    one MPC step apart from the start of its second cycle (past the start-up ramp)."""
+    from footforce.control.mpc_controller import MPCController, MPCSettings
+    from footforce.control.simulation import SimOptions, default_gait
+    from footforce.control.trunk_controller import TrunkController, TrunkGains
+
+    config = scenario[len(MPC_PREFIX):]
+    trajectory = dynamics.walk(dynamics.load_config(config, warn_unphysical=False, gait=default_gait(config)))
+    options = bounds.problem_options()
+    controller = MPCController(TrunkController(trajectory, TrunkGains()), MPCSettings(),
+                               mu=SimOptions().friction_margin * mu, fz_min=options["fz_min"],
+                               fz_max=options["fz_max"], dt_control=trajectory.dt)
+    start = trajectory.cycle_time
+    return controller, [controller.planned_horizon(start + k * controller.mpc.dt) for k in range(n)]
+
+
+def mpc_row(case, repeats: int) -> dict:
+    """The timing columns of the MPC's ``solve`` on the horizons of ``case``
+    (:func:`mpc_horizons`), in order (each warm-started from the last, as in the closed
+    loop), each horizon's time its fastest of ``repeats`` passes (``MPCResult.solve_time``:
+    validation, the condensed QP, the certified solve, the prediction) [us]."""
+    controller, horizons = case
+    mpc = controller.mpc
+    times = np.empty((repeats, len(horizons)))
+    statuses = []
+    for r in range(repeats):
+        mpc.reset()
+        results = [mpc.solve(*horizon) for horizon in horizons]
+        times[r] = [result.solve_time * 1e6 for result in results]
+        statuses = statuses or [result.status for result in results]
+    t = times.min(axis=0)
+    found = [status.ok for status in statuses]
+    return {"n_problems": len(horizons), "stance_feet": int(max(h[2][0].sum() for h in horizons)),
+            "runtime_median_us": float(np.median(t)), "runtime_p95_us": float(np.percentile(t, 95)),
+            "runtime_min_us": float(t.min()), "found": bool(all(found)), "found_share": float(np.mean(found)),
+            "max_wrench_residual": math.nan, "max_friction_violation_N": math.nan,
+            "max_cone_violation_N": math.nan, "median_vs_raw_daqp": math.nan, "median_vs_cvxpy": math.nan,
+            "reference": "", "reference_median_us": math.nan, "median_vs_reference": math.nan,
+            "error": describe_failures(statuses, [""] * len(statuses))}
 
 
 # --------------------------------------------------------------------------- summaries
