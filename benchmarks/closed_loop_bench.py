@@ -105,13 +105,12 @@ def largest_pushes(table: pd.DataFrame) -> pd.DataFrame:
     """Per (config, gait, controller, allocator, solver, settings, mu, cycles) of a
     closed-loop table: ``largest_push_N``, the largest |push| [N] whose run was survived
     (``push_recovered``; NaN where none was), and ``pushes``, how many pushed runs there are."""
-    pushed = table[table.push_N != 0].assign(size=lambda t: t.push_N.abs(),
-                                             survived=lambda t: t.push_recovered.fillna(False).astype(bool))
+    pushed = table[table.push_N != 0]
+    survived = pushed.push_recovered.astype("boolean").fillna(False).astype(bool)
     group = [k for k in CLOSED_LOOP.keys if k != "push_N"]
-    return (pushed.groupby(group, dropna=False, sort=True)
-            .apply(lambda g: pd.Series({"largest_push_N": g.size[g.survived].max() if g.survived.any() else math.nan,
-                                        "pushes": len(g)}), include_groups=False)
-            .reset_index())
+    largest = pushed.push_N.abs().where(survived).groupby([pushed[k] for k in group], dropna=False).max()
+    counts = pushed.groupby(group, dropna=False).size()
+    return pd.DataFrame({"largest_push_N": largest, "pushes": counts}).reset_index()
 
 
 def _gaits_of(config: str, gaits: Sequence[str] | None) -> list[str]:

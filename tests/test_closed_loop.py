@@ -335,7 +335,9 @@ def test_bench_closed_loop_rows_are_the_summaries_and_resume(tmp_path):
     again = run_closed_loop(["solo12"], ["qp-force"], ["trot", "wave"], cycles=1, out=tmp_path, progress=False)
     assert again[CACHED].all() and (tmp_path / "closed_loop.csv").read_text() == written
     pd.testing.assert_frame_equal(again.drop(columns=CACHED), table.drop(columns=CACHED))
-    assert list(CLOSED_LOOP.keys) == ["config", "gait", "allocator", "solver", "settings", "mu", "push_N", "cycles"]
+    assert list(CLOSED_LOOP.keys) == ["config", "gait", "controller", "allocator", "solver", "settings", "mu",
+                                      "push_N", "cycles"]
+    assert (table["controller"] == "trunk").all()
 
 
 def test_bench_closed_loop_refuses_a_missing_gait_before_work(tmp_path):
