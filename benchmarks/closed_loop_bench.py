@@ -181,3 +181,30 @@ def run_closed_loop(
     if path is not None:  # also when every row was there already
         write_report(existing, path, CLOSED_LOOP)
     return this_call(existing, CLOSED_LOOP, jobs, done)
+
+
+def controller_table(table: pd.DataFrame) -> str:
+    """A markdown table of a closed-loop table, one line per run without a push (config,
+    gait, controller and allocator): distance share, fall, the largest push survived
+    (:func:`largest_pushes`; ">=" where the largest push tried was survived, "none" where
+    none was, empty without pushed runs), roll / pitch, slip, Joule loss and cost of
+    transport (docs/closed-loop.md, "The convex MPC")."""
+    keys = ["config", "gait", "controller", "allocator"]
+    table = table.reset_index(drop=True)
+    pushes = largest_pushes(table).groupby(keys).largest_push_N.max()
+    tried = table[table.push_N != 0].assign(size=table.push_N.abs()).groupby(keys)["size"].max()
+    lines = ["| robot | gait | controller | distance | fell | largest push survived | roll / pitch max [deg] "
+             "| slip [mm] | Joule loss [J] | cost of transport |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for key, r in table[table.push_N == 0].set_index(keys).sort_index().iterrows():
+        most = pushes.get(key)
+        if key not in tried.index:
+            most = ""
+        elif pd.isna(most):
+            most = "none"
+        else:
+            most = (">= " if most == tried[key] else "") + f"{most:g} N"
+        name = "MPC" if key[2] == "mpc" else f"trunk, {key[3]}"
+        lines.append(f"| {key[0]} | {key[1]} | {name} | {r.distance_ratio:.1%} | {'yes' if r.fell else 'no'} | {most} | "
+                     f"{r.roll_max_deg:.2f} / {r.pitch_max_deg:.2f} | {r.slip_total_m * 1e3:.1f} | "
+                     f"{r.energy_joule_J:.4g} | {r.cost_of_transport:.3f} |")
+    return "\n".join(lines)
