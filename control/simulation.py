@@ -243,6 +243,8 @@ def _check_inputs(mu, cycles, dt_control, options: SimOptions) -> None:
     _check_option("load_ramp", options.load_ramp, lambda x: math.isfinite(x) and x >= 0.0, "a finite number >= 0 [s]")
     if not isinstance(options.bounds, Bounds):
         raise ConfigError(f"SimOptions.bounds must be a footforce.problem_defaults.Bounds, got {options.bounds!r}")
+    if not isinstance(options.mpc, MPCSettings):
+        raise ConfigError(f"SimOptions.mpc must be a footforce.control.mpc_controller.MPCSettings, got {options.mpc!r}")
 
 
 def _check_option(name: str, value, holds, what: str) -> None:

@@ -92,6 +92,9 @@ def test_simulate_refuses_an_unknown_controller():
         simulation.simulate("solo12", cycles=1, controller="pid", progress=False)
     with pytest.raises(ConfigError, match="MPCSettings.every"):
         MPCSettings(every=0)
+    with pytest.raises(ConfigError, match="SimOptions.mpc"):
+        simulation.simulate("solo12", cycles=1, controller="mpc", progress=False,
+                            options=simulation.SimOptions(mpc={"steps": 5}))
 
 
 @pytest.mark.slow
