@@ -6,8 +6,9 @@ switch, so that step 0's stance is the one in force until the next solve), from 
 *measured* state (Pinocchio's, of MuJoCo's):
 
 1. **State** x_0: roll, pitch, yaw of the trunk (Z-Y-X), the robot's centre of mass and
-   its velocity (``pinocchio.centerOfMass``, world), the trunk's angular velocity (world
-   axes).
+   its velocity, and as omega ``I_w^-1 L``, L the centroidal angular momentum and I_w the
+   MPC's inertia in world axes (``pinocchio.ccrba``, world axes): the momentum of the legs'
+   own motion, which a single rigid body leaves out, is in the measured state.
 2. **Reference** at the end of each of the N steps: the trunk controller's reference
    (:meth:`~footforce.control.trunk_controller.TrunkController.reference`: the planned trunk
    from where the robot settled, its speed ramped up from rest) plus the planned posture's
@@ -55,7 +56,7 @@ __all__ = ["CLOSED_LOOP_WEIGHTS", "MAX_DEFAULT_DT", "MPCController", "MPCSetting
 #: times theirs (the footholds here are the plan's, not re-planned every step, and on feet
 #: that stay put MIT's weights let the trunk drift sideways: docs/mpc.md, "The cost"), roll
 #: and pitch 20 times theirs and wx, wy 0.05: on a trot's two feet MIT's let Go1's trunk
-#: roll and pitch by 12-14 degrees (docs/closed-loop.md, "The convex MPC")
+#: roll by 19 and pitch by 13 degrees (docs/closed-loop.md, "The convex MPC")
 CLOSED_LOOP_WEIGHTS = (5.0, 5.0, 10.0, 10.0, 10.0, 50.0, 0.05, 0.05, 0.3, 1.0, 1.0, 0.1)
 #: the largest shift of the reference by the integral term, as a share of the body height
 INTEGRAL_SHIFT = 0.2
@@ -139,7 +140,8 @@ class MPCController:
 
     def state(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """x_0 (12,) of the Pinocchio state (q, v): roll, pitch, yaw [rad], the centre of
-        mass [m], omega [rad/s] and the centre of mass's velocity [m/s], world axes."""
+        mass [m], omega = I_w^-1 L [rad/s] (L the centroidal angular momentum) and the
+        centre of mass's velocity [m/s], world axes."""
         from footforce.dynamics.urdf import pinocchio
 
         pin = pinocchio()
