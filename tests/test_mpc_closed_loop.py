@@ -14,7 +14,8 @@ from footforce import dynamics
 
 pytest.importorskip("mujoco")
 from footforce.benchmarks import closed_loop_bench  # noqa: E402
-from footforce.benchmarks.closed_loop_bench import CLOSED_LOOP, MPC_ALLOCATOR, largest_pushes, run_closed_loop  # noqa: E402
+from footforce.benchmarks.closed_loop_bench import (CLOSED_LOOP, MPC_ALLOCATOR, controller_table, largest_pushes,  # noqa: E402
+                                                    run_closed_loop)
 from footforce.benchmarks.reports import CACHED  # noqa: E402
 from footforce.control import simulation  # noqa: E402
 from footforce.control.mpc_controller import MPCController, MPCSettings, composite_rigid_body  # noqa: E402
@@ -156,7 +157,8 @@ def test_bench_controller_column_and_old_reports(tmp_path, monkeypatch):
 
 
 def test_largest_pushes():
-    """The largest |push| survived per run, NaN where none was."""
+    """The largest |push| survived per run, NaN where none was; the docs' table marks it
+    ">=" where the largest push tried was survived, "none" where no push was."""
     rows = []
     for controller, survived in (("trunk", {10: True, 20: True, 40: False}), ("mpc", {10: False, 20: False, 40: False})):
         for push, ok in survived.items():
@@ -166,6 +168,12 @@ def test_largest_pushes():
     out = largest_pushes(pd.DataFrame(rows)).set_index("controller")
     assert out.loc["trunk", "largest_push_N"] == 20.0 and math.isnan(out.loc["mpc", "largest_push_N"])
     assert (out["pushes"] == 3).all()
+    rows[2]["push_recovered"] = True  # trunk survives its largest push, 40 N
+    for row in rows:
+        row |= {k: 1.0 for k in ("distance_ratio", "roll_max_deg", "pitch_max_deg", "slip_total_m", "energy_joule_J",
+                                 "cost_of_transport")} | {"fell": False}
+    lines = controller_table(pd.DataFrame(rows)).splitlines()
+    assert len(lines) == 4 and "| MPC | 100.0% | no | none |" in lines[2] and "| >= 40 N |" in lines[3]
 
 
 def test_cli_controller_options(tmp_path, monkeypatch):
