@@ -5,7 +5,14 @@ Layer: uses :mod:`footforce.allocation` and :mod:`footforce.dynamics`; used by
 :mod:`footforce.benchmarks`; imports nothing upward.
 """
 
+from footforce.control.builders import (
+    MujocoProblemBuilder,
+    PinocchioProblemBuilder,
+    problem_from_mujoco,
+    problem_from_pinocchio,
+)
 from footforce.control.mpc import ConvexMPC, HorizonProblem, MPCResult
 from footforce.control.mpc_reference import plan_horizon
 
-__all__ = ["ConvexMPC", "HorizonProblem", "MPCResult", "plan_horizon"]
+__all__ = ["ConvexMPC", "HorizonProblem", "MPCResult", "MujocoProblemBuilder", "PinocchioProblemBuilder",
+           "plan_horizon", "problem_from_mujoco", "problem_from_pinocchio"]
