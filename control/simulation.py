@@ -728,10 +728,9 @@ class _Runner:
         time [us], shortfall |C F - W| (6,) and True (it solved)."""
         traj = self.traj
         base, base_velocity = self.controller.reference(t, i, self.origin)
-        sway = self.controller.sway[:, i]  # the trunk's sway: footholds stay put, its acceleration is asked for
-        feedforward = traj.wrench[i] + np.r_[self.controller.mass * sway[2], 0.0, 0.0, 0.0]
-        allocation = self._control(traj.stance[i], traj.feet[i] - sway[0], traj.qd[i], traj.free_torques[i],
-                                   feedforward, base, base_velocity, i)
+        feedforward, planned_feet, attitude = self.controller.planned(i)
+        allocation = self._control(traj.stance[i], planned_feet, traj.qd[i], traj.free_torques[i],
+                                   feedforward, base, base_velocity, i, attitude)
         shortfall = np.abs(allocation.problem.equilibrium_matrix() @ allocation.forces.ravel() - self.asked_wrench)
         return allocation.status, allocation.solve_time * 1e6, shortfall, True
 
@@ -747,18 +746,19 @@ class _Runner:
         tau = self.mpc.joint_torques(traj.free_torques[i], J, forces, stance)
         R = Rotation.from_quat(q[3:7]).as_matrix()
         base_velocity = ctl.reference(t, i, self.origin)[1]
-        self._drive(tau, stance, feet, J, v[robot.v_index], traj.feet[i] - ctl.sway[0, i], traj.qd[i], i,
+        self._drive(tau, stance, feet, J, v[robot.v_index], ctl.planned(i)[1], traj.qd[i], i,
                     R @ v[:3] - base_velocity)
         result = self.mpc.result
         return result.status, math.nan if solved is None else result.solve_time * 1e6, np.full(6, math.nan), \
             solved is not None
 
-    def _control(self, stance, planned_feet, qd_ref, free, feedforward, base, base_velocity, i):
-        """One control step towards planned sample ``i`` (None: settling on four feet)."""
+    def _control(self, stance, planned_feet, qd_ref, free, feedforward, base, base_velocity, i, attitude=None):
+        """One control step towards planned sample ``i`` (None: settling on four feet), the
+        trunk's orientation towards ``attitude`` (None: level)."""
         robot, ctl = self.config.robot, self.controller
         q, v = to_pinocchio(robot, self.data.qpos, self.data.qvel, self.q_adr, self.v_adr)
         feet, J = ctl.kinematics(q)
-        W = ctl.wrench(q, v, base, base_velocity, feedforward, 0.0 if i is None else self.dt)
+        W = ctl.wrench(q, v, base, base_velocity, feedforward, 0.0 if i is None else self.dt, attitude)
         qd_legs = v[robot.v_index]
         idx = np.flatnonzero(stance)
         bounds = self._problem_bounds(i, idx)

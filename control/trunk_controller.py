@@ -144,6 +144,8 @@ class TrunkController:
         self.swing_time = config.gait.swing_time
         self.cycle_shift = np.array([config.gait.body_speed * config.gait.cycle_time, 0.0, 0.0])
         self.sway = self.sway_path()  # (3, N, 3): offsets, rates, accelerations
+        # a plan that turns the trunk ([plan] method = "centroidal") is followed in orientation too
+        self.level = bool(np.all(trajectory.base_orientation == np.eye(3)) and not trajectory.base_angular_velocity.any())
 
     # ------------------------------------------------------------------ sway
     def sway_path(self, harmonics: int = SWAY_HARMONICS) -> np.ndarray:
@@ -184,6 +186,21 @@ class TrunkController:
         position = traj.base_position[i] + cycle * self.cycle_shift - traj.base_velocity[i] * lag + self.sway[0, i]
         return position + [origin[0], origin[1], 0.0], velocity + self.sway[1, i]
 
+    def planned(self, i: int) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray] | None]:
+        """At planned sample i: the feedforward wrench (6,) [N, N m] in world axes (the plan's
+        body-frame floating-base wrench turned by the planned orientation, plus the sway's
+        acceleration), the planned feet (4, 3) [m] from the trunk origin in world axes (the
+        plan's body-frame feet turned likewise, less the sway: footholds stay put), and the
+        planned attitude (orientation (3, 3) world from body, angular velocity (3,) [rad/s]
+        world), None for a level plan (whose body axes are the world's)."""
+        traj, sway = self.traj, self.sway[:, i]
+        accel = np.r_[self.mass * sway[2], 0.0, 0.0, 0.0]
+        if self.level:
+            return traj.wrench[i] + accel, traj.feet[i] - sway[0], None
+        R = traj.base_orientation[i]
+        wrench = np.r_[R @ traj.wrench[i, :3], R @ traj.wrench[i, 3:]]
+        return wrench + accel, traj.feet[i] @ R.T - sway[0], (R, traj.base_angular_velocity[i])
+
     # ------------------------------------------------------------------ kinematics
     def kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Feet relative to the trunk origin, world axes (4, 3) [m], and their leg Jacobians
@@ -204,11 +221,13 @@ class TrunkController:
 
     # ------------------------------------------------------------------ the law
     def wrench(self, q: np.ndarray, v: np.ndarray, base: np.ndarray, base_velocity: np.ndarray,
-               feedforward: np.ndarray, dt: float = 0.0) -> np.ndarray:
+               feedforward: np.ndarray, dt: float = 0.0,
+               attitude: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
         """The wrench (6,) [N, N m] asked of the stance feet, world axes, about the trunk origin,
         for the Pinocchio state (q, v) and the planned trunk position and velocity (3,); ``dt``
         [s] the time since the last call, over which the position error is integrated (0:
-        the integral as it is)."""
+        the integral as it is); ``attitude`` the planned orientation (3, 3) and angular
+        velocity (3,) [rad/s, world] the trunk follows (None: level, at rest)."""
         R = Rotation.from_quat(q[3:7]).as_matrix()
         velocity, omega = R @ v[:3], R @ v[3:6]
         error = base - q[:3]
@@ -217,8 +236,13 @@ class TrunkController:
         force = feedforward[:3] + self.kp_pos * error + self.kd_pos * (base_velocity - velocity)
         force[:2] += self.ki_pos * self.error_integral
         inertia = R @ self.inertia @ R.T
-        tilt = Rotation.from_quat(q[3:7]).as_rotvec()
-        moment = feedforward[3:] + inertia @ (-self.wr2 * tilt - self.wr_d * omega)
+        if attitude is None:
+            tilt = Rotation.from_quat(q[3:7]).as_rotvec()
+            moment = feedforward[3:] + inertia @ (-self.wr2 * tilt - self.wr_d * omega)
+        else:  # e_R: the rotation vector from the measured to the planned orientation, world axes
+            R_ref, omega_ref = attitude
+            e_R = Rotation.from_matrix(R_ref @ R.T).as_rotvec()
+            moment = feedforward[3:] + inertia @ (self.wr2 * e_R + self.wr_d * (omega_ref - omega))
         return np.concatenate([force, moment])
 
     def reachable(self, feet: np.ndarray, wrench: np.ndarray) -> np.ndarray:
