@@ -34,6 +34,11 @@ PUSH_WAVE_COMMAND = ("footforce bench closed-loop --configs go1 a1 solo12 --gait
 PAPER_COMMANDS = ["footforce bench closed-loop --configs paper --allocators min-force min-torque min-power qp-force "
                   "qp-torque qp-power qp-joule --cycles 3",
                   "footforce bench closed-loop --configs paper --allocators min-torque qp-torque --mu 0.3 --cycles 3"]
+MPC_COMMAND = ("footforce bench closed-loop --configs go1 a1 solo12 --gaits trot wave --controllers trunk mpc "
+               "--allocators qp-force qp-joule --cycles 3 --out out/bench-mpc")
+MPC_TIMING_COMMAND = ("OPENBLAS_NUM_THREADS=1 footforce bench timing --scenarios go1 mpc:go1 a1 mpc:a1 solo12 mpc:solo12 "
+                      "--allocators qp-force qp-joule --solvers daqp --paths single --instants 200 --no-baselines "
+                      "--out out/bench-mpc-timing")
 SWITCH_COMMAND = "footforce simulate --config CONFIG --gait wave --allocator qp-force [--load-ramp 0.2] [--sway 0.5]"
 
 #: (page, the table's header row's first cells) -> the commands that make its numbers,
@@ -44,9 +49,11 @@ MEASURED = {
     ("docs/closed-loop.md", "| robot | trot (6 cycles) |"): [PUSH_TROT_COMMAND, PUSH_WAVE_COMMAND],
     ("docs/closed-loop.md", "| robot | neither |"): [SWITCH_COMMAND],
     ("docs/closed-loop.md", "| allocator | mu | distance |"): PAPER_COMMANDS,
+    ("docs/closed-loop.md", "| robot | gait | controller | distance |"): [MPC_COMMAND],
 }
 #: tables of times on the machine that ran them: -> the commands or scripts named above them
 TIMED = {
+    ("docs/closed-loop.md", "| scenario | allocator | calls |"): [MPC_TIMING_COMMAND],
     ("README.md", "| call | time |"): ["python tests/bench_allocation.py", "footforce bench timing"],
     ("docs/performance.md", "| target | measured |"): ["footforce bench timing"],
     ("docs/performance.md", "| run (alternately, medians) |"): ["python tests/bench_reproduce.py"],
