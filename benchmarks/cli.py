@@ -369,6 +369,8 @@ def _cmd_simulate(args) -> int:
                                  trunk_gains=TrunkGains(sway=args.sway) if args.sway else None,
                                  controller=args.controller)
     files = result.write(args.out)
+    if result.interrupted:  # Ctrl-C: the steps made so far are written, then the one line and exit 130
+        raise KeyboardInterrupt
     if args.animate is not None:
         from footforce.control.animation import animate
 

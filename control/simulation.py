@@ -191,12 +191,15 @@ class SimulationResult:
     allocation, W the wrench the controller asked for (how far a trot's two feet, a soft
     equilibrium or a fallback left it).
     ``model_report``: lines about inertias the simulation model replaced.
+    ``interrupted``: the run was stopped by Ctrl-C (KeyboardInterrupt) after ``summary``'s
+    ``steps`` steps; the steps and summary are those of the steps it made.
     """
 
     steps: pd.DataFrame
     summary: dict[str, Any]
     config: Config
     model_report: tuple[str, ...] = field(default=())
+    interrupted: bool = False
 
     def write(self, out_dir: str | Path) -> list[Path]:
         """Write ``steps.csv`` and ``summary.csv`` (one row) into ``out_dir`` atomically."""
@@ -392,6 +395,7 @@ def simulate(
         from tqdm.auto import tqdm
 
         bar = tqdm(total=n_steps, desc=f"simulate {alloc_name} mu={mu:g}", unit="step", leave=False, mininterval=0.5)
+    interrupted = False
     try:
         for k in range(n_steps if runner.fell_at is None else 0):
             try:
@@ -402,13 +406,15 @@ def simulate(
                 bar.update(200)
             if runner.fell_at is not None:
                 break
+    except KeyboardInterrupt:  # Ctrl-C: the steps made so far are the result (``interrupted``)
+        interrupted = True
     finally:
         if bar is not None:
             bar.close()
     wall = time.perf_counter() - wall
     steps = runner.steps_frame()
     summary = runner.summary(steps, alloc_name, cycles, seed, wall) | {"controller": controller}
-    return SimulationResult(steps, summary, config, built.report)
+    return SimulationResult(steps, summary, config, built.report, interrupted)
 
 
 class _Runner:

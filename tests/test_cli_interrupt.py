@@ -82,6 +82,11 @@ def test_ctrl_c_on_reproduce_is_one_line(tmp_path):
 
 @pytest.mark.sim
 @pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="needs /proc to see that mujoco is loaded")
-def test_ctrl_c_on_simulate_is_one_line(tmp_path):
+def test_ctrl_c_on_simulate_is_one_line_and_keeps_the_steps(tmp_path):
     done = _interrupt(["simulate", "--config", "go1", "--cycles", "40", "--out", "out"], tmp_path, "mujoco", 1.0)
     _assert_interrupted(done)
+    import pandas as pd
+
+    summary = pd.read_csv(tmp_path / "out" / "summary.csv").iloc[0]
+    steps = pd.read_csv(tmp_path / "out" / "steps.csv")
+    assert 0 < len(steps) == summary.steps < 40 * 500  # the steps made before Ctrl-C, not the whole run
