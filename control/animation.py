@@ -54,7 +54,7 @@ FORMATS = (".gif",)
 LEG_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red")  # LF RF LH RH
 #: the MuJoCo camera's distance [m] for a robot of CAMERA_BODY_HEIGHT [m] (the paper's), in proportion above it
 CAMERA_DISTANCE, CAMERA_BODY_HEIGHT = 0.8, 0.13
-POSE_COLUMNS = ("t", "x_m", "y_m", "z_m", "roll_deg", "pitch_deg", "yaw_deg")
+POSE_COLUMNS = ("t_s", "x_m", "y_m", "z_m", "roll_deg", "pitch_deg", "yaw_deg")
 #: The box's 12 edges as pairs of corner indices (corners: bit 0 x, bit 1 y, bit 2 z).
 _BOX_EDGES = [(a, b) for a in range(8) for b in range(a + 1, 8) if bin(a ^ b).count("1") == 1]
 
@@ -70,12 +70,19 @@ def _trunk_rotations(steps: pd.DataFrame) -> Rotation:
     return Rotation.from_euler("ZYX", steps[["yaw_deg", "pitch_deg", "roll_deg"]].to_numpy(float), degrees=True)
 
 
+def with_time_in_seconds(steps: pd.DataFrame) -> pd.DataFrame:
+    """``steps`` with its time column named ``t_s`` (a steps.csv written before the column
+    had its unit calls it ``t``)."""
+    return steps.rename(columns={"t": "t_s"}) if "t" in steps and "t_s" not in steps else steps
+
+
 def stick_figure(steps: pd.DataFrame, config: Config, trunk_thickness: float = TRUNK_THICKNESS):
     """World points of the stick figure for every row of ``steps``.
 
     Returns ``(trunk, legs)``: trunk box corners (T, 8, 3) and leg chains hip, joint 2,
     knee, foot (T, 4, 4, 3) [m], world frame of the simulation.
     """
+    steps = with_time_in_seconds(steps)
     missing = [c for c in POSE_COLUMNS + tuple(c for n in LEG_NAMES for c in joint_columns(n)) if c not in steps]
     if missing:
         raise ConfigError(
@@ -193,7 +200,8 @@ def animate(
     if title is None and summary:
         title = f"{summary.get('allocator', '')} at mu = {summary.get('mu', float('nan')):g}"
 
-    t = steps["t"].to_numpy(float)
+    steps = with_time_in_seconds(steps)
+    t = steps["t_s"].to_numpy(float)
     rows = _frame_rows(t, float(fps), float(speed), max_frames)
     sub = steps.iloc[rows]
     if renderer == "mujoco":
@@ -258,7 +266,7 @@ def _draw_stick(sub: pd.DataFrame, config: Config, path: Path, fps: float, dpi: 
                     foot.set_data(legs[k, leg, -1:, 0], legs[k, leg, -1:, axis])
                     foot.set_markerfacecolor(LEG_COLORS[leg] if contact[k, leg] else "none")
             stance = " ".join(n for n, c in zip(LEG_NAMES, contact[k]) if c)
-            text.set_text(f"{title + ' - ' if title else ''}t = {sub['t'].iloc[k]:.2f} s, feet on the floor: {stance or '-'}")
+            text.set_text(f"{title + ' - ' if title else ''}t = {sub['t_s'].iloc[k]:.2f} s, feet on the floor: {stance or '-'}")
             writer.grab_frame()
     return path
 

@@ -180,7 +180,7 @@ class SimOptions:
 class SimulationResult:
     """One closed-loop run: per-step ``steps`` (DataFrame) and a ``summary`` dict.
 
-    ``steps`` columns: ``t`` [s]; trunk pose ``x_m, y_m, z_m, roll_deg, pitch_deg,
+    ``steps`` columns: ``t_s`` [s]; trunk pose ``x_m, y_m, z_m, roll_deg, pitch_deg,
     yaw_deg``; per leg L in LF RF LH RH: ``L_stance`` (planned), ``L_contact`` (measured),
     ``L_fx_N, L_fy_N, L_fz_N`` (measured ground reaction on the foot, world axes),
     ``L_slip_m`` (horizontal foot travel in this step while planned stance and in contact),
@@ -616,7 +616,7 @@ class _Runner:
         log = np.array(self.records, dtype=STEP_RECORD)
         x, y, z = log["position"].T
         roll, pitch, yaw = np.degrees(log["rpy"]).T
-        cols: dict[str, Any] = {"t": log["t"], "x_m": x, "y_m": y, "z_m": z,
+        cols: dict[str, Any] = {"t_s": log["t"], "x_m": x, "y_m": y, "z_m": z,
                                 "roll_deg": roll, "pitch_deg": pitch, "yaw_deg": yaw}
         for leg, name in enumerate(LEG_NAMES):
             cols[f"{name}_stance"] = log["stance"][:, leg]

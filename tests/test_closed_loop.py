@@ -52,7 +52,7 @@ def test_walks_three_cycles(allocator):
     assert s["roll_max_deg"] < 5.0 and s["pitch_max_deg"] < 5.0, s
     assert s["height_error_max_m"] < 0.01, s
     steps = result.steps
-    assert len(steps) == s["steps"] and steps["t"].is_monotonic_increasing
+    assert len(steps) == s["steps"] and steps["t_s"].is_monotonic_increasing
     assert {"LF_fz_N", "RH_slip_m", "roll_deg", "power_W"} <= set(steps.columns)
 
 
