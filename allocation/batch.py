@@ -14,11 +14,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from footforce.allocation.arrays import as_array, read_only
-from footforce.allocation.legs import LegData, check_regular, contact_maps
+from footforce.allocation.legs import LegData, contact_maps
 from footforce.allocation.problem import (AllocationProblem, equilibrium_matrices, require_batch,
                                          wrench_residuals)
 from footforce.allocation.result import Allocation
 from footforce.errors import ProblemError
+from footforce.jacobians import singular_jacobians
 
 
 @dataclass(frozen=True, eq=False)
@@ -91,12 +92,6 @@ class BatchProblem(LegData):
         legs]``)."""
         return self._groups
 
-    def check_regular(self) -> None:
-        """:class:`ProblemError` naming (instant, leg) if a stance leg's Jacobian is
-        singular (swing legs do not count)."""
-        check_regular(self.require("jacobians", "this allocation"), "(instant, foot)",
-                      mask=self.stance)
-
     def instant(self, k: int) -> AllocationProblem:
         """The :class:`AllocationProblem` of instant ``k`` over its stance feet."""
         s = self.stance[k]
@@ -120,17 +115,9 @@ class BatchProblem(LegData):
         """The problems of every instant in order, equal to ``[instant(k) for k in
         range(len(batch))]`` (the same values), gathered once per stance group (one
         fancy index per array instead of one per instant), with their equilibrium matrices C
-        and what a problem computes on first use -- its contact map B and, where every
-        stance leg of the batch is regular, its regularity check -- computed once per
-        group too."""
+        and what a problem computes on first use -- its contact map B and which legs are
+        singular -- computed once per group too."""
         problems: list = [None] * len(self)
-        regular = False
-        if self.jacobians is not None:
-            try:
-                self.check_regular()
-                regular = True
-            except ProblemError:  # each instant's own check names its singular leg
-                pass
         put = object.__setattr__
         for n, instants, legs in self._groups:
             cells = (instants[:, None], legs)
@@ -146,6 +133,7 @@ class BatchProblem(LegData):
             C = read_only(equilibrium_matrices(feet))
             maps = None if jacobians is None else read_only(
                 contact_maps(jacobians, rotations))
+            singular = None if jacobians is None else read_only(singular_jacobians(jacobians))
             mu, fz_min, fz_max = gather(self.mu), gather(self.fz_min), gather(self.fz_max)
             limits = (None if self.torque_limits is None
                       else read_only(self.torque_limits[legs]))
@@ -165,7 +153,7 @@ class BatchProblem(LegData):
                     torque_limits=at(limits, j), normals=at(normals, j), cone=self.cone)
                 if maps is not None:  # the caches AllocationProblem fills on first use
                     put(problems[k], "_B", maps[j])
-                    put(problems[k], "_regular", regular)
+                    put(problems[k], "_singular", singular[j])
         return problems
 
 

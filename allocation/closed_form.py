@@ -19,9 +19,12 @@ gives the least-squares forces -- F_p then the least-squares solution of C F = W
 norm, so the residual is the least-squares minimum (Euclidean over the six components),
 and among the forces that reach it the objective's best -- returned with status
 OUT_OF_REACH and their residual. Near-singular legs keep the accuracy: on the SVD path
-K (J^T R^T scaled by the weights) is never inverted and nothing is squared; a singular leg (the
-project's test, :func:`footforce.jacobians.singular_jacobians`) is a ProblemError naming
-the foot and its conditioning, as a torque objective's minimiser is then not unique.
+K (J^T R^T scaled by the weights) is never inverted and nothing is squared. An instant
+with a singular leg (the project's test, :func:`footforce.jacobians.singular_jacobians`)
+takes the SVD path, and where its minimiser is not unique (forces that move neither the
+objective nor the wrench) gets the least-force one among the minimisers, the rule of
+:mod:`~footforce.allocation.objectives`: the minimum-norm a, as ||F||^2 = ||F_p||^2 +
+||a||^2.
 These allocators ignore friction, normal-force bounds and torque limits (the
 QPs honour them); their forces are graded against them afterwards
 (:mod:`footforce.allocation.admissible`, friction against the exact cone): OPTIMAL means
@@ -47,6 +50,11 @@ RESIDUAL_RTOL = 1e-6
 #: the Schur complement's condition (estimated from its Cholesky pivots) below which its
 #: solve is kept: its error is about this times the machine epsilon (1e-10 relative)
 SCHUR_COND = 1e6
+#: at an instant with a singular leg, singular values of K N below this times K's largest
+#: entry count as zero: the directions that move neither the objective nor the wrench,
+#: along which the least force is taken (a singular leg's rounding leaves about 1e-16; a
+#: leg the singular test passes keeps about 1e-9 or more)
+LEAST_FORCE_RTOL = 1e-12
 
 
 def min_norm(objective: Objective, legs: LegData, C: np.ndarray, wrench: np.ndarray
@@ -69,13 +77,27 @@ def min_norm(objective: Objective, legs: LegData, C: np.ndarray, wrench: np.ndar
       a basis of C's null space, and a the least-squares solution of (K N) a = -(K F_p +
       h) by QR. Nothing is squared and K is not inverted: the answer keeps its accuracy
       near singular legs and under stiff weights, and its residual is the least-squares
-      minimum.
+      minimum. Instants with a singular leg (:meth:`Objective.singular`) take this path,
+      a the minimum-norm solution (K N's singular values below ``LEAST_FORCE_RTOL``
+      times K's largest entry dropped): the least force among the minimisers.
     """
     lead, m = C.shape[:-2], C.shape[-1]
     n = m // 3
     K, h = objective.root(legs)  # lead + (n, 3, 3) or one (3, 3); lead + (n, 3) or None
     forces = np.empty(lead + (m,))
-    fast = _schur(C, K, h, wrench, forces) if n > 2 else np.zeros(lead, dtype=bool)
+    singular = objective.singular(legs)
+    singular = (np.zeros(lead, dtype=bool) if singular is None
+                else np.asarray(singular).any(axis=-1))  # lead: an instant with one
+    fast = np.zeros(lead, dtype=bool)
+    if n > 2 and not singular.all():
+        if singular.any():  # the Schur solve needs K^-1: the regular instants only
+            part = np.empty((int((~singular).sum()), m))
+            fast[~singular] = _schur(C[~singular], K if K.ndim == 2 else K[~singular],
+                                     None if h is None else h[~singular],
+                                     wrench[~singular], part)
+            forces[~singular] = part
+        else:
+            fast = _schur(C, K, h, wrench, forces)
     if not fast.all():
         rest = () if not lead else ~fast
         U, S, Vt = np.linalg.svd(C[rest])  # (..., 6, 6), (..., 6), (..., m, m)
@@ -83,14 +105,14 @@ def min_norm(objective: Objective, legs: LegData, C: np.ndarray, wrench: np.ndar
         Kr = None if objective.isotropic else K if K.ndim == 2 else K[rest]
         hr = None if h is None else h[rest]
         if not lead:
-            forces[()] = _least_squares(U, S, Vt, wrench, Kr, hr, int(rank))
+            forces[()] = _least_squares(U, S, Vt, wrench, Kr, hr, int(rank), bool(singular))
         else:
-            part = forces[rest]
+            part, least = forces[rest], singular[rest]
             for r in np.unique(rank).tolist():  # instants by the rank of C (few ranks)
                 at = rank == r
                 part[at] = _least_squares(U[at], S[at], Vt[at], wrench[rest][at],
                                           Kr if Kr is None or Kr.ndim == 2 else Kr[at],
-                                          None if hr is None else hr[at], r)
+                                          None if hr is None else hr[at], r, least[at])
             forces[rest] = part
     residual = np.abs((C @ forces[..., None])[..., 0] - wrench).max(axis=-1)
     return forces.reshape(lead + (n, 3)), residual
@@ -101,7 +123,7 @@ def _schur(C: np.ndarray, K: np.ndarray, h: np.ndarray | None, wrench: np.ndarra
     """The Schur-complement solve of :func:`min_norm` into ``forces`` (lead + (m,)) where
     it is well conditioned; returns where (lead-shaped bool)."""
     lead, m = C.shape[:-2], C.shape[-1]
-    L = np.linalg.inv(K)  # K^-1 per leg (regular: checked by the objective)
+    L = np.linalg.inv(K)  # K^-1 per leg (regular: min_norm sends singular legs elsewhere)
     *_, rows, _ = C.shape
     CL = (C.reshape(*lead, rows, m // 3, 3).swapaxes(-2, -3) @ L).swapaxes(-2, -3).reshape(C.shape)
     rhs = wrench if h is None else wrench + (CL @ h.reshape(*lead, m)[..., None])[..., 0]
@@ -123,10 +145,12 @@ def _schur(C: np.ndarray, K: np.ndarray, h: np.ndarray | None, wrench: np.ndarra
 
 
 def _least_squares(U: np.ndarray, S: np.ndarray, Vt: np.ndarray, wrench: np.ndarray,
-                   K: np.ndarray, h: np.ndarray | None, r: int) -> np.ndarray:
+                   K: np.ndarray, h: np.ndarray | None, r: int,
+                   least: np.ndarray | bool = False) -> np.ndarray:
     """F = F_p + N a (stacked, lead + (m,)) of :func:`min_norm` for C's SVD (U, S, Vt) of
     rank r at every instant of the stack, the objective's root (K, h): K lead + (n, 3, 3)
-    or one (3, 3), or None for an isotropic objective (whose minimiser is F_p)."""
+    or one (3, 3), or None for an isotropic objective (whose minimiser is F_p); where
+    ``least`` (lead bool: an instant with a singular leg), a of least norm."""
     m = Vt.shape[-1]
     projected = (U[..., :r].swapaxes(-1, -2) @ wrench[..., None]) / S[..., :r, None]
     F_p = (Vt[..., :r, :].swapaxes(-1, -2) @ projected)[..., 0]  # lead + (m,)
@@ -140,8 +164,25 @@ def _least_squares(U: np.ndarray, S: np.ndarray, Vt: np.ndarray, wrench: np.ndar
         target = target + h
     # one QR of [K N | K F_p + h] gives R and Q^T (K F_p + h): a = -R^-1 Q^T (K F_p + h)
     R = np.linalg.qr(np.concatenate([KN, target.reshape(*lead, m, 1)], axis=-1), mode="r")
-    a = np.linalg.solve(R[..., :m - r, :m - r], R[..., :m - r, m - r:])
+    square, right = R[..., :m - r, :m - r], R[..., :m - r, m - r:]
+    least = np.broadcast_to(least, lead)
+    a = np.empty(right.shape)
+    if least.any():  # K N = Q R: the least-norm a of R a = Q^T (K F_p + h) is K N's
+        size = np.abs(K).max() if K.ndim == 2 else np.abs(K[least]).max(axis=(-3, -2, -1))
+        a[least] = _least_norm(square[least], right[least], size)
+    if not least.all():
+        a[~least] = np.linalg.solve(square[~least], right[~least])
     return F_p - (null @ a)[..., 0]
+
+
+def _least_norm(R: np.ndarray, b: np.ndarray, size) -> np.ndarray:
+    """The least-norm least-squares solutions a (..., k, 1) of R a = b (R (..., k, k)),
+    singular values of R below ``LEAST_FORCE_RTOL`` times ``size`` (K's largest entry,
+    (...,) or a float: R = Q^T K N with N orthonormal) taken as zero."""
+    U, S, Vt = np.linalg.svd(R)
+    cutoff = LEAST_FORCE_RTOL * np.asarray(size)[..., None]
+    inverse = np.divide(1.0, S, out=np.zeros_like(S), where=S > cutoff)
+    return Vt.swapaxes(-1, -2) @ (inverse[..., None] * (U.swapaxes(-1, -2) @ b))
 
 
 def _out_of_reach_reason(n: int, residual: float) -> str:

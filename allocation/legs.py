@@ -8,7 +8,7 @@ weights. :class:`~.problem.AllocationProblem`
 (lead shape ``(n,)``, the stance feet) and :class:`~.batch.BatchProblem` (lead ``(N, L)``,
 instants by legs) are both LegData, validated by the same code.
 
-Also the check of a singular leg (:func:`check_regular`, by the project's one test,
+Also which legs are singular (:meth:`LegData.singular_legs`, by the project's one test,
 :func:`footforce.jacobians.singular_jacobians`), and saving a problem to
 an ``.npz`` file and loading it back (:meth:`LegData.save`, :meth:`LegData.load`).
 """
@@ -25,7 +25,7 @@ from footforce.allocation import replay
 from footforce.allocation.arrays import as_array, as_scalar, read_only
 from footforce.allocation.constraints import check_cone
 from footforce.errors import ProblemError
-from footforce.jacobians import determinants, first_singular
+from footforce.jacobians import determinants, singular_jacobians
 
 #: a contact normal's norm may differ from 1 by this much (it is then normalised)
 UNIT_NORMAL_TOL = 1e-6
@@ -38,20 +38,6 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
-
-
-def check_regular(jacobians: np.ndarray, label: str = "foot",
-                  mask: np.ndarray | None = None) -> None:
-    """Raise :class:`ProblemError` if a leg Jacobian of ``(..., 3, 3)`` (where ``mask``,
-    if given) is singular (:func:`footforce.jacobians.singular_jacobians`). The message
-    names the index (``label``: foot, or instant and leg) and its conditioning: |det J|,
-    its ratio to the column-norm product, the condition number."""
-    singular = first_singular(jacobians, mask)
-    if singular is not None:
-        where, conditioning = singular
-        raise ProblemError(f"leg Jacobian of {label} {where} is singular ({conditioning}): "
-                           "a torque objective needs a regular leg (its minimiser is not "
-                           "unique otherwise)")
 
 
 def _unit_normals(normals, lead: tuple[int, ...]) -> np.ndarray:
@@ -275,11 +261,13 @@ class LegData:
         """The joint rates [rad/s]; :class:`ProblemError` if they are missing."""
         return self.require("joint_rates", "this allocation")
 
-    def check_regular(self) -> None:
-        """:class:`ProblemError` naming the foot if a leg Jacobian is singular
-        (:func:`check_regular`): a torque objective's minimiser is unique only over
-        regular legs."""
-        check_regular(self.require("jacobians", "this allocation"))
+    def singular_legs(self) -> np.ndarray:
+        """True (lead-shaped bool) where a leg Jacobian is singular
+        (:func:`footforce.jacobians.singular_jacobians`): where a torque objective's
+        Hessian block is singular and the allocators apply their rule for such legs
+        (:mod:`~footforce.allocation.objectives`). :class:`ProblemError` without
+        jacobians."""
+        return singular_jacobians(self.require("jacobians", "this allocation"))
 
     def contact_map(self) -> np.ndarray:
         """Blocks B_i = J_i^T R_i^T (lead + (3, 3)) with tau_c,i = B_i F_i."""

@@ -2,7 +2,7 @@
 
 Every objective is a quadratic in the stance feet's forces F_i (body frame [N]),
 
-    J(F) = sum_i  1/2 F_i^T H_i F_i + g_i^T F_i + c_i,     H_i (3, 3) symmetric positive definite,
+    J(F) = sum_i  1/2 F_i^T H_i F_i + g_i^T F_i + c_i,     H_i (3, 3) symmetric positive semidefinite,
 
 given per foot by :meth:`Objective.quadratic` from the legs' data (an
 :class:`~footforce.allocation.problem.AllocationProblem`, or the gathered legs of many
@@ -22,6 +22,18 @@ objective is adding a class here (and its names to the registry).
 The last three are :class:`JointTorqueObjective`: sum_j w_j (a_j - tau_c,j)^2 with
 weights w and an offset a (zero, or the free torques), so H_i = 2 B_i^T diag(w_i) B_i,
 g_i = -2 B_i^T (w_i a_i), c_i = w_i . a_i^2 with B_i = J_i^T R_i^T.
+
+**Singular legs.** Where a leg's Jacobian is singular (a stretched knee:
+:meth:`~footforce.allocation.legs.LegData.singular_legs`, the project's one test), its
+block H_i is singular: a force along the leg's null direction costs no torque. The
+minimiser over the equilibrium C F = W is still unique unless some forces move neither
+the objective nor the wrench (H d = 0 and C d = 0: e.g. two stretched legs pushing
+against each other along the line through both feet); the rule for every allocator,
+closed form and QP, is **the least force ||F||^2 among the minimisers** (lexicographic:
+the objective first). The closed forms compute it exactly
+(:func:`~footforce.allocation.closed_form.min_norm`); the QPs solve it as a documented
+tiny regularisation (:mod:`~footforce.allocation.qp_form`). :meth:`Objective.singular`
+says where the rule applies.
 """
 
 from __future__ import annotations
@@ -65,8 +77,6 @@ class Objective:
     name: str = ""
     #: the LegData fields it reads
     needs: tuple[str, ...] = ()
-    #: True if it needs a regular Jacobian on every stance leg (H positive definite)
-    regular: bool = False
     #: True if H and g depend on the number of feet only (a QP keeps them between calls)
     fixed: bool = False
     #: True if H_i = c I for every leg and g = 0: the minimum-norm forces are the minimiser
@@ -90,11 +100,15 @@ class Objective:
 
     def check(self, legs: LegData, who: str) -> None:
         """:class:`ProblemError` if ``legs`` lacks a field this objective reads (naming
-        ``who``, the allocator) or, for a torque objective, has a singular stance leg."""
+        ``who``, the allocator)."""
         for name in self.needs:
             legs.require(name, who)
-        if self.regular:
-            legs.check_regular()
+
+    def singular(self, legs: LegData) -> np.ndarray | None:
+        """True (lead-shaped bool) where a leg's Hessian block H_i is singular (the legs
+        the module's rule for singular legs is about); None where no block can be
+        (H_i = 2 I)."""
+        return None
 
     def value(self, legs: LegData, forces: np.ndarray) -> np.ndarray:
         """The objective's value J(F) of forces lead + (3,) [N] (summed over the feet)."""
@@ -117,7 +131,7 @@ class FootWeighted(Objective):
 
     def __init__(self, base: Objective, k: np.ndarray) -> None:
         self.base, self.k = base, k
-        self.name, self.needs, self.regular = base.name, base.needs, base.regular
+        self.name, self.needs = base.name, base.needs
 
     def quadratic(self, legs: LegData) -> Quadratic:
         hessian, linear, constant = self.base.quadratic(legs)
@@ -132,6 +146,9 @@ class FootWeighted(Objective):
 
     def check(self, legs: LegData, who: str) -> None:
         self.base.check(legs, who)
+
+    def singular(self, legs: LegData) -> np.ndarray | None:
+        return self.base.singular(legs)
 
     def __repr__(self) -> str:
         return f"FootWeighted({self.base!r}, {self.k.tolist()})"
@@ -153,9 +170,11 @@ class Force(Objective):
 
 class JointTorqueObjective(Objective):
     """sum_j w_j (a_j - tau_c,j)^2 over the stance joints, tau_c = B F, B_i = J_i^T R_i^T:
-    subclasses give the weights w (lead + (3,)) and the offset a (lead + (3,) or None)."""
+    subclasses give the weights w (lead + (3,)) and the offset a (lead + (3,) or None).
+    H_i is singular exactly where B_i is (the weights are > 0): on a singular leg."""
 
-    regular = True
+    def singular(self, legs: LegData) -> np.ndarray:
+        return legs.singular_legs()
 
     def weights(self, legs: LegData) -> np.ndarray | float:
         raise NotImplementedError

@@ -128,7 +128,7 @@ class AllocationProblem(LegData):
     _B: np.ndarray | None = field(init=False, repr=False)
     _scale: float = field(init=False, repr=False)
     _structure: QPStructure = field(init=False, repr=False)
-    _regular: bool = field(init=False, repr=False)
+    _singular: np.ndarray | None = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         put = object.__setattr__
@@ -172,7 +172,7 @@ class AllocationProblem(LegData):
         put(self, "_C", read_only(equilibrium_matrices(self.feet)) if equilibrium is None
             else equilibrium)
         put(self, "_B", None)
-        put(self, "_regular", False)
+        put(self, "_singular", None)
         put(self, "_scale", max(1.0, *map(abs, self.wrench.tolist())))
         mu, normals, low, high = self.mu, self.normals, self.fz_min, self.fz_max
         put(self, "_structure", QPStructure(  # per-foot values as tuples (inline: hot path)
@@ -208,12 +208,12 @@ class AllocationProblem(LegData):
             object.__setattr__(self, "_B", read_only(super().contact_map()))
         return self._B
 
-    def check_regular(self) -> None:
-        """:class:`ProblemError` naming the foot if a leg Jacobian is singular (checked
-        once per problem)."""
-        if not self._regular:
-            super().check_regular()
-            object.__setattr__(self, "_regular", True)
+    def singular_legs(self) -> np.ndarray:
+        """True (n,) where a stance leg's Jacobian is singular (tested once per problem;
+        :meth:`LegData.singular_legs`), read-only."""
+        if self._singular is None:
+            object.__setattr__(self, "_singular", read_only(super().singular_legs()))
+        return self._singular
 
     def wrench_residual(self, forces: np.ndarray) -> float:
         """||C F - W||_inf [N or N m] of forces F (n, 3) or stacked (3n,) [N]."""

@@ -34,6 +34,19 @@ moment rows are divided by the lever arm, the feet's largest |coordinate| [m] (a
 least each moment row's largest entry, and one pass over the feet instead of one over
 C), so the moments of W are divided into forces. :meth:`QPForm.unscaled` gives the
 same QP in the problem's units.
+
+**Singular legs** (:meth:`~footforce.allocation.objectives.Objective.singular`: a
+torque objective over a stretched leg, whose block H_i is singular) get two terms in
+the normalised QP, where P's largest diagonal entry is 1: the equality rows' own
+penalty 1/2 ||E x - b||^2 (zero wherever E x = b holds, so the minimiser is the same;
+it makes P positive definite wherever the minimiser is unique, so DAQP's Cholesky and
+every backend see a strictly convex QP) and the ridge delta/2 ||F_i||^2 on each singular
+leg's forces, delta = ``SINGULAR_RIDGE`` times the objective's largest Hessian diagonal
+entry h (foot weights included; not the soft term's), which picks the least force among
+the minimisers where they are not unique (the rule of
+:mod:`~footforce.allocation.objectives`). The ridge costs at most delta/2 ||F_s||^2 of
+the objective (F_s the rule's forces on the singular legs): the answer's J is within
+that of the optimum, 1e-9 of h/2 ||F_s||^2.
 """
 
 from __future__ import annotations
@@ -56,6 +69,9 @@ from footforce.allocation.solvers import QP
 from footforce.allocation.solvers.base import normalised_cones, reach, row_norms, unit_of_x
 
 _MAX_TEMPLATES = 32
+#: the ridge on a singular leg's forces, relative to the normalised Hessian's largest
+#: diagonal entry (1): see the module
+SINGULAR_RIDGE = 1e-9
 #: the lever arm of feet all at the origin (their moment rows are zero) [m]
 _TINY_LEVER = 1e-300
 
@@ -73,6 +89,7 @@ class _Template:
     structure: QPStructure | None = None  # the problem structure its mu / fz rows are written for
     cone: str | None = None  # the friction model its friction rows are written for
     lever: float = 0.0  # the full C's feet's largest |coordinate| [m] (0: not full)
+    ridge: float = 0.0  # a singular leg's ridge in qp.P (SINGULAR_RIDGE h / d)
 
 
 class QPForm:
@@ -166,8 +183,22 @@ class QPForm:
         np.multiply(unit, 1.0 / s, out=qp.bounds)
         if not qp.fixed_objective:
             qp.q *= 1.0 / s
+            singular = self.objective.singular(problem)
+            if singular is not None and singular.any():
+                self._singular_terms(qp, singular, template.ridge)
         qp.x_scale = s
         return qp
+
+    @staticmethod
+    def _singular_terms(qp: QP, singular: np.ndarray, ridge: float) -> None:
+        """Add the module's two terms for singular legs (``singular`` (n,) bool) to the
+        normalised ``qp``: the equality rows' penalty and ``ridge`` on those legs."""
+        if qp.n_eq:
+            E = qp.A[:qp.n_eq]
+            qp.P += E.T @ E
+            qp.q -= E.T @ qp.l[:qp.n_eq]
+        legs = np.flatnonzero(np.repeat(singular, 3))
+        qp.P[legs, legs] += ridge
 
     def unscaled(self, problem: AllocationProblem) -> QP:
         """The QP of ``problem`` in its own units (x = F [N]), as new arrays: the one
@@ -238,6 +269,7 @@ class QPForm:
             qp.q -= CS @ problem.wrench
         diagonal = qp.P.diagonal()
         d = template.cost = float(diagonal[diagonal.argmax()])
+        template.ridge = SINGULAR_RIDGE * float(np.max(hessian.diagonal(0, -2, -1))) / d
         qp.P *= 1.0 / d
         qp.q *= 1.0 / d
         return float(np.abs(qp.q).max())

@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 from footforce.allocation import AllocationProblem, BatchProblem, Status, get_allocator
-from footforce.errors import ProblemError
 from footforce_testing.statics import C_of, D_of
 
 
@@ -200,22 +199,29 @@ def test_batch_of_mixed_stance_counts_is_the_dense_formula(make_instant, name):
 
 
 @pytest.mark.parametrize("name", ["min-torque", "min-power"])
-def test_batch_singular_leg_is_named_by_instant_and_leg_not_stance_slot(make_instant, name):
+def test_batch_singular_legs_are_found_by_instant_and_leg_not_stance_slot(make_instant, name):
+    """Singular stance legs are answered (the least-force rule), each instant as it is
+    alone; a swing leg's singular Jacobian does not count, and an instant's singular leg is
+    its stance slot's (instant 7's leg 3 is its second stance foot)."""
     batch, _ = _mixed_batch(make_instant)
     jacobians, stance = batch.jacobians.copy(), batch.stance.copy()
     jacobians[4, 3, :, 2] = 0.0  # a swing leg's singular Jacobian does not matter
     stance[4, 3] = False
     jacobians[7, 3] = jacobians[7, 3, :, [0, 1, 1]].T  # two equal columns: det J = 0
     stance[7] = [False, True, False, True, True]  # leg 3 is the second stance foot
-    jacobians[30, 1, :, 2] = 0.0  # a later singular leg: the first one is named
+    jacobians[30, 1, :, 2] = 0.0
     stance[30, 1] = True
     bad = BatchProblem(batch.feet, stance, batch.wrench, jacobians=jacobians,
                        rotations=batch.rotations, joint_rates=batch.joint_rates)
-    with pytest.raises(ProblemError, match=r"Jacobian of \(instant, foot\) \(7, 3\) is singular"):
-        get_allocator(name).allocate_batch(bad)
-    jacobians[[7, 30], [3, 1]] = batch.jacobians[[7, 30], [3, 1]]
-    fine = BatchProblem(batch.feet, stance, batch.wrench, jacobians=jacobians,
-                        rotations=batch.rotations, joint_rates=batch.joint_rates)
-    assert get_allocator(name).allocate_batch(fine).solved_mask.sum() == len(batch) - 1
+    instants = bad.instants()
+    assert instants[7].singular_legs().tolist() == [False, True, False]
+    assert not instants[4].singular_legs().any() and instants[30].singular_legs()[1]
+    together = get_allocator(name).allocate_batch(bad)
+    for k in (4, 7, 30):
+        alone = get_allocator(name).allocate(bad.instant(k))
+        assert together.status[k] is alone.status
+        np.testing.assert_allclose(together.forces[k][stance[k]], alone.forces, rtol=1e-9,
+                                   atol=1e-9)
     assert get_allocator("min-force").allocate_batch(bad).solved_mask.sum() == len(batch) - 1
+
 

@@ -56,25 +56,27 @@ def stretched_leg_problem():
     return AllocationProblem(FEET, W, jacobians=J, joint_rates=np.ones((3, 3)))
 
 
-@pytest.mark.parametrize("name", ["min-torque", "min-power", "qp-torque", "qp-power"])
-def test_singular_jacobian_names_the_foot(name):
-    with pytest.raises(ProblemError, match=r"Jacobian of foot 1 is singular \(det J = 0"):
-        get_allocator(name).allocate(stretched_leg_problem())
-
-
-def test_force_objectives_and_lp_accept_a_singular_jacobian():
+def test_every_allocator_accepts_a_singular_jacobian():
+    """A stretched leg is valid input: the torque objectives answer it by their rule for
+    singular legs (tests/test_singular_legs.py checks the forces)."""
     problem = stretched_leg_problem()
-    for name in ["min-force", "qp-force", "min-abs-power"]:
+    assert problem.singular_legs().tolist() == [False, True, False]
+    for name in ["min-force", "qp-force", "min-abs-power", "qp-torque", "qp-power", "qp-joule"]:
         assert get_allocator(name).allocate(problem).status.ok, name
+    for name in ["min-torque", "min-power", "min-joule"]:
+        assert get_allocator(name).allocate(problem).status.solved, name
 
 
-def test_batch_singular_jacobian_names_instant_and_foot():
+def test_batch_singular_jacobian_is_answered_like_its_instant():
     J = np.tile(np.eye(3) * 0.1, (5, 4, 1, 1))
     J[3, 2, 2] = 0.0
     batch = BatchProblem(np.tile(np.vstack([FEET, [[-0.18, -0.2, -0.13]]]), (5, 1, 1)),
                          np.ones((5, 4), bool), np.tile(W, (5, 1)), jacobians=J)
-    with pytest.raises(ProblemError, match=r"\(instant, foot\) \(3, 2\) is singular"):
-        get_allocator("min-torque").allocate_batch(batch)
+    together = get_allocator("min-torque").allocate_batch(batch)
+    alone = get_allocator("min-torque").allocate(batch.instant(3))
+    assert batch.instant(3).singular_legs().tolist() == [False, False, True, False]
+    assert together.status[3] is alone.status
+    np.testing.assert_allclose(together.forces[3], alone.forces, rtol=1e-9, atol=1e-9)
 
 
 def test_batch_validation_names_the_instant():

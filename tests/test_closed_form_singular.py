@@ -1,5 +1,6 @@
 """Closed forms near singularity: out-of-reach wrenches get the true least-squares minimum,
-near-singular legs the optimum, singular legs a ProblemError naming the conditioning.
+near-singular legs the optimum, and singular legs too (the rule for them, the least force among
+the minimisers, is tested in tests/test_singular_legs.py).
 
 References, each independent of the allocators: numpy's lstsq and a written-out
 pseudo-inverse; exact rational arithmetic (tests/footforce_testing/exact.py, the true
@@ -16,7 +17,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from footforce.allocation import AllocationProblem, BatchProblem, Status, get_allocator
-from footforce.errors import ProblemError
 from footforce.jacobians import SINGULAR_JACOBIAN_RTOL, determinant_ratios
 
 EPS = 1e-8  # min-power's default floor of the weights
@@ -201,15 +201,31 @@ def test_a_near_singular_batch_equals_its_instants():
             np.testing.assert_allclose(together.forces[k], alone.forces, rtol=1e-9, atol=1e-9)
 
 
-# ---------------------------------------------------------------- singular legs: ProblemError
+# ---------------------------------------------------------------- singular legs: answered
 @pytest.mark.parametrize("name", ["min-torque", "min-power", "min-joule"])
 @pytest.mark.parametrize("ratio", [1e-10, 1e-13, 0.0])
-def test_a_singular_leg_is_named_with_its_conditioning(name, ratio):
+def test_a_singular_leg_gets_the_optimum(name, ratio):
+    """One leg at or past the singular test (det J down to 0): no longer refused; the
+    minimiser is unique here (no force moves neither the torques nor the wrench), and the
+    forces are cvxpy's on min sum w_j (a_j - tau_j)^2 s.t. C F = W."""
     rng = np.random.default_rng(2)
     J = near_singular(rng, 3, 0.3)
     J[1] = near_singular(rng, 1, ratio)[0]
     problem = AllocationProblem(rng.uniform(-0.3, 0.3, (3, 3)), [0, 0, 10, 0, 0, 0],
-                                jacobians=J, joint_rates=np.ones((3, 3)))
-    with pytest.raises(ProblemError, match=r"leg Jacobian of foot 1 is singular \(det J = .*of its "
-                       r"column-norm product .*; condition number .*\)"):
-        get_allocator(name).allocate(problem)
+                                jacobians=J, joint_rates=rng.normal(size=(3, 3)),
+                                free_torques=rng.normal(size=(3, 3)))
+    assert problem.singular_legs().tolist() == [False, True, False]
+    allocation = get_allocator(name).allocate(problem)
+    assert allocation.status.solved
+    F = cp.Variable((3, 3))
+    w = np.broadcast_to(weights(name, problem), (3, 3))
+    B = problem.contact_map()
+    offset = problem.free_torques if name == "min-joule" else np.zeros((3, 3))
+    total = sum(cp.sum_squares(cp.multiply(np.sqrt(w[i]), offset[i] - B[i] @ F[i]))
+                for i in range(3))
+    C = problem.equilibrium_matrix()
+    cp.Problem(cp.Minimize(total), [C @ cp.vec(F, order="C") == problem.wrench]).solve(
+        solver=cp.CLARABEL, tol_gap_abs=1e-12, tol_gap_rel=1e-12, tol_feas=1e-12)
+    assert objective(name, problem, allocation.forces) == pytest.approx(
+        objective(name, problem, F.value), rel=1e-7)
+    np.testing.assert_allclose(allocation.forces, F.value, atol=1e-6 * np.abs(F.value).max())

@@ -28,7 +28,7 @@ def problem_of(seed, **changes):
 @given(seeds, st.sampled_from(["force", "torque", "joule"]))
 def test_optimal_answers_are_admissible(seed, objective):
     problem = problem_of(seed)
-    if problem is None or (objective != "force" and problem.n_feet and not _regular(problem)):
+    if problem is None:
         return
     a = get_allocator(f"qp-{objective}").allocate(problem)
     if a.status is Status.OPTIMAL:
@@ -70,10 +70,3 @@ def test_warm_equals_fresh(sequence):
             size = max(np.abs(fresh.forces).max(), 1e-300)
             assert np.abs(again.forces - fresh.forces).max() <= 1e-5 * size
 
-
-def _regular(problem):
-    try:
-        problem.check_regular()
-    except Exception:  # noqa: BLE001 - a singular leg (ProblemError)
-        return False
-    return True
