@@ -243,13 +243,12 @@ class QPForm:
         return rows @ C, rows @ W, float(np.abs(left_out).max())
 
     def _objective(self, problem: AllocationProblem, template: _Template) -> float:
-        """Write P and q (the module's objective; the off-diagonal blocks stay zero but
+        """Write P and q (the module's objective; the off-diagonal blocks are zero but
         for the soft term, which uses the full C and W) divided by d, P's largest
         diagonal entry (q is still to be divided by the unit of x); |q|_inf / d."""
         qp, n = template.qp, problem.n_feet
         hessian, linear, _ = self.objective.weighted(problem.foot_weights).quadratic(problem)
-        if self.soft:  # the hard QP's off-diagonal blocks stay zero
-            qp.P[:] = 0.0
+        qp.P[:] = 0.0  # the soft term and a singular leg's terms fill the off-diagonal blocks
         qp.P[block_diagonal_index(n)] = hessian
         if linear is None:
             qp.q[:] = 0.0

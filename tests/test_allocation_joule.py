@@ -150,12 +150,15 @@ def test_bad_joule_weights_are_named(weights, match):
                           joule_weights=weights)
 
 
-def test_min_joule_needs_jacobians_and_names_a_singular_leg():
+def test_min_joule_needs_jacobians_and_answers_a_singular_leg():
+    """A singular leg is answered (tests/test_singular_legs.py: the rule for them); here
+    the minimiser is unique, and the closed form and the QP (no constraint active) agree."""
     feet = np.array([[0.18, 0.2, -0.13], [0.18, -0.2, -0.13], [-0.18, 0.2, -0.13]])
     with pytest.raises(ProblemError, match="min-joule needs jacobians"):
         get_allocator("min-joule").allocate(AllocationProblem(feet, [0, 0, 14.6, 0, 0, 0]))
     J = np.tile(np.eye(3) * 0.1, (3, 1, 1))
     J[2, 2] = 0.0
-    for name in ["min-joule", "qp-joule"]:
-        with pytest.raises(ProblemError, match=r"Jacobian of foot 2 is singular"):
-            get_allocator(name).allocate(AllocationProblem(feet, [0, 0, 14.6, 0, 0, 0], jacobians=J))
+    problem = AllocationProblem(feet, [0, 0, 14.6, 0, 0, 0], jacobians=J)
+    closed, qp = (get_allocator(name).allocate(problem) for name in ["min-joule", "qp-joule"])
+    assert closed.status is Status.OPTIMAL and qp.status is Status.OPTIMAL
+    np.testing.assert_allclose(qp.forces, closed.forces, atol=1e-6 * np.abs(closed.forces).max())

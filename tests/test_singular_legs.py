@@ -211,3 +211,17 @@ def test_a_batch_with_stretched_knees_equals_its_instants(name):
         np.testing.assert_allclose(together.forces[k], alone.forces, rtol=1e-9, atol=1e-9)
     for k, instant in enumerate(batch.instants()):
         np.testing.assert_array_equal(instant.singular_legs(), problems[k].singular_legs())
+
+
+@pytest.mark.parametrize("objective", TORQUE_OBJECTIVES)
+def test_a_reused_allocator_after_a_stretched_knee_answers_as_a_fresh_one(objective):
+    """The singular terms (the equality rows' penalty couples the feet) do not stay in the
+    reused QP's buffers: the next, regular problem is solved as by a fresh allocator."""
+    reused = get_allocator(f"qp-{objective}")
+    for seed in range(4):
+        for knee in (0.0, 1.0):
+            problem = problem_with_knee(knee, seed)
+            again, fresh = reused.allocate(problem), get_allocator(f"qp-{objective}").allocate(problem)
+            assert again.status is fresh.status is Status.OPTIMAL, again.reason
+            np.testing.assert_allclose(again.forces, fresh.forces,
+                                       atol=1e-7 * np.abs(fresh.forces).max())
