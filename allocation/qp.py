@@ -246,7 +246,12 @@ class QPAllocator:
                ) -> tuple[QP, np.ndarray | None, Status, str]:
         """Build ``form``'s QP of ``problem`` and solve it, the answer certified optimal
         (:func:`~.solvers.solve_certified`); ``refined``: the exact cone by tangent
-        planes on the pyramid (:class:`~.solvers.refine.ConeRefinement`)."""
+        planes on the pyramid (:class:`~.solvers.refine.ConeRefinement`). A soft QP is
+        solved from a cold start, as by a fresh allocator: its objective is nearly flat
+        but along the wrench (w = 1e6 times it), and a reused DAQP workspace's active set
+        led to forces 2-20 % from a fresh one's, both within the certificate's tolerance."""
+        if form.soft:
+            self._backend.reset()
         qp = form.build(problem, independent_rows, "pyramid" if refined else None)
         if refined:
             cones = normalised_cones(cone_matrices(problem))

@@ -5,21 +5,35 @@ x friction model, each answer against cvxpy + Clarabel, in worker subprocesses.
 
 A *problem* is one random instant (1-4 feet; collinear, coincident, planar or general
 feet; wrenches of 1e-6 to 1e6 N, feasible by construction or random; mu 0.05-1.5 or
-none; fz bounds; torque limits; random, near-singular and stretched Jacobians; zero, tiny
-and huge joint rates). Each is solved by every combination (:func:`combinations`) twice:
-by a fresh allocator and by one instance kept across the worker's problems (warm), and
-by an independent cvxpy + Clarabel formulation in units where the problem is about 1.
-Each job runs in a worker process with a per-job timeout: a worker that hangs or
-crashes is killed, its job recorded as HANG or CRASH, and a new worker started.
+none; fz bounds; torque limits; random, near-singular and stretched Jacobians -- legs
+exactly singular (a stretched knee: one column a multiple of another) and legs around
+the singular test's threshold among them; zero, tiny and huge joint rates). Each is
+solved by every combination (:func:`combinations`: hard and soft equilibrium) twice: by
+a fresh allocator and by one instance kept across the worker's problems (reused, "warm"),
+and by an independent cvxpy + Clarabel formulation in units where the problem is about 1
+(hard equilibrium only; ``run(..., references=False)`` skips it).
+
+A problem feasible by construction has a *witness*: the forces its wrench was made
+from. It is **robustly feasible** under a friction model (:func:`robustly_feasible`)
+where the witness meets every constraint with a relative margin :data:`ROBUST_MARGIN`:
+fz_min <= (1 - margin) fz_i and fz_i (1 + margin) <= fz_max, the tangential force
+within (1 - margin) of the model's bound, every joint torque within (1 - margin) of its
+limit. Such a problem must be solved (OPTIMAL; a soft equilibrium's certified answer
+may also be OUT_OF_REACH), whatever the reference says. Each job runs in a worker
+process with a per-job timeout: a worker that hangs or crashes is killed, its job
+recorded as HANG or CRASH, and a new worker started.
 
 Output: one CSV row per (problem, combination) -- the columns of :data:`COLUMNS` -- and a
 summary per allocator/backend/friction model printed and written beside the CSV
-(``.summary.csv``): problems, the solved share of the feasible ones, wrong OPTIMALs
-(the reference finds none, or the objective worse by more than :data:`GAP_TOL`
-relative to the optimum, or to FEAS_TOL^2 of the objective at forces of the problem's
-size when the optimum is about 0 (forces within FEAS_TOL of that size); or the forces not admissible to :data:`FEAS_TOL` relative to
-their size), warm answers unlike fresh ones, the worst optimality gap and the worst
-time.
+(``.summary.csv``): problems, the feasible ones (the reference's optimum) and the robustly
+feasible ones (the witness), the solved share of the feasible ones, the unsolved
+feasible and unsolved robustly feasible ones, wrong OPTIMALs (the reference finds none,
+or the objective worse by more than :data:`GAP_TOL` relative to the optimum, or to
+FEAS_TOL^2 of the objective at forces of the problem's size when the optimum is about 0
+(forces within FEAS_TOL of that size); or the forces not admissible to :data:`FEAS_TOL`
+relative to their size), reused answers unlike fresh ones (another status, or objectives
+more than :data:`REUSE_TOL` apart relative to the same unit), the worst optimality gap
+and the worst time.
 """
 
 from __future__ import annotations
@@ -37,7 +51,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footforce.allocation import AllocationProblem, available_solvers, get_allocator
+from footforce.allocation import AllocationProblem, Status, available_solvers, get_allocator
+from footforce.allocation.solvers import exact_cone_solver
 from footforce.errors import FootforceError
 
 #: relative objective gap above which an OPTIMAL answer counts as wrong
@@ -46,21 +61,43 @@ GAP_TOL = 1e-3
 FEAS_TOL = 1e-5
 #: power weights' floor of qp-power (its default)
 EPS = 1e-8
+#: relative margin of a witness inside every constraint for a robustly feasible problem
+ROBUST_MARGIN = 1e-3
+#: a reused allocator's objective may differ from a fresh one's by this, relative
+REUSE_TOL = 1e-4
+#: the soft equilibrium's spec suffix (the allocator's own defaults otherwise)
+SOFT = ":equilibrium=soft"
 COLUMNS = ("problem", "allocator", "solver", "cone", "n_feet", "kind", "reference",
-           "status", "warm_status", "objective", "ref_objective", "gap", "warm_gap",
-           "violation", "time_s", "wrong", "reason")
+           "robust", "status", "warm_status", "objective", "warm_objective", "ref_objective",
+           "gap", "warm_gap", "warm_difference", "violation", "time_s", "wrong", "reason")
+OBJECTIVES = ("force", "torque", "power", "joule")
 
 
 def combinations(solvers: list[str] | None = None) -> list[tuple[str, str, str]]:
     """(allocator, solver, cone) triples: the qp-* allocators on every backend under
     both pyramids, the exact cone on the backends with cones (clarabel, qoco),
-    min-abs-power under both pyramids."""
+    min-abs-power under both pyramids; and the soft equilibrium (``qp-*`` + :data:`SOFT`)
+    of every objective on every backend under the pyramid, and under the exact cone on
+    clarabel and qoco."""
     solvers = solvers or available_solvers()
-    out = [(f"qp-{o}", s, c) for o in ("force", "torque", "power", "joule")
+    cones = [s for s in ("clarabel", "qoco") if s in solvers]
+    out = [(f"qp-{o}", s, c) for o in OBJECTIVES
            for s in solvers for c in ("pyramid", "inner-pyramid")]
-    out += [(f"qp-{o}", s, "cone") for s in ("clarabel", "qoco") if s in solvers
-            for o in ("force", "torque", "power", "joule")]
-    return out + [("min-abs-power", "highs", c) for c in ("pyramid", "inner-pyramid")]
+    out += [(f"qp-{o}", s, "cone") for s in cones for o in OBJECTIVES]
+    out += [("min-abs-power", "highs", c) for c in ("pyramid", "inner-pyramid")]
+    out += [(f"qp-{o}{SOFT}", s, "pyramid") for o in OBJECTIVES for s in solvers]
+    return out + [(f"qp-{o}{SOFT}", s, "cone") for s in cones for o in OBJECTIVES]
+
+
+def default_combinations() -> list[tuple[str, str, str]]:
+    """The default backends' combinations: every qp-* objective on daqp (hard: both
+    pyramids; soft: the pyramid) and on the exact cone's default (hard and soft), the
+    slice whose robustly feasible problems must all be solved."""
+    cone = exact_cone_solver()
+    out = [(f"qp-{o}", "daqp", c) for o in OBJECTIVES for c in ("pyramid", "inner-pyramid")]
+    out += [(f"qp-{o}", cone, "cone") for o in OBJECTIVES]
+    return out + [(f"qp-{o}{SOFT}", s, c) for o in OBJECTIVES
+                  for s, c in (("daqp", "pyramid"), (cone, "cone"))]
 
 
 def _rotation(rng) -> np.ndarray:
@@ -69,8 +106,25 @@ def _rotation(rng) -> np.ndarray:
     return q if np.linalg.det(q) > 0 else -q
 
 
+@dataclass
+class Draw:
+    """One fuzzed problem: the keyword arrays of an AllocationProblem, a word for its
+    kind, and the witness (n, 3) [N] its wrench was made from (None for a random
+    wrench)."""
+
+    arrays: dict
+    kind: str
+    witness: np.ndarray | None
+
+
 def random_problem(seed: int) -> tuple[dict, str]:
     """The keyword arrays of an AllocationProblem, and a word for its kind."""
+    problem = draw(seed)
+    return problem.arrays, problem.kind
+
+
+def draw(seed: int) -> Draw:
+    """The problem of ``seed`` (:class:`Draw`), the same every time."""
     rng = np.random.default_rng(seed)
     n = int(rng.choice([1, 2, 3, 4, 4, 4]))
     geometry = str(rng.choice(["general", "planar", "collinear", "coincident"], p=[.55, .25, .1, .1]))
@@ -102,6 +156,7 @@ def random_problem(seed: int) -> tuple[dict, str]:
         U, S, Vt = np.linalg.svd(J)
         S[:, -1] = S[:, 0] * 10.0 ** rng.uniform(-9, -3)
         J = U @ (S[..., None] * Vt)
+    legs = _singular_legs(np.random.default_rng([seed, 2]), J)
     arrays["jacobians"] = J
     if rng.random() < 0.5:
         arrays["rotations"] = np.array([_rotation(rng) for _ in range(n)])
@@ -111,10 +166,11 @@ def random_problem(seed: int) -> tuple[dict, str]:
     if rng.random() < 0.3:
         arrays["free_torques"] = rng.normal(size=(n, 3)) * magnitude * stretch * 0.1
     if rng.random() < 0.25:
-        problem = AllocationProblem(**arrays)
-        tau = np.abs(problem.joint_torques(forces))
+        rotations = arrays.get("rotations", np.eye(3))  # tau = free - J^T R^T F (eq. 10)
+        tau = np.abs(arrays.get("free_torques", 0.0) - np.einsum(
+            "nba,ncb,nc->na", J, np.broadcast_to(rotations, J.shape), forces))
         arrays["torque_limits"] = tau * rng.uniform(0.7, 3.0, tau.shape)
-    kind = f"{n}ft-{geometry}-{'feasible' if feasible else 'random'}-rates:{rates}"
+    kind = f"{n}ft-{geometry}-{'feasible' if feasible else 'random'}-rates:{rates}{legs}"
     # per-foot fz bounds from a stream of their own, so the draws above (and every seed's
     # problem without them) stay as they were: each foot's bound scales its own fz
     per_foot = np.random.default_rng([seed, 1])
@@ -124,7 +180,55 @@ def random_problem(seed: int) -> tuple[dict, str]:
             low, high = {"fz_min": (0.0, 1.2), "fz_max": (0.8, 3.0)}[bound]
             arrays[bound] = fz * per_foot.uniform(low, high, n)
         kind += "-per-foot-bounds"
-    return arrays, kind
+    witness = forces if feasible and n > 1 else (np.zeros((n, 3)) if n < 2 else None)
+    return Draw(arrays, kind, witness)
+
+
+def _singular_legs(rng, J: np.ndarray) -> str:
+    """Make some legs of ``J`` (n, 3, 3) singular in place, from a stream of their own
+    (every other seed's problem stays as it was): in 1 of 8 problems one leg or all are
+    stretched (a column an exact multiple of another: det J = 0 up to rounding), in 1 of
+    10 one leg's smallest singular value is 1e-13 to 1e-8 of its largest (around the
+    singular test's 1e-9); the kind's suffix ("" for neither)."""
+    draw = rng.random()
+    n = len(J)
+    if draw < 0.125:
+        legs = range(n) if rng.random() < 0.3 else [int(rng.integers(n))]
+        for i in legs:
+            a, b = rng.choice(3, size=2, replace=False)
+            J[i, :, b] = J[i, :, a] * rng.choice([0.5, 1.0, 2.0])
+        return "-stretched"
+    if draw < 0.225:
+        i = int(rng.integers(n))
+        U, S, Vt = np.linalg.svd(J[i])
+        S[-1] = S[0] * 10.0 ** rng.uniform(-13, -8)
+        J[i] = U @ (S[:, None] * Vt)
+        return "-threshold"
+    return ""
+
+
+def robustly_feasible(problem: AllocationProblem, witness: np.ndarray | None,
+                      cone: str, margin: float = ROBUST_MARGIN) -> bool:
+    """Whether ``witness`` (the forces the wrench was made from; None: none) meets every
+    constraint of ``problem`` under the friction model ``cone`` with the relative
+    ``margin`` (see the module): then the problem is feasible with room to spare."""
+    if witness is None:
+        return False
+    fz = witness[:, 2]
+    ok = (np.broadcast_to(problem.fz_min, fz.shape) <= (1 - margin) * fz).all() and (
+        fz * (1 + margin) <= np.broadcast_to(problem.fz_max, fz.shape)).all()
+    if problem.mu is not None and len(fz):
+        bound = (1 - margin) * np.broadcast_to(problem.mu, fz.shape) * fz
+        tangential = witness[:, :2]
+        if cone == "cone":
+            ok &= bool((np.hypot(tangential[:, 0], tangential[:, 1]) <= bound).all())
+        else:
+            ok &= bool((np.abs(tangential) <= (bound / math.sqrt(2) if cone == "inner-pyramid"
+                                               else bound)[:, None]).all())
+    if problem.torque_limits is not None and len(fz):
+        ok &= bool((np.abs(problem.joint_torques(witness))
+                    <= (1 - margin) * problem.torque_limits).all())
+    return bool(ok)
 
 
 def reference(problem: AllocationProblem, allocator: str, cone: str
@@ -150,31 +254,25 @@ def reference(problem: AllocationProblem, allocator: str, cone: str
             mu = problem.mu / math.sqrt(2) if cone == "inner-pyramid" else problem.mu
             cons += [cp.abs(G[:, 0]) <= mu * G[:, 2], cp.abs(G[:, 1]) <= mu * G[:, 2]]
     B = problem.contact_map()
-    c = max(np.abs(B).max(), 1e-300)
+    c = _torque_unit(problem)
     tau_c = [(B[i] / c) @ G[i] for i in range(n)]  # tau_c / (s c)
     free = problem.free_torques / (s * c)
     if problem.torque_limits is not None:
         cons += [cp.abs(free[i] - tau_c[i]) <= problem.torque_limits[i] / (s * c)
                  for i in range(n)]
     qd = problem.joint_rates
+    unit = objective_unit(problem, allocator)
     if allocator == "qp-force":
-        cost, unit = cp.sum_squares(G), s * s
+        cost = cp.sum_squares(G)
     elif allocator == "min-abs-power":
         scale = max(np.abs(qd).max(), 1e-300)
         cost = sum(cp.sum(cp.abs(cp.multiply(qd[i] / scale, free[i] - tau_c[i]))) for i in range(n))
-        unit = s * c * scale
     else:
-        if allocator == "qp-torque":
-            w, offset = np.ones((n, 3)), np.zeros((n, 3))
-        elif allocator == "qp-power":
-            w, offset = qd ** 2 + EPS, np.zeros((n, 3))
-        else:  # qp-joule
-            w = np.ones((n, 3)) if problem.joule_weights is None else problem.joule_weights
-            offset = free
+        w = _joint_weights(problem, allocator)
+        offset = free if allocator == "qp-joule" else np.zeros((n, 3))
         wmax = w.max()
         cost = sum(cp.sum_squares(cp.multiply(np.sqrt(w[i] / wmax), offset[i] - tau_c[i]))
                    for i in range(n))
-        unit = (s * c) ** 2 * wmax
     prob = cp.Problem(cp.Minimize(cost), cons)
     try:
         prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10)
@@ -183,6 +281,34 @@ def reference(problem: AllocationProblem, allocator: str, cone: str
     if prob.status in ("infeasible", "infeasible_inaccurate"):
         return None, unit
     return (float(prob.value) * unit if prob.status == "optimal" else math.nan), unit
+
+
+def _torque_unit(problem: AllocationProblem) -> float:
+    """The contact map's largest |entry| [m] (at least 1e-300)."""
+    return max(float(np.abs(problem.contact_map()).max()), 1e-300)
+
+
+def _joint_weights(problem: AllocationProblem, allocator: str) -> np.ndarray:
+    """The per-joint weights (n, 3) of qp-torque, qp-power or qp-joule's objective."""
+    n = problem.n_feet
+    if allocator == "qp-power":
+        return problem.joint_rates ** 2 + EPS
+    if allocator == "qp-joule" and problem.joule_weights is not None:
+        return np.broadcast_to(problem.joule_weights, (n, 3))
+    return np.ones((n, 3))
+
+
+def objective_unit(problem: AllocationProblem, allocator: str) -> float:
+    """The allocator's objective at forces of the problem's size (:func:`force_scale`)
+    [its units]: what gaps and reused-vs-fresh differences near a zero optimum are
+    relative to."""
+    s = force_scale(problem)
+    if allocator == "qp-force":
+        return s * s
+    c = _torque_unit(problem)
+    if allocator == "min-abs-power":
+        return s * c * max(float(np.abs(problem.joint_rates).max()), 1e-300)
+    return (s * c) ** 2 * float(_joint_weights(problem, allocator).max())
 
 
 def objective_value(allocation, allocator: str) -> float:
@@ -223,10 +349,12 @@ def violation(allocation, cone: str) -> float:
 
 class _Worker:
     """The worker side: solves jobs (problem seeds) read from stdin, one JSON line each
-    answer; its warm allocators live as long as the process."""
+    answer; its reused allocators live as long as the process. ``references``: whether
+    to solve cvxpy's reference of each problem."""
 
-    def __init__(self, combos):
+    def __init__(self, combos, references: bool = True):
         self.combos = [tuple(c) for c in combos]
+        self.references = references
         self.warm = {}
 
     def allocate(self, spec, problem, warm):
@@ -239,26 +367,41 @@ class _Worker:
                 self.warm[spec] = allocator
         return allocator.allocate(problem)
 
+    def reference(self, problem, name, cone, cache):
+        """cvxpy's optimum and the objective's unit for the base allocator ``name`` of a
+        hard combination (cached per problem); (NaN, unit) where skipped."""
+        if not self.references or name.endswith(SOFT):
+            return math.nan, objective_unit(problem, name.removesuffix(SOFT))
+        if (name, cone) not in cache:
+            try:
+                cache[name, cone] = reference(problem, name, cone)
+            except Exception:  # noqa: BLE001 - a reference that cannot be built
+                cache[name, cone] = math.nan, objective_unit(problem, name)
+        return cache[name, cone]
+
     def run(self, seed: int) -> list[dict]:
-        arrays, kind = random_problem(seed)
+        drawn = draw(seed)
+        kind = drawn.kind
         rows = []
         try:
-            problem = AllocationProblem(**arrays)
+            problem = AllocationProblem(**drawn.arrays)
         except FootforceError as exc:
             return [dict(problem=seed, kind=kind, status=type(exc).__name__, reason=str(exc)[:200])]
         references = {}
         for spec in self.combos:
             name, solver, cone = spec
+            soft = name.endswith(SOFT)
+            base = name.removesuffix(SOFT)
             row = dict(problem=seed, allocator=name, solver=solver, cone=cone,
-                       n_feet=problem.n_feet, kind=kind)
-            key = (name, cone)
-            if key not in references:
-                try:
-                    references[key] = reference(problem, name, cone)
-                except Exception:  # noqa: BLE001 - a reference that cannot be built
-                    references[key] = math.nan, 1.0
-            ref, unit = references[key]
-            row["reference"] = "infeasible" if ref is None else ("unknown" if math.isnan(ref) else "optimal")
+                       n_feet=problem.n_feet, kind=kind,
+                       robust=robustly_feasible(problem, drawn.witness, cone))
+            ref, unit = self.reference(problem, name, cone, references)
+            if ref is None:
+                row["reference"] = "infeasible"
+            elif math.isnan(ref):
+                row["reference"] = "unknown" if self.references and not soft else "skipped"
+            else:
+                row["reference"] = "optimal"
             row["ref_objective"] = ref
             try:
                 fresh = self.allocate(spec, problem, warm=False)
@@ -270,31 +413,41 @@ class _Worker:
             row.update(status=fresh.status.name, warm_status=warm.status.name,
                        time_s=fresh.solve_time, reason=fresh.reason[:200])
             wrong = ""
+            answered = (Status.OPTIMAL, Status.OUT_OF_REACH) if soft else (Status.OPTIMAL,)
+            values = {}
             for label, a in (("fresh", fresh), ("warm", warm)):
-                if not a.status.ok:
+                if a.status not in answered:
                     continue
-                value = objective_value(a, name)
+                value = values[label] = objective_value(a, base)
+                row["objective" if label == "fresh" else "warm_objective"] = value
+                if soft or not a.status.ok:
+                    continue
                 gap = math.nan if ref is None or math.isnan(ref) else (
                     (value - ref) / max(abs(ref), FEAS_TOL ** 2 * unit))
                 row["gap" if label == "fresh" else "warm_gap"] = gap
                 v = violation(a, cone)
                 if label == "fresh":
-                    row["objective"], row["violation"] = value, v
+                    row["violation"] = v
                 if ref is None:
                     wrong = wrong or f"{label} OPTIMAL, reference infeasible"
                 elif gap > GAP_TOL:
                     wrong = wrong or f"{label} OPTIMAL, gap {gap:.2e}"
                 elif v > FEAS_TOL:
                     wrong = wrong or f"{label} OPTIMAL, violation {v:.2e}"
+            if len(values) == 2:
+                row["warm_difference"] = abs(values["warm"] - values["fresh"]) / max(
+                    abs(values["fresh"]), FEAS_TOL ** 2 * unit)
             row["wrong"] = wrong
             rows.append(row)
         return rows
 
 
-def _worker_main(combos) -> None:
+def _worker_main(job) -> None:
+    """A worker's loop; ``job`` is what :func:`_start` passed: {"combos": [...],
+    "references": bool}."""
     import warnings
     warnings.filterwarnings("ignore")  # the vendors' and cvxpy's: the rows say what failed
-    worker = _Worker(combos)
+    worker = _Worker(job["combos"], job["references"])
     for line in sys.stdin:
         seed = int(line)
         print(json.dumps(worker.run(seed), default=float), flush=True)
@@ -307,19 +460,22 @@ class _Slot:
     started: float = 0.0
 
 
-def _start(combos) -> subprocess.Popen:
+def _start(combos, references: bool = True) -> subprocess.Popen:
+    job = json.dumps({"combos": combos, "references": references})
     return subprocess.Popen(
-        [sys.executable, "-m", "footforce.benchmarks.fuzz", "--worker", json.dumps(combos)],
+        [sys.executable, "-m", "footforce.benchmarks.fuzz", "--worker", job],
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1,
         env=dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1"))
 
 
-def run(seeds, combos, workers: int = 1, timeout: float = 60.0, progress=None):
+def run(seeds, combos, workers: int = 1, timeout: float = 60.0, progress=None,
+        references: bool = True):
     """Rows of every problem in ``seeds``, solved in ``workers`` subprocesses; a job
     past ``timeout`` [s] is recorded as HANG (its worker killed), a worker that dies as
-    CRASH."""
+    CRASH. ``references=False`` skips cvxpy (about 0.2 s per problem): robust
+    feasibility and reused-vs-fresh are still judged, the gaps are not."""
     pending = list(seeds)[::-1]
-    slots = [_Slot(_start(combos)) for _ in range(min(workers, len(pending)))]
+    slots = [_Slot(_start(combos, references)) for _ in range(min(workers, len(pending)))]
     rows, done = [], 0
 
     def feed(slot):
@@ -352,7 +508,7 @@ def run(seeds, combos, workers: int = 1, timeout: float = 60.0, progress=None):
                 slot.process.wait()
                 rows.append(dict(problem=slot.seed, status=failed, wrong=failed,
                                  reason=f"worker {failed.lower()} (timeout {timeout:g} s)"))
-                slot.process = _start(combos)
+                slot.process = _start(combos, references)
             done += 1
             if progress:
                 progress(done)
@@ -363,11 +519,30 @@ def run(seeds, combos, workers: int = 1, timeout: float = 60.0, progress=None):
     return rows
 
 
+def solved(row: dict) -> bool:
+    """Whether a row's fresh allocation answered: OPTIMAL, or for a soft equilibrium
+    also OUT_OF_REACH (its certified soft optimum, the wrench traded off)."""
+    answered = ("OPTIMAL", "OUT_OF_REACH") if str(row.get("allocator", "")).endswith(SOFT) \
+        else ("OPTIMAL",)
+    return row.get("status") in answered
+
+
+def reused_unlike_fresh(row: dict) -> bool:
+    """Whether the reused allocator's answer differs from the fresh one's: another
+    status, or objectives more than :data:`REUSE_TOL` apart (relative)."""
+    difference = row.get("warm_difference")
+    return row.get("warm_status") not in (None, row.get("status")) or (
+        isinstance(difference, float) and not difference <= REUSE_TOL)
+
+
 def summary(rows) -> list[dict]:
-    """Per allocator/solver/cone: problems, feasible ones (reference optimal), the
-    solved share of those, wrong OPTIMALs, warm unlike fresh, hangs or crashes, the
-    worst gap and the worst time [s]. A problem whose job hangs, crashes or is refused
-    as it is drawn has one row without an allocator: it is counted in the row ``?``."""
+    """Per allocator/solver/cone: problems, feasible ones (reference optimal), robustly
+    feasible ones (:func:`robustly_feasible`), the solved share of the feasible ones
+    (:func:`solved`), the unsolved feasible ones (feasible or robustly feasible) and the
+    unsolved robustly feasible ones, wrong OPTIMALs, reused unlike fresh
+    (:func:`reused_unlike_fresh`), hangs or crashes, the worst gap and the worst time [s].
+    A problem whose job hangs, crashes or is refused as it is drawn has one row without
+    an allocator: it is counted in the row ``?``."""
     groups = {}
     for row in rows:
         key = (row.get("allocator", "?"), row.get("solver", "?"), row.get("cone", "?"))
@@ -375,17 +550,20 @@ def summary(rows) -> list[dict]:
     out = []
     for (name, solver, cone), group in sorted(groups.items()):
         feasible = [r for r in group if r.get("reference") == "optimal"]
-        solved = [r for r in feasible if r.get("status") == "OPTIMAL"]
+        answered = [r for r in feasible if solved(r)]
+        unsolved = [r for r in group if (r.get("reference") == "optimal" or r.get("robust"))
+                    and not solved(r)]
         gaps = [r["gap"] for r in group if isinstance(r.get("gap"), float) and math.isfinite(r["gap"])]
         times = [r["time_s"] for r in group if isinstance(r.get("time_s"), float)]
         out.append(dict(
             allocator=name, solver=solver, cone=cone, problems=len(group),
-            feasible=len(feasible),
-            solved_share=f"{len(solved) / len(feasible):.4f}" if feasible else "",
+            feasible=len(feasible), robust=sum(bool(r.get("robust")) for r in group),
+            solved_share=f"{len(answered) / len(feasible):.4f}" if feasible else "",
+            unsolved_feasible=len(unsolved),
+            unsolved_robust=sum(bool(r.get("robust")) for r in unsolved),
             wrong_optimal=sum(bool(r.get("wrong")) and r.get("wrong") not in ("HANG", "CRASH")
                               for r in group),
-            warm_unlike_fresh=sum(r.get("warm_status") not in (None, r.get("status"))
-                                  for r in group),
+            warm_unlike_fresh=sum(reused_unlike_fresh(r) for r in group),
             hang_or_crash=sum(r.get("status") in ("HANG", "CRASH") for r in group),
             worst_gap=f"{max(gaps):.2e}" if gaps else "",
             worst_time_s=f"{max(times):.4f}" if times else ""))
