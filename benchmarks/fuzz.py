@@ -570,6 +570,59 @@ def summary(rows) -> list[dict]:
     return out
 
 
+#: the summary's columns that add up over chunks of a run (the rest: shares, maxima)
+_COUNTS = ("problems", "feasible", "robust", "unsolved_feasible", "unsolved_robust",
+           "wrong_optimal", "warm_unlike_fresh", "hang_or_crash")
+
+
+def tally(seeds, combos, workers: int = 1, chunk: int = 2000, timeout: float = 60.0,
+          references: bool = True, progress=None) -> tuple[list[dict], list[dict]]:
+    """:func:`summary` of a run too long to keep its rows: ``seeds`` solved in chunks of
+    ``chunk`` problems (each by :func:`run`), the chunks' summaries added up. Returns
+    the table and the notable rows (unsolved feasible or robustly feasible, wrong
+    OPTIMAL, reused unlike fresh, hang or crash) to replay. ``progress(done, table)``
+    is called after each chunk."""
+    seeds = list(seeds)
+    totals: dict[tuple, dict] = {}
+    notable = []
+    for start in range(0, len(seeds), chunk):
+        rows = run(seeds[start:start + chunk], combos, workers, timeout, references=references)
+        notable += [r for r in rows if r.get("wrong") or reused_unlike_fresh(r) or (
+            (r.get("robust") or r.get("reference") == "optimal") and not solved(r))]
+        for row in summary(rows):
+            key = (row["allocator"], row["solver"], row["cone"])
+            solved_here = round(float(row["solved_share"] or 0) * row["feasible"])
+            if key not in totals:
+                totals[key] = dict(row, **dict.fromkeys(_COUNTS, 0), solved=0,
+                                   worst_gap="", worst_time_s="")
+            total = totals[key]
+            for name in _COUNTS:
+                total[name] += row[name]
+            total["solved"] += solved_here
+            for name in ("worst_gap", "worst_time_s"):
+                if row[name] and (not total[name] or float(row[name]) > float(total[name])):
+                    total[name] = row[name]
+        if progress:
+            progress(min(start + chunk, len(seeds)), list(totals.values()))
+    table = []
+    for key in sorted(totals):
+        total = totals[key]
+        solved_count = total.pop("solved")
+        total["solved_share"] = (f"{solved_count / total['feasible']:.4f}" if total["feasible"]
+                                 else "")
+        table.append(total)
+    return table, notable
+
+
+def format_table(table: list[dict]) -> str:
+    """A summary table as aligned text, one line per row after the header."""
+    keys = list(table[0])
+    widths = [max(len(k), *(len(str(r[k])) for r in table)) for k in keys]
+    lines = ["  ".join(k.ljust(w) for k, w in zip(keys, widths))]
+    lines += ["  ".join(str(r[k]).ljust(w) for k, w in zip(keys, widths)) for r in table]
+    return "\n".join(lines)
+
+
 def _write(path, rows, columns):
     with open(path, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
