@@ -66,3 +66,14 @@ def test_a_reused_soft_allocator_answers_as_a_fresh_one_after_a_fuzzed_sequence(
         fresh = get_allocator(spec).allocate(problem)
         assert again.status is fresh.status
         np.testing.assert_array_equal(again.forces, fresh.forces)
+
+
+def test_a_tally_in_chunks_adds_up_to_the_summary_of_the_whole_run():
+    combos = [("qp-torque", "daqp", "pyramid"), ("qp-power:equilibrium=soft", "daqp", "pyramid")]
+    whole = fuzz.summary(fuzz.run(range(30), combos, references=False))
+    table, notable = fuzz.tally(range(30), combos, chunk=11, references=False)
+    assert [r["problems"] for r in table] == [30, 30]
+    for a, b in zip(whole, table):
+        assert {k: a[k] for k in fuzz._COUNTS} == {k: b[k] for k in fuzz._COUNTS}
+        assert a["solved_share"] == b["solved_share"]
+    assert len(notable) == sum(r["unsolved_robust"] + r["warm_unlike_fresh"] for r in table)
