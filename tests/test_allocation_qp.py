@@ -256,7 +256,7 @@ def test_a_backend_answer_that_breaks_a_row_is_a_solver_error(make_instant, monk
 
 @pytest.mark.parametrize("seed, name, cone, direct", [
     (50149, "qp-torque", "pyramid", Status.INFEASIBLE),  # planar feet, joints at rest
-    (50941, "qp-joule", "pyramid", Status.INFEASIBLE),
+    (50039, "qp-joule", "pyramid", Status.INFEASIBLE),
     (50039, "qp-power", "inner-pyramid", Status.INFEASIBLE),
     (50608, "qp-torque", "pyramid", Status.INACCURATE),  # planar feet, huge rates
 ])

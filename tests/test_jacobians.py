@@ -47,4 +47,5 @@ def test_allocation_and_dynamics_share_it():
     from footforce.allocation import legs
     from footforce.dynamics import trajectory, urdf_gait
 
-    assert legs.first_singular is trajectory.first_singular is urdf_gait.first_singular is first_singular
+    assert legs.singular_jacobians is singular_jacobians
+    assert trajectory.first_singular is urdf_gait.first_singular is first_singular
