@@ -447,10 +447,12 @@ def _worker_main(job) -> None:
     "references": bool}."""
     import warnings
     warnings.filterwarnings("ignore")  # the vendors' and cvxpy's: the rows say what failed
+    answers = os.fdopen(os.dup(1), "w")  # the rows' pipe: stdout as it was
+    os.dup2(2, 1)  # what vendors print (OSQP's polish note, from C) goes to stderr
     worker = _Worker(job["combos"], job["references"])
     for line in sys.stdin:
         seed = int(line)
-        print(json.dumps(worker.run(seed), default=float), flush=True)
+        print(json.dumps(worker.run(seed), default=float), file=answers, flush=True)
 
 
 @dataclass
