@@ -66,7 +66,8 @@ from footforce.allocation.constraints import (
 from footforce.allocation.objectives import Objective
 from footforce.allocation.problem import RANK_RTOL, AllocationProblem, QPStructure
 from footforce.allocation.solvers import QP
-from footforce.allocation.solvers.base import normalised_cones, reach, row_norms, unit_of_x
+from footforce.allocation.solvers.base import (add_equality_penalty, normalised_cones, reach,
+                                               row_norms, unit_of_x)
 
 _MAX_TEMPLATES = 32
 #: the ridge on a singular leg's forces, relative to the normalised Hessian's largest
@@ -193,10 +194,7 @@ class QPForm:
     def _singular_terms(qp: QP, singular: np.ndarray, ridge: float) -> None:
         """Add the module's two terms for singular legs (``singular`` (n,) bool) to the
         normalised ``qp``: the equality rows' penalty and ``ridge`` on those legs."""
-        if qp.n_eq:
-            E = qp.A[:qp.n_eq]
-            qp.P += E.T @ E
-            qp.q -= E.T @ qp.l[:qp.n_eq]
+        add_equality_penalty(qp.P, qp.q, qp)
         legs = np.flatnonzero(np.repeat(singular, 3))
         qp.P[legs, legs] += ridge
 

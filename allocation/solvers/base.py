@@ -209,6 +209,16 @@ def normalise(qp: QP) -> QP:
               wrench_gap=qp.wrench_gap, x_scale=float(s) * qp.x_scale)
 
 
+def add_equality_penalty(P: np.ndarray, q: np.ndarray, qp: QP) -> None:
+    """Add the equality rows' own penalty 1/2 ||E x - b||^2 (E x = b the first ``n_eq``
+    rows of ``qp``) to the objective (P, q), in place: zero wherever E x = b holds, so the
+    minimiser and the multipliers' meaning are those of ``qp``, and P + E^T E is positive
+    definite wherever the minimiser is unique on E x = b (a singular leg, still joints)."""
+    E = qp.A[:qp.n_eq]
+    P += E.T @ E
+    q -= E.T @ qp.l[:qp.n_eq]
+
+
 def certify(qp: QP, result: BackendResult, tolerance: float) -> BackendResult:
     """``result`` if its answer is optimal for ``qp`` (normalised: :func:`normalise`),
     else the failure.

@@ -4,6 +4,13 @@ Multipliers: its Lagrangian (>= 0 on C^T x >= b), mapped to the two-sided rows.
 Limits: quadprog has no setting for either, and needs none: the dual method terminates
 finitely, each step raising the dual objective strictly, so no working set repeats (the
 fuzzed problems took at most 23 steps, on 50 rows).
+
+quadprog factors P itself and refuses a P its Cholesky finds not positive definite
+(qp-power at still joints: weights down to eps = 1e-8; legs near the singular test):
+7 % of the fuzzed feasible qp-power problems (seeds 30000-30149). The retry
+(:meth:`QuadprogBackend.solve_again`) adds the equality rows' own penalty
+(:func:`~.base.add_equality_penalty`: the same minimiser), which makes P positive
+definite wherever the minimiser is unique.
 """
 
 from __future__ import annotations
@@ -12,7 +19,8 @@ import numpy as np
 import quadprog
 
 from footforce.allocation.result import Status
-from footforce.allocation.solvers.base import QP, BackendResult, one_sided, two_sided
+from footforce.allocation.solvers.base import (QP, BackendResult, add_equality_penalty,
+                                               one_sided, two_sided)
 
 
 class QuadprogBackend:
@@ -41,3 +49,12 @@ class QuadprogBackend:
         # P x + q - C lambda = 0, C = [A_eq; -G]^T
         return BackendResult(x, Status.OPTIMAL, y=two_sided(
             qp, -multipliers[:qp.n_eq], multipliers[qp.n_eq:]))
+
+    def solve_again(self, qp: QP) -> BackendResult:
+        """The retry of a failed or uncertified solve: ``qp`` with the equality rows'
+        penalty added (see the module); as :meth:`solve` without equality rows."""
+        if not qp.n_eq:
+            return self.solve(qp)
+        P, q = qp.P.copy(), qp.q.copy()
+        add_equality_penalty(P, q, qp)
+        return self.solve(QP(P=P, q=q, A=qp.A, l=qp.l, u=qp.u, n_eq=qp.n_eq))
