@@ -10,14 +10,14 @@ from footforce.allocation import AllocationProblem, get_allocator
 from footforce.benchmarks import fuzz
 from footforce.errors import ProblemError
 
-SEEDS = range(20000, 20150)
+SEEDS = range(20000, 20300)
 
 
 def test_the_slice_has_singular_legs_and_robustly_feasible_problems():
     """What the slice covers: the robust test is not vacuous, nor are the singular kinds."""
     kinds = [fuzz.draw(seed).kind for seed in SEEDS]
-    assert sum("-stretched" in k for k in kinds) >= 10
-    assert sum("-threshold" in k for k in kinds) >= 10
+    assert sum("-stretched" in k for k in kinds) >= 20
+    assert sum("-threshold" in k for k in kinds) >= 15
     drawn = fuzz.draw(next(s for s, k in zip(SEEDS, kinds) if "-stretched" in k and "feasible" in k))
     problem = AllocationProblem(**drawn.arrays)
     assert problem.singular_legs().any()
@@ -43,7 +43,7 @@ def test_defaults_solve_every_robustly_feasible_problem_and_reuse_equals_fresh()
                     references=False)
     table = fuzz.summary(rows)
     assert not [r for r in rows if r.get("status") in ("HANG", "CRASH")]
-    assert sum(r["robust"] for r in table) >= 1000
+    assert sum(r["robust"] for r in table) >= 2000
     unsolved = [r for r in rows if r.get("robust") and not fuzz.solved(r)]
     assert not unsolved, unsolved[:3]
     unlike = [r for r in rows if fuzz.reused_unlike_fresh(r)]
