@@ -24,7 +24,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from footforce.allocation.arrays import as_array, as_scalar
-from footforce.allocation.legs import LegData, check_regular
+from footforce.allocation.legs import LegData
+from footforce.jacobians import first_singular
 from footforce.errors import ProblemError
 
 #: an inertia's asymmetry |I - I^T| may be this much of its largest entry
@@ -110,8 +111,10 @@ class HorizonProblem(LegData):
     def check_regular(self) -> None:
         """:class:`ProblemError` naming (step, foot) if a stance leg's Jacobian is
         singular (swing legs do not count)."""
-        check_regular(self.require("jacobians", "this horizon"), "(step, foot)",
-                      mask=self.schedule)
+        singular = first_singular(self.require("jacobians", "this horizon"), mask=self.schedule)
+        if singular is not None:
+            raise ProblemError(f"a torque objective over the horizon needs regular stance legs: the Jacobian at "
+                               f"(step, foot) {singular[0]} is singular ({singular[1]})")
 
 
 def check_inertia(value) -> np.ndarray:

@@ -110,7 +110,9 @@ def test_update_gives_the_constructors_errors():
     np.testing.assert_array_equal(template.update(near, wrench).feet, near)
 
 
-def test_update_with_a_singular_leg_is_refused_by_torque_objectives():
+def test_update_with_a_singular_leg_is_answered_as_the_constructor_s_problem():
+    """A stretched leg is valid input (the torque objectives' rule for singular legs,
+    docs/allocation.md): the updated problem is answered as the same problem built anew."""
     rng = np.random.default_rng(4)
     numbers = _tick(rng, 4)
     template = _fresh(numbers)
@@ -118,8 +120,10 @@ def test_update_with_a_singular_leg_is_refused_by_torque_objectives():
     assert allocator.allocate(template).status.solved
     singular = numbers["jacobians"].copy()
     singular[2] = leg_jacobian([0.1, 0.0, 0.0])  # stretched: singular
-    with pytest.raises(ProblemError, match="leg Jacobian of foot 2 is singular"):
-        allocator.allocate(template.update(numbers["feet"], numbers["wrench"], jacobians=singular))
+    updated = allocator.allocate(template.update(numbers["feet"], numbers["wrench"], jacobians=singular))
+    fresh = get_allocator("qp-torque").allocate(_fresh(numbers | {"jacobians": singular}))
+    assert updated.status == fresh.status and updated.status.solved
+    np.testing.assert_allclose(updated.forces, fresh.forces, rtol=0, atol=1e-9)
 
 
 @pytest.mark.parametrize("spec", ["qp-force", "qp-torque", "qp-force:cone=inner-pyramid",
