@@ -70,31 +70,11 @@ def _share(text: str) -> float:
 
 
 def _check_solver(name: str) -> None:
-    """SolverNotFound unless ``name`` is a QP backend footforce can use. A name that is
-    neither one nor a backend qpsolvers offers as an extra (its ``Provides-Extra``) is
-    refused with the closest names, installed or installable; one of qpsolvers' extras
-    gets the backends' own message, which says how to install it."""
-    import difflib
-    from importlib.metadata import PackageNotFoundError, metadata
-
-    from footforce.allocation import available_solvers
+    """SolverNotFound unless ``name`` is a QP backend footforce can use (its message names
+    the closest names, or how to install one of qpsolvers' backends), before any work."""
     from footforce.allocation.solvers import make_backend
 
-    try:
-        make_backend(name)
-        return
-    except SolverNotFound as exc:
-        error = exc
-    try:
-        extras = [e for e in metadata("qpsolvers").get_all("Provides-Extra") or [] if "-" not in e]
-    except PackageNotFoundError:
-        extras = []
-    if name in extras:
-        raise error
-    installed = available_solvers()
-    close = difflib.get_close_matches(name, sorted(set(installed) | set(extras)), n=3, cutoff=0.6)
-    hint = f" (did you mean {' or '.join(close)}?)" if close else ""
-    raise SolverNotFound(f"unknown QP solver {name!r}{hint}; installed: {', '.join(installed)}") from None
+    make_backend(name)
 
 
 # --------------------------------------------------------------------------- shared flags

@@ -113,6 +113,13 @@ def test_unknown_solver_lists_installed_ones_and_pip_extra():
     assert all(name in message for name in available_solvers())
 
 
+def test_a_misspelt_solver_gets_close_names_not_a_pip_extra_that_does_not_exist():
+    with pytest.raises(SolverNotFound) as info:  # in a spec, not only on the command line
+        get_allocator("qp-force:solver=daqpp")
+    message = str(info.value)
+    assert "did you mean daqp?" in message and "pip install" not in message
+
+
 @pytest.mark.parametrize("name, options, error, match", [
     ("min-force", dict(eps=1e-6), TypeError, r"'min-force'.*eps.*no options"),
     ("qp-force", dict(solvr="daqp"), TypeError, r"solvr.*It takes: solver, cone"),

@@ -86,10 +86,27 @@ def make_backend(name: str) -> Backend:
             f"QP solver {name!r} is installed but not offered: footforce knows no "
             f"iteration or time limit for it, so a stalled solve could hang; bounded "
             f"backends: {installed}")
-    raise SolverNotFound(
-        f"QP solver {name!r} is unknown or not installed; installed: {installed}; "
-        f"another qpsolvers backend: `pip install qpsolvers[{name}]`"
-    )
+    extras = _qpsolvers_extras()
+    if key in extras:
+        raise SolverNotFound(
+            f"QP solver {name!r} is not installed; installed: {installed}; it is a qpsolvers backend: "
+            f"`pip install qpsolvers[{key}]`")
+    import difflib
+
+    close = difflib.get_close_matches(key, sorted(set(available_solvers()) | set(extras)), n=3, cutoff=0.6)
+    hint = f" (did you mean {' or '.join(close)}?)" if close else ""
+    raise SolverNotFound(f"unknown QP solver {name!r}{hint}; installed: {installed}")
+
+
+def _qpsolvers_extras() -> list[str]:
+    """The backends qpsolvers offers as extras (its ``Provides-Extra``: ``pip install
+    qpsolvers[NAME]``), its groups of several (``open-source-solvers``) left out."""
+    from importlib.metadata import PackageNotFoundError, metadata
+
+    try:
+        return [e for e in metadata("qpsolvers").get_all("Provides-Extra") or [] if "-" not in e]
+    except PackageNotFoundError:
+        return []
 
 
 __all__ = ["QP", "Backend", "BackendResult", "available_solvers", "exact_cone_solver",
