@@ -95,7 +95,7 @@ def make_backend(name: str) -> Backend:
 
     close = difflib.get_close_matches(key, sorted(set(available_solvers()) | set(extras)), n=3, cutoff=0.6)
     hint = f" (did you mean {' or '.join(close)}?)" if close else ""
-    raise SolverNotFound(f"unknown QP solver {name!r}{hint}; installed: {installed}")
+    raise SolverNotFound(f"QP solver {name!r} is unknown{hint}; installed: {installed}")
 
 
 def _qpsolvers_extras() -> list[str]:
