@@ -368,6 +368,9 @@ def _cmd_fuzz(args) -> int:
 
     from footforce.benchmarks.fuzz import fuzz
 
+    out = Path(args.out)
+    _check_out(out.parent)  # before the work, as every command's output
+    out.parent.mkdir(parents=True, exist_ok=True)
     start = time.monotonic()
 
     def progress(k: int) -> None:

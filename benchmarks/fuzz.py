@@ -471,6 +471,7 @@ def _start(combos, references: bool = True) -> subprocess.Popen:
         [sys.executable, "-c", "import sys; from footforce.benchmarks.fuzz import _worker_main; _worker_main(sys.argv[1])",
          job],
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1,
+        stderr=subprocess.DEVNULL,  # what vendors print (OSQP's polish notes): the rows say what failed
         env=dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1"))
 
 
