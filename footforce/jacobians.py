@@ -4,9 +4,10 @@ A leg's foot Jacobian J (3, 3) [m/rad] is *singular* when |det J| is not above
 ``SINGULAR_JACOBIAN_RTOL`` times the product of its column norms (Hadamard's bound on
 |det J|): the ratio is scale-free, so a leg of any size, a stretched leg (a column
 nearly in the span of the others) and a folded one are judged alike. The allocation
-package (a torque objective needs a regular contact map J^T R^T: else its minimiser is
-not unique) and the dynamics package (stance joint rates q-dot = J^-1 p-dot) both use
-it, so a posture one accepts the other does too.
+package (where a torque objective's minimiser may not be unique, so its rule for singular
+legs applies: the least force among the minimisers, docs/allocation.md) and the dynamics
+package (stance joint rates q-dot = J^-1 p-dot need a regular leg) both use it, so they
+judge a posture alike.
 """
 
 from __future__ import annotations
