@@ -587,7 +587,10 @@ def _check_before(args) -> None:
     (:func:`_check_solver`), the folder of ``--animate`` (it must exist: only ``--out``
     folders are created); and ``--renderer mujoco`` where there is no OpenGL becomes
     the stick figure, said in one line."""
-    for name in ([args.solver] if getattr(args, "solver", None) else []) + (getattr(args, "solvers", None) or []):
+    solvers = getattr(args, "solvers", None) or []
+    if isinstance(solvers, str):  # fuzz takes them comma-separated
+        solvers = [s for s in solvers.split(",") if s]
+    for name in ([args.solver] if getattr(args, "solver", None) else []) + list(solvers):
         _check_solver(name)
     animate = getattr(args, "animate", None)
     if animate is None:
@@ -626,6 +629,20 @@ def _run_command(args) -> int:
     except KeyboardInterrupt:
         print("footforce: interrupted", file=sys.stderr)
         return 130
+    except ImportError as exc:  # Ctrl-C inside a compiled module's start-up (highspy says "initialization failed")
+        if not _interrupted(exc):
+            raise
+        print("footforce: interrupted", file=sys.stderr)
+        return 130
+
+
+def _interrupted(exc: BaseException) -> bool:
+    """Whether ``exc`` was caused by a KeyboardInterrupt (anywhere down its chain)."""
+    while exc is not None:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        exc = exc.__cause__ or exc.__context__
+    return False
 
 
 if __name__ == "__main__":

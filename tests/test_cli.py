@@ -240,12 +240,13 @@ def test_fuzz_command_and_its_old_module_entry_write_the_same_rows(tmp_path, cap
 
     out = tmp_path / "f.csv"
     assert main(["fuzz", "--problems", "2", "--seed", "3", "--solvers", "daqp", "--out", str(out)]) == 0
-    assert "2 problems x 10 combinations = 20 rows" in capsys.readouterr().out
+    combos = fuzz.combinations(["daqp"])
+    assert f"2 problems x {len(combos)} combinations = {2 * len(combos)} rows" in capsys.readouterr().out
     rows = list(csv.DictReader(open(out)))
-    expected = fuzz.run(range(3, 5), fuzz.combinations(["daqp"]))
+    expected = fuzz.run(range(3, 5), combos)
     keys = ("problem", "allocator", "solver", "cone", "status", "reference")
     assert [tuple(r[k] for k in keys) for r in rows] == [tuple(str(r[k]) for k in keys) for r in expected]
-    assert len(list(csv.DictReader(open(tmp_path / "f.summary.csv")))) == 10
+    assert len(list(csv.DictReader(open(tmp_path / "f.summary.csv")))) == len(combos)
     old = tmp_path / "g.csv"
     subprocess.run([sys.executable, "-m", "footforce.benchmarks.fuzz", "--problems", "2", "--seed", "3", "--solvers",
                     "daqp", "--out", str(old), "-q"], check=True, capture_output=True)

@@ -25,8 +25,11 @@ def _interrupt(args: list[str], tmp_path: Path, first: Path | str, wait_s: float
     """Run ``footforce -q ARGS`` in its own session; once ``first`` exists (a path) or the
     process has loaded a library of that name (the command is past its start-up, inside
     its work) and ``wait_s`` more have passed, SIGINT its process group."""
+    # SIGINT as a terminal delivers it, whatever pytest's own parent ignores (a shell's
+    # background job starts with SIGINT ignored, and Python then installs no handler)
     process = subprocess.Popen([sys.executable, "-m", "footforce.benchmarks.cli", "-q", *args], cwd=tmp_path,
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
     def started() -> bool:
         if isinstance(first, Path):

@@ -212,3 +212,18 @@ def test_the_polyhedral_models_on_qoco_match_daqp(make_instant):
         assert_close(mine.forces, daqp.forces, 1e-6)
         statuses.append(mine.status)
     assert statuses == [Status.OPTIMAL, Status.INFEASIBLE]
+
+
+@pytest.mark.parametrize("seed", [166955, 195316])
+def test_a_stall_at_qoco_s_default_limit_takes_clarabel_s_answer(seed):
+    """Two fuzzed soft exact-cone problems (robustly feasible) QOCO stops on at its default
+    50 iterations: the allocation is Clarabel's certified answer (OPTIMAL), equal to
+    clarabel's own allocation, not MAX_ITER (a limit the caller sets still gives MAX_ITER:
+    tests/test_allocation_bounded.py)."""
+    from footforce.benchmarks.fuzz import draw
+
+    problem = AllocationProblem(**draw(seed).arrays)
+    got = get_allocator("qp-force:equilibrium=soft,cone=cone,solver=qoco").allocate(problem)
+    reference = get_allocator("qp-force:equilibrium=soft,cone=cone,solver=clarabel").allocate(problem)
+    assert got.status is Status.OPTIMAL, got.reason
+    np.testing.assert_allclose(got.forces, reference.forces, rtol=0, atol=1e-6 * max(1.0, np.abs(reference.forces).max()))

@@ -17,8 +17,9 @@ QOCO does not detect infeasibility: an infeasible problem runs to the iteration 
 ends in a numerical error. So a solve that ends neither QOCO_SOLVED nor
 QOCO_SOLVED_INACCURATE (within :data:`INACCURATE_TOLERANCE`; certified as any answer) is
 handed to Clarabel (:class:`~.clarabel_.ClarabelBackend`), which does detect it:
-INFEASIBLE where Clarabel finds the problem infeasible; else past QOCO's iteration limit
-MAX_ITER naming it, and after QOCO_NUMERICAL_ERROR (1 in 20 of the fuzzed exact-cone
+INFEASIBLE where Clarabel finds the problem infeasible; else past QOCO's default iteration
+limit Clarabel's certified answer (QOCO stalled there on 5 of 217,140 fuzzed soft exact-cone
+allocations that were robustly feasible), past a limit the caller set MAX_ITER naming it, and after QOCO_NUMERICAL_ERROR (1 in 20 of the fuzzed exact-cone
 problems: one foot, wrenches far from 1 N, tiny Jacobians) Clarabel's answer --
 certified as any backend's -- or its failure, the reason naming QOCO's. The fallback
 costs Clarabel's time on top of QOCO's, on those problems only.
@@ -133,15 +134,17 @@ class QocoBackend:
 
     def _failure(self, qp: QP, solution) -> BackendResult:
         """What ``qp`` gets where QOCO ended without an answer (``solution``):
-        INFEASIBLE if Clarabel finds it so; else, past QOCO's iteration limit, MAX_ITER
-        naming it; else (QOCO_NUMERICAL_ERROR) Clarabel's answer, or its failure with
+        INFEASIBLE if Clarabel finds it so; else, past QOCO's default iteration limit,
+        Clarabel's certified answer, past a limit the caller set MAX_ITER naming it; else (QOCO_NUMERICAL_ERROR) Clarabel's answer, or its failure with
         the reason naming QOCO's."""
         if self._clarabel is None:
             self._clarabel = ClarabelBackend()
         verdict = self._clarabel.solve(qp)
         if (solution.status == int(qoco_ext.QOCO_MAX_ITER)
                 and verdict.status is not Status.INFEASIBLE):
-            return past_limit(self, "iterations")
+            if verdict.status is Status.OPTIMAL and self.max_iter == QocoBackend.max_iter:
+                return verdict  # QOCO stalled at its default limit: Clarabel's certified answer
+            return past_limit(self, "iterations")  # a limit of the caller's, or no answer at all
         if verdict.status is Status.OPTIMAL:
             return verdict
         return verdict._replace(reason=(
