@@ -52,3 +52,17 @@ def test_the_dh_controllers_gains_are_a_deprecated_name_that_tunes_nothing():
     with pytest.warns(DeprecationWarning, match="TrunkGains"):
         gains = Gains(kp_pos=(1.0, 1.0, 1.0))
     assert gains.kp_pos == (1.0, 1.0, 1.0)
+
+
+def test_the_control_package_names_its_controllers_and_closed_loop():
+    """``footforce.control.NAME`` for every name it lists: the object of the module that
+    defines it (the closed loop's names imported on first use)."""
+    import importlib
+
+    import footforce.control as control
+
+    for name in control.__all__:
+        value = getattr(control, name)
+        assert getattr(importlib.import_module(value.__module__), name) is value, name
+    with pytest.raises(AttributeError, match="no_such_name"):
+        control.no_such_name
