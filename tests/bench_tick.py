@@ -109,8 +109,8 @@ def main() -> None:
     parser.add_argument("--scale", type=float, default=1.0, help="the schedule's length times this")
     args = parser.parse_args()
     tables = {frame: measure(frame, args.scale) for frame in ("world", "trunk")}
-    print(f"| frame | allocator | build | construct | update | allocate | both | both / allocate "
-          f"| (update + allocate) / allocate | trunk / world | not OPTIMAL |")
+    print("| frame | allocator | build | construct | update | allocate | both | both / allocate "
+          "| (update + allocate) / allocate | trunk / world | not OPTIMAL |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for frame, table in tables.items():
         for spec, row in table.items():

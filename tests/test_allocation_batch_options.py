@@ -8,7 +8,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from footforce.allocation import (AllocationProblem, BatchProblem, Status, allocator_options,
+from footforce.allocation import (BatchProblem, Status, allocator_options,
                                   available_allocators, available_solvers, get_allocator)
 from footforce.errors import NoSolution
 

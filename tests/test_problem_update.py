@@ -13,7 +13,7 @@ import pytest
 
 from footforce.allocation import AllocationProblem, get_allocator
 from footforce.errors import ProblemError
-from conftest import leg_jacobian, random_instant, rz
+from conftest import leg_jacobian, random_instant
 
 FIELDS = ("feet", "wrench", "jacobians", "rotations", "joint_rates", "free_torques", "normals",
           "previous_forces")
