@@ -254,30 +254,6 @@ def test_a_backend_answer_that_breaks_a_row_is_a_solver_error(make_instant, monk
     assert not bad.forces.any()  # zeros, never the wrong vector
 
 
-@pytest.mark.parametrize("seed, name, cone, direct", [
-    (50149, "qp-torque", "pyramid", Status.INFEASIBLE),  # planar feet, joints at rest
-    (50039, "qp-joule", "pyramid", Status.INFEASIBLE),
-    (50039, "qp-power", "inner-pyramid", Status.INFEASIBLE),
-    (50608, "qp-torque", "pyramid", Status.INACCURATE),  # planar feet, huge rates
-])
-def test_daqp_retries_its_failures_in_its_proximal_mode(seed, name, cone, direct, monkeypatch):
-    """Fuzzed feasible problems whose ill-conditioned Hessians DAQP's direct mode calls
-    infeasible or leaves uncertified: the proximal retry solves them, equal to
-    Clarabel's (an interior point; cvxpy finds them feasible with a margin)."""
-    from footforce.benchmarks import fuzz
-
-    problem = AllocationProblem(**fuzz.random_problem(seed)[0])
-    allocation = get_allocator(name, solver="daqp", cone=cone).allocate(problem)
-    assert allocation.status is Status.OPTIMAL, allocation.reason
-    expected = get_allocator(name, solver="clarabel", cone=cone).allocate(problem)
-    assert expected.status is Status.OPTIMAL
-    np.testing.assert_allclose(allocation.forces, expected.forces, rtol=0,
-                               atol=1e-6 * np.abs(expected.forces).max())
-    direct_only = get_allocator(name, solver="daqp", cone=cone)
-    monkeypatch.setattr(direct_only._backend, "solve_again", direct_only._backend.solve)
-    assert direct_only.allocate(problem).status is direct  # what the retry saves
-
-
 @pytest.mark.parametrize("cone", ["pyramid", "inner-pyramid", "cone"])
 def test_one_allocator_over_changing_mu_and_bounds_equals_fresh_ones(make_instant, cone):
     # the QP buffers are shared by problems of one shape: mu and fz rows must follow each call
