@@ -46,7 +46,7 @@ from scipy.spatial.transform import Rotation
 from footforce.control.mpc import DEFAULT_FORCE_WEIGHT, DEFAULT_STEPS, ConvexMPC, MPCResult, default_dt
 from footforce.control.mpc_reference import plan_horizon
 from footforce.control.mujoco_model import physical_model
-from footforce.control.trunk_controller import MAX_SHIFT, TrunkController
+from footforce.control.trunk_controller import TrunkController
 from footforce.errors import ConfigError
 
 __all__ = ["CLOSED_LOOP_WEIGHTS", "MAX_DEFAULT_DT", "MPCController", "MPCSettings", "composite_rigid_body"]
@@ -190,8 +190,9 @@ class MPCController:
         and the ``origin`` (see :meth:`forces`)."""
         traj, N, dt = self.traj, self.mpc.steps, self.mpc.dt
         times = t + dt * np.arange(N + 1)
-        base = np.array([self.trunk.reference(s, self.sample(s), origin)[0] for s in times])
-        base_velocity = np.array([self.trunk.reference(s, self.sample(s), origin)[1] for s in times[1:]])
+        references = [self.trunk.reference(s, self.sample(s), origin) for s in times]
+        base = np.array([position for position, _ in references])
+        base_velocity = np.array([velocity for _, velocity in references[1:]])
         reference = np.zeros((N, 12))
         reference[:, 2] = 2 * math.pi * round(x0[2] / (2 * math.pi))  # the plan's yaw 0, unwrapped
         reference[:, 3:6] = base[1:] + self.com_offset
@@ -206,9 +207,7 @@ class MPCController:
         measured = feet[None, :, :] - com[:, None, :]
         # a later stance lands where the swing law puts it: the planned foothold moved by the
         # Raibert shift of the trunk's velocity error (TrunkController.swing_torques)
-        shift = self.trunk.raibert * np.r_[(x0[9:11] - base_velocity[0, :2]), 0.0]
-        limit = MAX_SHIFT * self.trunk.h
-        shift *= min(1.0, limit / max(np.linalg.norm(shift), 1e-300))
+        shift = self.trunk.raibert_shift(x0[9:12] - base_velocity[0])
         return x0, reference, schedule, np.where(held[..., None], measured, planned + shift)
 
     def sample(self, t: float) -> int:

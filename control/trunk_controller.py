@@ -260,6 +260,16 @@ class TrunkController:
         forces = np.linalg.lstsq(S[:, None] * C, S * wrench, rcond=None)[0]
         return C @ forces
 
+    def raibert_shift(self, velocity_error: np.ndarray) -> np.ndarray:
+        """The foothold's Raibert shift (3,) [m, world]: :attr:`raibert` [s] times the
+        trunk's horizontal velocity error (3,) [m/s], at most :data:`MAX_SHIFT` h long."""
+        shift = self.raibert * np.array([velocity_error[0], velocity_error[1], 0.0])
+        limit = MAX_SHIFT * self.h
+        norm = np.linalg.norm(shift)
+        if norm > limit:
+            shift *= limit / norm
+        return shift
+
     def swing_torques(self, feet, jacobians, qd_legs, planned_feet, qd_ref, swing_time, velocity_error) -> np.ndarray:
         """Joint PD (4, 3) [N m] of every leg towards its planned foot position: the error from
         ``feet`` (measured, world axes, from the trunk origin, (4, 3) [m]) to ``planned_feet``
@@ -267,11 +277,7 @@ class TrunkController:
         trunk tilts) shifted by the Raibert correction (blended in over ``swing_time`` [s] since
         lift-off, (4,)), mapped to joint errors through the Jacobians; damping about the planned
         joint rates. The caller adds the free torques and keeps the swing legs."""
-        shift = self.raibert * np.array([velocity_error[0], velocity_error[1], 0.0])
-        limit = MAX_SHIFT * self.h
-        norm = np.linalg.norm(shift)
-        if norm > limit:
-            shift *= limit / norm
+        shift = self.raibert_shift(velocity_error)
         s = np.clip(swing_time / self.swing_time, 0.0, 1.0) if self.swing_time > 0 else np.zeros(4)
         blend = s * s * (3.0 - 2.0 * s)  # smoothstep: 0 at lift-off, 1 at touch-down
         error = planned_feet + blend[:, None] * shift - feet
