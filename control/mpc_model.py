@@ -27,6 +27,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from footforce.dynamics.centroidal import skew  # [r]x, batched: the planner's
+
 _IDENTITY = np.eye(3)
 _IDENTITY.flags.writeable = False
 #: the 13-vector's slices
@@ -41,15 +43,6 @@ def yaw_rotations(yaw: np.ndarray) -> np.ndarray:
     R[..., 0, 0], R[..., 0, 1], R[..., 1, 0], R[..., 1, 1] = c, -s, s, c
     R[..., 2, 2] = 1.0
     return R
-
-
-def skew(r: np.ndarray) -> np.ndarray:
-    """[r]x (..., 3, 3) with [r]x F = r x F for r (..., 3)."""
-    S = np.zeros(r.shape + (3,))
-    S[..., 0, 1], S[..., 0, 2] = -r[..., 2], r[..., 1]
-    S[..., 1, 0], S[..., 1, 2] = r[..., 2], -r[..., 0]
-    S[..., 2, 0], S[..., 2, 1] = -r[..., 1], r[..., 0]
-    return S
 
 
 def input_blocks(yaw: np.ndarray, feet: np.ndarray, mass: float, inertia: np.ndarray,
