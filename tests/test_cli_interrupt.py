@@ -93,3 +93,26 @@ def test_ctrl_c_on_simulate_is_one_line_and_keeps_the_steps(tmp_path):
     summary = pd.read_csv(tmp_path / "out" / "summary.csv").iloc[0]
     steps = pd.read_csv(tmp_path / "out" / "steps.csv")
     assert 0 < len(steps) == summary.steps < 40 * 500  # the steps made before Ctrl-C, not the whole run
+
+
+def test_ctrl_c_caught_inside_osqp_is_passed_on(monkeypatch):
+    """OSQP handles SIGINT itself and returns its OSQP_SIGINT status (printing "Solver
+    interrupted"): the backend raises KeyboardInterrupt, as Python would have, instead of
+    letting the run go on (a timing run once finished with exit 0 after Ctrl-C)."""
+    import numpy as np
+    import osqp
+
+    from footforce.allocation import AllocationProblem, get_allocator
+
+    real_solve = osqp.OSQP.solve
+
+    def interrupted(self, *args, **kwargs):
+        result = real_solve(self, *args, **kwargs)
+        result.info.status_val = osqp.SolverStatus.OSQP_SIGINT
+        return result
+
+    monkeypatch.setattr(osqp.OSQP, "solve", interrupted)
+    problem = AllocationProblem(np.array([[0.2, 0.1, -0.3], [0.2, -0.1, -0.3], [-0.2, 0.0, -0.3]]),
+                                np.array([0.0, 0.0, 30.0, 0.0, 0.0, 0.0]), mu=0.6)
+    with pytest.raises(KeyboardInterrupt):
+        get_allocator("qp-force", solver="osqp").allocate(problem)

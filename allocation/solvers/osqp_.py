@@ -53,6 +53,8 @@ class OsqpBackend:
                 and self._start[1].shape == qp.l.shape:
             solver.warm_start(x=self._start[0], y=self._start[1])
         result = solver.solve(raise_error=False)
+        if result.info.status_val == _S.OSQP_SIGINT:  # OSQP catches Ctrl-C itself: pass it on
+            raise KeyboardInterrupt("osqp: interrupted")
         status = _STATUSES.get(result.info.status_val, Status.SOLVER_ERROR)
         if status is not Status.OPTIMAL:
             self._start = None
