@@ -49,7 +49,7 @@ import pandas as pd
 from scipy.spatial.transform import Rotation
 
 from footforce import dynamics
-from footforce.allocation import AllocationProblem, get_allocator, parse_spec
+from footforce.allocation import AllocationProblem, Status, get_allocator, parse_spec
 from footforce.control.mpc_controller import MPCController, MPCSettings
 from footforce.control.mujoco_model import CONTACT_TIMECONST, IMPRATIO, TIMESTEP, build_model, import_mujoco, to_pinocchio
 from footforce.control.trunk_controller import TrunkController, TrunkGains
@@ -779,6 +779,8 @@ class _Runner:
         allocation = self.allocator.allocate(problem)
         tau = np.array(free, dtype=float, copy=True)
         tau[idx] = allocation.joint_torques()  # eq. (10): free - J^T F
+        if i is not None and allocation.status is Status.INADMISSIBLE:  # forces the feet cannot carry
+            tau[idx] += ctl.stance_hold(q[robot.q_index], qd_legs, self.traj.q[i], qd_ref)[idx]
         self._drive(tau, stance, feet, J, qd_legs, planned_feet, qd_ref, i, R @ v[:3] - base_velocity)
         return allocation
 

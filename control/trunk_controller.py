@@ -30,7 +30,15 @@ Each control step, from the measured state (MuJoCo's, converted to Pinocchio's b
 2. **Stance legs** (planned stance): the allocator's forces F through eq. (10),
    ``tau = free - J^T F``, J the foot's ``LOCAL_WORLD_ALIGNED`` Jacobian at the measured
    state (so F is in world axes and the leg rotations are identities), ``free`` the planned
-   free torques.
+   free torques. Where the allocation is ``INADMISSIBLE`` (forces the feet cannot carry: a
+   closed form that asks a foot to pull or to slide), the stance legs also hold their
+   planned posture by joint PD (:meth:`TrunkController.stance_hold`): a foot the forces
+   would lift is pressed back to the floor instead. Its stiffness is
+   ``kp = stance_hold m g l`` per joint (:attr:`TrunkGains.stance_hold`, l the leg length
+   of :func:`~footforce.dynamics.derive.measures`), critically damped on the joint's own
+   inertia m_jj, its frequency sqrt(kp / m_jj) at most :data:`HOLD_RATE` / dt (the control
+   period: the paper's knee, 7e-6 kg m^2, would otherwise ring at 1 kHz). The allocators
+   that keep the constraints (the QPs: OPTIMAL, or a fallback that keeps them) never get it.
 3. **Swing legs**: joint PD around the planned joint trajectory plus the planned free
    torques as feedforward, the position error that of the foot (planned body-frame foot
    path read in world axes, minus the measured foot) mapped to the joints by the Jacobian;
@@ -53,6 +61,7 @@ from scipy.spatial.transform import Rotation
 
 from footforce.allocation.problem import equilibrium_matrices
 from footforce.control.mujoco_model import physical_model
+from footforce.dynamics.derive import measures
 from footforce.dynamics.floating_base import Evaluator
 from footforce.dynamics.trajectory import Trajectory
 from footforce.dynamics.urdf import pinocchio
@@ -64,6 +73,8 @@ MAX_SHIFT = 0.3
 INTEGRAL_LIMIT = 0.2
 #: harmonics of the gait cycle kept in the trunk's sway
 SWAY_HARMONICS = 4
+#: the stance posture hold's largest natural frequency times the control period [-]
+HOLD_RATE = 0.5
 
 
 @dataclass(frozen=True)
@@ -79,7 +90,9 @@ class TrunkGains:
     ``start_ramp`` [s] how long the reference takes to reach the planned speed from rest
     (0: at once); ``sway`` [-] how far the trunk sways towards the centre of each coming
     support polygon (:meth:`TrunkController.sway_path`; 0: off, 1: its centroid under the
-    centre of mass).
+    centre of mass); ``stance_hold`` [-] the stiffness of the stance legs' posture hold on
+    an ``INADMISSIBLE`` allocation, in units of m g l per rad (m the robot's mass, l its leg
+    length; 0: off).
     """
 
     position: tuple[float, float, float] = (5.0, 5.0, 15.0)
@@ -91,6 +104,7 @@ class TrunkGains:
     start_ramp: float = 0.5
     sway: float = 0.0
     integral: float = 1.0
+    stance_hold: float = 1.0
 
     def __post_init__(self):
         for name in ("position", "orientation"):
@@ -103,7 +117,7 @@ class TrunkGains:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ConfigError(f"TrunkGains.{name} must be a finite number > 0, got {value!r}")
-        for name, unit in (("start_ramp", "s"), ("integral", "rad/s")):
+        for name, unit in (("start_ramp", "s"), ("integral", "rad/s"), ("stance_hold", "-")):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value >= 0):
                 raise ConfigError(f"TrunkGains.{name} must be a finite number >= 0 [{unit}], got {value!r}")
@@ -140,6 +154,11 @@ class TrunkController:
         joint_inertia = np.diag(M)[self.robot.v_index]  # (4, 3) [kg m^2]
         self.kp_swing = joint_inertia * gains.swing**2
         self.kd_swing = 2 * zeta * gains.swing * joint_inertia
+        # the stance posture hold (module docstring, 2.): kp = stance_hold m g l, critically damped, capped
+        joint_inertia = np.maximum(joint_inertia, 0.0)
+        kp_hold = np.full((4, 3), gains.stance_hold * self.mass * self.g * measures(self.robot).leg_length)
+        self.kp_hold = np.minimum(kp_hold, joint_inertia * (HOLD_RATE / trajectory.dt) ** 2)  # [N m/rad]
+        self.kd_hold = 2.0 * np.sqrt(self.kp_hold * joint_inertia)  # [N m s/rad]
         self.raibert = math.sqrt(self.h / self.g) if gains.raibert is None else gains.raibert
         self.swing_time = config.gait.swing_time
         self.cycle_shift = np.array([config.gait.body_speed * config.gait.cycle_time, 0.0, 0.0])
@@ -259,6 +278,13 @@ class TrunkController:
         S = np.sqrt(np.r_[np.ones(3), np.full(3, self.gains.moment_weight)])
         forces = np.linalg.lstsq(S[:, None] * C, S * wrench, rcond=None)[0]
         return C @ forces
+
+    def stance_hold(self, q_legs: np.ndarray, qd_legs: np.ndarray, q_ref: np.ndarray, qd_ref: np.ndarray) -> np.ndarray:
+        """The posture hold's joint PD (4, 3) [N m] of every leg from its measured joint angles
+        and rates ``q_legs``, ``qd_legs`` (4, 3) [rad, rad/s] towards the planned ``q_ref``,
+        ``qd_ref``; the caller adds it on the stance legs of an ``INADMISSIBLE`` allocation
+        (module docstring, 2.)."""
+        return self.kp_hold * (q_ref - q_legs) + self.kd_hold * (qd_ref - qd_legs)
 
     def raibert_shift(self, velocity_error: np.ndarray) -> np.ndarray:
         """The foothold's Raibert shift (3,) [m, world]: :attr:`raibert` [s] times the

@@ -39,11 +39,12 @@ def _run(allocator: str, mu: float, seed: int = 0) -> SimulationResult:
 run = lru_cache(maxsize=None)(_run)
 
 
-@pytest.mark.parametrize("allocator", ["qp-force", "qp-torque"])
+@pytest.mark.parametrize("allocator", ["qp-force", "qp-torque", "min-force", "min-torque", "min-power"])
 def test_walks_three_cycles(allocator):
     """The paper robot on the trunk controller (gains from its mass and inertia, as every
     robot's): >= 95 % of the planned distance, no fall, the trunk within 5 degrees of level
-    (3 cycles, mu = 0.6, seed 0: qp-force 100.3 %, qp-torque 100.3 %)."""
+    (3 cycles, mu = 0.6, seed 0; docs/closed-loop.md), the paper's closed forms too (their
+    INADMISSIBLE steps get the stance legs' posture hold)."""
     result = run(allocator, 0.6)
     s = result.summary
     assert not s["fell"], s["failure"]
@@ -64,14 +65,24 @@ def test_same_seed_same_run():
     pd.testing.assert_frame_equal(first.steps.drop(columns="alloc_us"), second.steps.drop(columns="alloc_us"))
 
 
+def test_the_posture_hold_is_what_keeps_a_closed_form_up_and_a_qp_never_gets_it():
+    """Without the hold (``stance_hold=0``) min-force falls in the first lift-off: the
+    gait's zero margin leaves a stance foot unloaded on the support diagonal and the closed
+    form asks it to pull. A QP's run is the same with and without the hold, bit for bit."""
+    off = TrunkGains(stance_hold=0.0)
+    fallen = simulate("paper", "min-force", cycles=1, mu=0.6, trunk_gains=off, progress=False).summary
+    assert fallen["fell"] and fallen["fell_at_s"] < 1.0, fallen
+    assert not run("min-force", 0.6).summary["fell"]
+    held, unheld = (simulate("paper", "qp-force", cycles=1, mu=0.6, trunk_gains=gains, progress=False).steps
+                    for gains in (TrunkGains(), off))
+    pd.testing.assert_frame_equal(held.drop(columns="alloc_us"), unheld.drop(columns="alloc_us"))
+
+
 def test_friction_constrained_allocator_walks_where_the_closed_form_slides_and_falls():
     """At mu = 0.3 the friction constraint is what keeps the paper robot up (3 cycles, seed
     0): qp-torque walks (100.3 %, 109 mm of slip), min-torque, the same objective without
     friction or fz >= 0, uses the whole friction cone (measured forces reach mu), slides
-    (over 1 m of slip) and falls. (On the trunk controller the closed forms fall on the
-    paper's wave gait at mu = 0.6 too: the gait has no stability margin, a stance foot is
-    left nearly unloaded on the support diagonal, and one that ignores fz >= 0 asks it to
-    pull; docs/closed-loop.md.)"""
+    (already while the robot settles on four feet) and falls (docs/closed-loop.md)."""
     mu = 0.3
     free, constrained = run("min-torque", mu), run("qp-torque", mu)
     assert not constrained.summary["fell"], constrained.summary["failure"]

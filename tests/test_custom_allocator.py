@@ -17,7 +17,7 @@ import pytest
 from footforce import dynamics
 from footforce.allocation import (allocator_options, available_allocators, get_allocator, parse_spec,
                                   register_allocator, registry)
-from footforce.benchmarks.cli import EXIT_CHECK, EXIT_INPUT, EXIT_OK, main
+from footforce.benchmarks.cli import EXIT_INPUT, EXIT_OK, main
 from footforce.benchmarks.energy import energy_report
 from footforce.benchmarks.problems import batch_problem
 from footforce.errors import AllocatorNotFound, MissingDependency, ProblemError
@@ -201,17 +201,17 @@ def test_a_bad_spec_is_a_one_line_input_error(from_root, tmp_path, capsys):
 @pytest.mark.slow
 @pytest.mark.sim
 def test_simulate_runs_the_example_as_its_registered_twin(from_root, tmp_path):
-    """The example allocator in the closed loop gives min-torque's run (the same forces, to
-    round-off). Both closed forms pull on the ground, and the paper robot falls on them under
-    the trunk controller (docs/closed-loop.md): the two falls are the same fall."""
+    """The example allocator in the closed loop gives min-torque's run: the same forces, to
+    round-off, over the first 0.2 s (a closed loop amplifies round-off: the distances of the
+    walked cycle agree to 3e-4), its INADMISSIBLE steps, min-torque's, getting the same stance
+    posture hold (docs/closed-loop.md)."""
     summaries = {}
     for spec in (SPEC, "min-torque"):
-        code = main(["-q", "simulate", "--allocator", spec, "--cycles", "1", "--out", str(tmp_path / spec)])
+        assert main(["-q", "simulate", "--allocator", spec, "--cycles", "1", "--out", str(tmp_path / spec)]) == EXIT_OK
         summaries[spec] = pd.read_csv(tmp_path / spec / "summary.csv").iloc[0]
-        assert code == (EXIT_CHECK if summaries[spec].fell else EXIT_OK)
     mine, reference = summaries[SPEC], summaries["min-torque"]
-    assert mine.allocator == SPEC and mine.fell == reference.fell
-    # the same forces, to round-off, over the first 0.2 s (a falling robot's last steps are chaotic)
+    assert mine.allocator == SPEC and not mine.fell and not reference.fell
+    assert mine.distance_ratio == pytest.approx(reference.distance_ratio, rel=1e-3)
     steps = [pd.read_csv(tmp_path / spec / "steps.csv").iloc[:200] for spec in (SPEC, "min-torque")]
     forces = [c for c in steps[0].columns if c.endswith(("_fx_N", "_fy_N", "_fz_N"))]
     np.testing.assert_allclose(steps[0][forces].to_numpy(), steps[1][forces].to_numpy(), rtol=1e-6, atol=1e-6)
