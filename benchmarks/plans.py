@@ -133,10 +133,9 @@ def plans_table(robots=PRESETS + tuple(URDF_ROBOTS), gaits=GAITS) -> pd.DataFram
     return pd.DataFrame(rows)
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Print :func:`plans_table`: ``[ROBOT ...] [--gaits GAIT ...]`` (default: every robot,
-    wave and trot); the command line proper is :mod:`footforce.benchmarks.cli`'s."""
-    args = list(sys.argv[1:] if argv is None else argv)
+def robots_and_gaits(args: list[str]) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The robots and gaits of a module command's ``[ROBOT ...] [--gaits GAIT ...]`` (no
+    robot: (); no ``--gaits``: :data:`GAITS`); an unknown robot exits with its name."""
     gaits = GAITS
     if "--gaits" in args:
         at = args.index("--gaits")
@@ -145,7 +144,14 @@ def main(argv: list[str] | None = None) -> None:
     unknown = [robot for robot in args if robot not in known]
     if unknown:
         raise SystemExit(f"unknown robots {unknown}; known: {list(known)}")
-    table = plans_table(tuple(args) or known, gaits)
+    return tuple(args), gaits
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Print :func:`plans_table`: ``[ROBOT ...] [--gaits GAIT ...]`` (default: every robot,
+    wave and trot); the command line proper is :mod:`footforce.benchmarks.cli`'s."""
+    robots, gaits = robots_and_gaits(list(sys.argv[1:] if argv is None else argv))
+    table = plans_table(robots or PRESETS + tuple(URDF_ROBOTS), gaits)
     with pd.option_context("display.width", 200, "display.max_columns", 30, "display.max_colwidth", 120):
         print(table.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
 

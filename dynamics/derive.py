@@ -54,8 +54,11 @@ class GaitRule:
 
 #: the named gaits every four-legged robot has (``load_config(..., gait=NAME)``)
 GAITS: dict[str, GaitRule] = {
-    # the paper's wave walk: three feet down at every instant, LH -> LF -> RH -> RF
-    "wave": GaitRule(0.75, (0.25, 0.75, 0.0, 0.5), tau=9.6, froude=0.0024, step=0.07),
+    # the paper's wave walk, LH -> LF -> RH -> RF, with four feet down for 0.1 of the cycle
+    # before each lift-off: at the paper's 3/4 the centre of mass crosses the support
+    # diagonal at every switch, with no margin, and the closed loop falls at the first
+    # lift-off (docs/planning.md, "Derived gaits")
+    "wave": GaitRule(0.85, (0.25, 0.75, 0.0, 0.5), tau=9.6, froude=0.0024, step=0.07),
     # diagonal pairs LF+RH, RF+LH
     "trot": GaitRule(0.5, (0.0, 0.5, 0.5, 0.0), tau=2.4, froude=0.0215, step=0.14),
     # lateral pairs LF+LH, RF+RH

@@ -235,7 +235,7 @@ def test_derived_gait_of_go1_is_its_preset():
     assert (g["cycle_time"], g["body_speed"], g["step_height"], g["body_height"]) == (0.5, 0.3, 0.06, 0.28)
     assert g["foot_lateral_offset"] == pytest.approx(0.08)
     wave = derive.derived_gait(robot, "wave")
-    assert (wave["duty_factor"], wave["cycle_time"], wave["body_speed"], wave["dt"]) == (0.75, 2.0, 0.1, 0.004)
+    assert (wave["duty_factor"], wave["cycle_time"], wave["body_speed"], wave["dt"]) == (0.85, 2.0, 0.1, 0.004)
     assert derive.derived_gait(robot, "stand")["body_speed"] == 0.0
 
 
@@ -291,7 +291,7 @@ def test_base_preset_with_another_urdf_takes_its_file_not_its_motors(tmp_path):
         config = dynamics.load_config(path)
     assert config.robot.motors.gear_ratios.tolist() == [100.0] * 3  # not Go1's 6.33
     assert config.gait.body_height == derive.derived_gait(config.robot)["body_height"] != 0.28  # derived, not go1's
-    assert config.gait.duty_factor == 0.85 and config.plan.method == "level"  # what go1.toml says
+    assert config.plan.method == "level"  # what go1.toml says
     go1 = dynamics.load_config("go1")
     assert go1.robot.motors.gear_ratios.tolist() == [6.33, 6.33, 9.495]
 
@@ -328,9 +328,9 @@ def test_list_config_marks_the_derived_keys(tmp_path, capsys):
 
 
 def test_presets_follow_the_rules_but_for_their_stated_overrides():
-    """go1: the rules but for the wave's duty factor 0.85 and stroke_offset 0 (go1.toml says why)."""
+    """go1: the rules but for stroke_offset 0 (go1.toml says why)."""
     robot = dynamics.load_config("go1").robot
-    for gait, overrides in (("wave", {"duty_factor": 0.85, "stroke_offset": 0.0}), ("trot", {"stroke_offset": 0.0}),
+    for gait, overrides in (("wave", {"stroke_offset": 0.0}), ("trot", {"stroke_offset": 0.0}),
                             ("pace", {"stroke_offset": 0.0})):
         config = dynamics.load_config("go1", gait=gait)
         expected = {**derive.derived_gait(robot, gait), **overrides}
