@@ -1,21 +1,26 @@
 """The trunk plans' table (docs/planning.md, "Numbers"): for each robot and gait, how the
 centroidal plan does against the level one.
 
-Per (robot, gait), on the centroidal plan: the plan's status and linearisations, the time to plan one cycle, the
-share of instants where ``qp-force`` at the plan's mu is ``OPTIMAL`` on the centroidal plan
+Per (robot, gait), on the centroidal plan: the samples and the knots the plan solved for
+(docs/planning.md, "Fine schedules"), the plan's status and linearisations, the time to
+plan one cycle, the share of instants where ``qp-force`` at the plan's mu is ``OPTIMAL`` on the centroidal plan
 and on the level plan of the same gait, the worst floating-base equation-of-motion residual
 of the trunk rows with the allocated forces at the planned state (Pinocchio's RNEA, read
 here from the URDF on its own) as a share of the weight, and the trunk's sway (lateral and
 vertical peak-to-peak, the largest fore-aft lag behind the nominal path) and tilt (largest
 roll, pitch, yaw).
 
-    python -m footforce.benchmarks.plans [ROBOT ...] [--gaits wave trot ...]
+    python -m footforce.benchmarks.plans [ROBOT ...] [--gaits wave trot ...] [--set KEY=VALUE ...]
+
+``--set`` gives config keys over the named gaits', e.g. ``gait.dt=0.001`` (``simulate``'s
+control period) and ``plan.max_samples=100000`` (the plan on every sample, not its knots).
 """
 
 from __future__ import annotations
 
 import sys
 import time
+import tomllib
 from pathlib import Path
 from tempfile import TemporaryDirectory
 
@@ -95,10 +100,11 @@ def equation_of_motion_residual(trajectory, forces: np.ndarray) -> float:
     return worst
 
 
-def plan_row(config: dynamics.Config) -> dict:
+def plan_row(config: dynamics.Config, overrides: dict | None = None) -> dict:
     """One row of the table for ``config`` on the centroidal plan (``[plan]`` as it gives,
-    ``method = "centroidal"`` where it says "level", as the presets do)."""
-    config = config.with_overrides({"plan.method": "centroidal"}, config.name)
+    ``method = "centroidal"`` where it says "level", as the presets do), with the config
+    keys ``overrides`` on top."""
+    config = config.with_overrides({"plan.method": "centroidal", **(overrides or {})}, config.name)
     start = time.perf_counter()
     trajectory = dynamics.walk(config)
     seconds = time.perf_counter() - start
@@ -110,7 +116,8 @@ def plan_row(config: dynamics.Config) -> dict:
     angles = np.degrees(np.abs(trajectory.plan.path.angles).max(axis=0))
     return {
         "robot": config.name.split("/")[0], "gait": config.name.split("/")[-1], "mass_kg": config.robot.total_mass,
-        "samples": len(trajectory), "status": trajectory.plan.status, "linearisations": trajectory.plan.iterations,
+        "samples": len(trajectory), "knots": len(trajectory.plan.knots), "status": trajectory.plan.status,
+        "linearisations": trajectory.plan.iterations,
         "plan_s": seconds, "mu": mu, "ok_share": share, "level_ok_share": ok_share(level, mu)[0],
         "eom_residual_per_weight": equation_of_motion_residual(trajectory, forces) / weight,
         "sway_y_mm": 1e3 * np.ptp(p[:, 1]), "heave_z_mm": 1e3 * np.ptp(p[:, 2]),
@@ -119,33 +126,43 @@ def plan_row(config: dynamics.Config) -> dict:
     }
 
 
-def plans_table(robots=PRESETS + tuple(URDF_ROBOTS), gaits=GAITS) -> pd.DataFrame:
-    """:func:`plan_row` for every robot and gait; a gait that cannot be planned is a row
-    with its error."""
+def plans_table(robots=PRESETS + tuple(URDF_ROBOTS), gaits=GAITS, overrides: dict | None = None) -> pd.DataFrame:
+    """:func:`plan_row` for every robot and gait (``overrides`` on each); a gait that cannot
+    be planned is a row with its error."""
     rows = []
     with TemporaryDirectory() as folder:
         for robot in robots:
             for gait in gaits:
                 try:
-                    rows.append(plan_row(robot_config(robot, gait, Path(folder))))
+                    rows.append(plan_row(robot_config(robot, gait, Path(folder)), overrides))
                 except ConfigError as exc:
                     rows.append({"robot": robot, "gait": gait, "status": f"error: {exc}"})
     return pd.DataFrame(rows)
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Print :func:`plans_table`: ``[ROBOT ...] [--gaits GAIT ...]`` (default: every robot,
-    wave and trot); the command line proper is :mod:`footforce.benchmarks.cli`'s."""
+    """Print :func:`plans_table`: ``[ROBOT ...] [--gaits GAIT ...] [--set KEY=VALUE ...]``
+    (default: every robot, wave and trot; a VALUE as in a TOML file); the command line
+    proper is :mod:`footforce.benchmarks.cli`'s."""
     args = list(sys.argv[1:] if argv is None else argv)
-    gaits = GAITS
-    if "--gaits" in args:
-        at = args.index("--gaits")
-        args, gaits = args[:at], tuple(args[at + 1:])
+    robots, lists = [], {"--gaits": [], "--set": []}
+    current = robots
+    for arg in args:
+        current = lists.get(arg, current)
+        if arg not in lists:
+            current.append(arg)
+    gaits, overrides = tuple(lists["--gaits"]) or GAITS, {}
+    for pair in lists["--set"]:
+        key, _, value = pair.partition("=")
+        try:
+            overrides[key] = tomllib.loads(f"value = {value}")["value"]
+        except tomllib.TOMLDecodeError:
+            raise SystemExit(f"--set takes KEY=VALUE, VALUE as in a TOML file (a string quoted), got {pair!r}") from None
     known = PRESETS + tuple(URDF_ROBOTS)
-    unknown = [robot for robot in args if robot not in known]
+    unknown = [robot for robot in robots if robot not in known]
     if unknown:
         raise SystemExit(f"unknown robots {unknown}; known: {list(known)}")
-    table = plans_table(tuple(args) or known, gaits)
+    table = plans_table(tuple(robots) or known, gaits, overrides)
     with pd.option_context("display.width", 200, "display.max_columns", 30, "display.max_colwidth", 120):
         print(table.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
 

@@ -12,6 +12,10 @@ path stops changing: at the fixed point the plan meets the exact dynamics.
 The trunk's path is a C2 cubic spline through the samples (its acceleration linear between
 them), periodic but for the cycle's advance; its orientation is ZYX Euler angles
 e = (roll, pitch, yaw), R = Rz(yaw) Ry(pitch) Rx(roll), world from body.
+
+A schedule finer than :data:`PLAN_MAX_SAMPLES` (``simulate`` plans at its 1 ms control
+period) is planned on its :func:`knots`, every m-th sample, and the plan's spline evaluated
+at every sample (:func:`spline_path`): between the knots the stance forces are not planned.
 """
 
 from __future__ import annotations
@@ -40,6 +44,11 @@ FORCE_REGULARISATION = 1e-6
 SLACK_PENALTY = 1e5
 #: slack above this share of m g (N, or N m per m of leg) marks an instant infeasible
 SLACK_TOLERANCE = 1e-6
+#: the most samples (knots) per cycle the QPs solve for, ``[plan] max_samples``'s default: a
+#: finer schedule is planned on every m-th sample (:func:`knots`). Above every derived
+#: gait's samples (750 at most in docs/planning.md), below the 2600 of HyQ's 1 ms wave walk,
+#: whose QP clarabel cannot solve (its 1300 at 2 ms it can); the QPs' time grows with it
+PLAN_MAX_SAMPLES = 1000
 #: the linearisations have converged when the exact wrench at the new path is within this
 #: share of m g of the forces' wrench there (or the path moved less than the tolerance)
 GAP_TOLERANCE = 1e-8
@@ -160,7 +169,8 @@ class PlanSettings:
     nominal path, per sample: ``position_weight`` [1/m^2], ``orientation_weight``
     [1/rad^2], ``acceleration_weight`` [s^4/m^2], ``angular_acceleration_weight``
     [s^4/rad^2]; ``solver`` a qpsolvers backend; the linearisations stop when the path moves
-    less than ``tolerance`` [m, rad], or after ``max_iterations``."""
+    less than ``tolerance`` [m, rad], or after ``max_iterations``; a schedule of more than
+    ``max_samples`` samples per cycle is planned on its :func:`knots`."""
 
     method: str = "centroidal"
     mu: float = 0.5
@@ -173,6 +183,7 @@ class PlanSettings:
     solver: str = "clarabel"
     max_iterations: int = 60
     tolerance: float = 1e-9
+    max_samples: int = PLAN_MAX_SAMPLES
 
     def __post_init__(self):
         if self.method not in PLAN_METHODS:
@@ -182,6 +193,8 @@ class PlanSettings:
         if not 0 <= self.fz_min < self.fz_max:
             raise ConfigError(f"plan.fz_min and plan.fz_max must satisfy 0 <= fz_min < fz_max, got "
                               f"{self.fz_min} and {self.fz_max} N")
+        if not (self.max_samples >= 1 and float(self.max_samples).is_integer()):
+            raise ConfigError(f"plan.max_samples must be a whole number >= 1, got {self.max_samples}")
         for key in ("position_weight", "orientation_weight", "acceleration_weight", "angular_acceleration_weight"):
             if not getattr(self, key) >= 0:
                 raise ConfigError(f"plan.{key} must be >= 0, got {getattr(self, key)}")
@@ -189,13 +202,17 @@ class PlanSettings:
 
 @dataclass(frozen=True, eq=False)
 class TrunkPlan:
-    """What :func:`plan_trunk` found: ``path`` the trunk; ``forces`` (N, 4, 3) world-frame
-    stance forces that make the linearised wrench (zero for swing feet) [N]; ``status``
-    ``"optimal"``, ``"infeasible"`` (``infeasible`` lists the instants no admissible force
+    """What :func:`plan_trunk` found: ``path`` the trunk at N samples; ``knots`` (K,) the
+    samples of ``path`` the QP solved for (all of them, K = N, but for a schedule of more
+    than ``max_samples``, :func:`knots`); ``forces`` (K, 4, 3) world-frame stance forces at
+    the knots that make the linearised wrench (zero for swing feet) [N]; ``status``
+    ``"optimal"``, ``"infeasible"`` (``infeasible`` lists the samples no admissible force
     can carry, ``reason`` says why) or ``"not-converged"``; ``iterations``; ``residual``
-    max |wrench - contact wrench of ``forces`` - slack| at the last path [N, N m]."""
+    max |wrench - contact wrench of ``forces`` - slack| over the knots at the last path
+    [N, N m]."""
 
     path: TrunkPath
+    knots: np.ndarray
     forces: np.ndarray
     status: str
     iterations: int
@@ -208,6 +225,46 @@ def contact_wrench(forces: np.ndarray, footholds: np.ndarray, position: np.ndarr
     """The wrench (N, 6) of world forces (N, 4, 3) at world feet (N, 4, 3) about ``position``
     (N, 3): their sum and their moment [N, N m]."""
     return np.concatenate([forces.sum(axis=1), np.cross(footholds - position[:, None], forces).sum(axis=1)], axis=1)
+
+
+def knots(stance: np.ndarray, limit: int = PLAN_MAX_SAMPLES) -> np.ndarray:
+    """The samples (K,) of a cycle's N (``stance`` (N, 4) bool) the trunk plan solves for:
+    every m-th, m the smallest divisor of N that leaves at most ``limit`` knots and puts
+    every contact switch between two cells of m samples, so that every sample has the
+    contacts of its cell's knot (the middle sample of the cell). Where no m leaves ``limit``
+    knots, the largest such m (every sample where only m = 1 keeps the switches); every
+    sample where N <= ``limit``."""
+    n = len(stance)
+    switches = np.flatnonzero((stance != np.roll(stance, 1, axis=0)).any(axis=1))  # between s - 1 and s
+    common = int(np.gcd.reduce(np.append(switches - switches[0], n))) if len(switches) else n
+    strides = [m for m in range(1, common + 1) if common % m == 0]
+    m = next((m for m in strides if n // m <= limit), strides[-1])
+    first = (int(switches[0]) if len(switches) else 0) + (m - 1) // 2
+    return first % m + m * np.arange(n // m)
+
+
+def spline_path(knots: TrunkPath, cycle_time: float, advance: np.ndarray, t: np.ndarray) -> TrunkPath:
+    """The trunk at times ``t`` [s] on the spline the planner puts through ``knots`` (equally
+    spaced over the cycle of ``cycle_time`` [s]): per interval the cubic from its first
+    knot's value, rate and acceleration, the acceleration linear to the next knot's,
+    periodic but for the cycle's ``advance`` (3,) [m] of the position. At a knot's own time
+    it is that knot."""
+    n = len(knots.t)
+    h = cycle_time / n
+    wraps = np.floor((t - knots.t[0]) / cycle_time)  # whole cycles before the first knot's
+    local = t - wraps * cycle_time
+    j = np.searchsorted(knots.t, local, side="right") - 1
+    s = (local - knots.t[j])[:, None]
+    j1 = (j + 1) % n
+
+    def cubic(x, xd, xdd):
+        jerk = (xdd[j1] - xdd[j]) / h
+        return (x[j] + s * xd[j] + s ** 2 / 2 * xdd[j] + s ** 3 / 6 * jerk, xd[j] + s * xdd[j] + s ** 2 / 2 * jerk,
+                xdd[j] + s * jerk)
+
+    p, pd, pdd = cubic(knots.position, knots.velocity, knots.acceleration)
+    return TrunkPath(t, p + wraps[:, None] * advance, pd, pdd, *cubic(knots.angles, knots.angle_rates,
+                                                                       knots.angle_accelerations))
 
 
 # state layout per sample: p, p', p'', e, e', e''
@@ -290,7 +347,7 @@ def plan_trunk(nominal: TrunkPath, cycle_time: float, stance: np.ndarray, footho
         status, reason = "not-converged", f"the trunk path still moved by {step:.3g} after {iterations} linearisations"
     else:
         status, reason = "optimal", ""
-    return TrunkPlan(path, forces, status, iterations, residual, bad, reason)
+    return TrunkPlan(path, np.arange(len(path.t)), forces, status, iterations, residual, bad, reason)
 
 
 class _PlanQP:

@@ -98,6 +98,7 @@ SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
         "acceleration_weight": ("number", None),
         "angular_acceleration_weight": ("number", None),
         "solver": ("string", None),
+        "max_samples": ("number", None),
     },
 }
 #: the keys of a robot from a URDF, and of the paper's kind (DH rows); a config has one set
@@ -119,7 +120,7 @@ OPTIONAL: dict[str, Any] = {
     "plan.fz_min": None,
     **{f"plan.{key}": getattr(PlanSettings(), key) for key in ("mu", "fz_max", "position_weight", "orientation_weight",
                                                               "acceleration_weight", "angular_acceleration_weight",
-                                                              "solver")},
+                                                              "solver", "max_samples")},
 }
 #: the plan's least vertical force per stance foot by default, a share of the robot's weight
 FZ_MIN_SHARE = 0.02

@@ -12,6 +12,9 @@ every leg and wrench array at that planned state through Pinocchio (docs/plannin
   acceleration, ``J q' = f' - v0`` and ``J q'' = f'' - a0`` (J the foot's world-aligned
   Jacobian, v0 and a0 its velocity and classical acceleration at zero joint rates and
   accelerations);
+- a schedule of more than ``[plan] max_samples`` samples: the trunk planned on its knots
+  (:func:`~dynamics.centroidal.knots`) and evaluated at every sample on the plan's spline
+  (:func:`~dynamics.centroidal.spline_path`); the legs and wrenches below at every sample;
 - ``wrench`` and ``free_torques``: Pinocchio's RNEA of the whole robot at the planned
   state, trunk rows (body frame, moment about the body origin) and leg rows; the free-flyer
   velocity is body-frame, ``v = R^T [p', w]``, ``a = R^T [p'', w'] - [w_b x v_b, 0]``.
@@ -19,10 +22,12 @@ every leg and wrench array at that planned state through Pinocchio (docs/plannin
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from footforce.dynamics import swing
-from footforce.dynamics.centroidal import Dynamics, PlanSettings, TrunkPath, TrunkPlan, plan_trunk
+from footforce.dynamics.centroidal import Dynamics, PlanSettings, TrunkPath, TrunkPlan, knots, plan_trunk, spline_path
 from footforce.dynamics.floating_base import Evaluator
 from footforce.dynamics.gait import Schedule
 from footforce.errors import ConfigError, UnreachableError
@@ -176,14 +181,24 @@ class PlannedState:
 
 
 def plan(config, sched: Schedule, settings: PlanSettings) -> tuple[TrunkPlan, PlannedState]:
-    """The centroidal trunk plan of a URDF robot's config on schedule ``sched``."""
-    state = PlannedState(config, sched)
+    """The centroidal trunk plan of a URDF robot's config on schedule ``sched``, and the
+    robot's state on its samples. A schedule of more than ``settings.max_samples`` samples
+    (:data:`~dynamics.centroidal.PLAN_MAX_SAMPLES` by default) is planned on its
+    :func:`~dynamics.centroidal.knots` and the plan's ``path`` is its spline at every sample
+    (``forces`` only at the knots: between them the stance forces are not planned)."""
     gait = config.gait
-    nominal = TrunkPath.level(sched.t, gait.body_height, gait.body_speed)
+    chosen = knots(sched.stance, settings.max_samples)
+    coarse = sched if len(chosen) == len(sched.t) else Schedule(sched.t[chosen], sched.stance[chosen],
+                                                                 sched.stance_time[chosen], sched.swing_time[chosen])
+    state = PlannedState(config, coarse)
+    nominal = TrunkPath.level(coarse.t, gait.body_height, gait.body_speed)
     mass = config.robot.total_mass
-    result = plan_trunk(nominal, gait.cycle_time, sched.stance, state.footholds, mass, config.wrench.gravity,
+    result = plan_trunk(nominal, gait.cycle_time, coarse.stance, state.footholds, mass, config.wrench.gravity,
                         state.dynamics, settings)
-    return result, state
+    if coarse is sched:
+        return result, state
+    path = spline_path(result.path, gait.cycle_time, nominal.drift(gait.cycle_time), sched.t)
+    return replace(result, path=path, infeasible=chosen[result.infeasible], knots=chosen), PlannedState(config, sched)
 
 
 def planned_arrays(config, sched: Schedule, settings: PlanSettings) -> tuple[dict[str, np.ndarray], TrunkPlan]:
