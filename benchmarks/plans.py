@@ -157,7 +157,7 @@ def main(argv: list[str] | None = None) -> None:
         try:
             overrides[key] = tomllib.loads(f"value = {value}")["value"]
         except tomllib.TOMLDecodeError:
-            raise SystemExit(f"--set takes KEY=VALUE, VALUE as in a TOML file (a string quoted), got {pair!r}") from None
+            raise SystemExit(f"--set takes KEY=VALUE, VALUE as in a TOML file (strings quoted), got {pair!r}") from None
     known = PRESETS + tuple(URDF_ROBOTS)
     unknown = [robot for robot in robots if robot not in known]
     if unknown:
