@@ -10,7 +10,7 @@ on to >= 90 % of the planned distance without a fall); for a wave walk also wher
 walk at the paper's duty factor 3/4 falls. Trots run 6 cycles, walks 3, so that the push
 comes well after the trunk reference's 0.5 s start ramp (docs/closed-loop.md, "Pushes").
 
-    python -m footforce.benchmarks.follow [ROBOT ...] [--gaits wave trot ...] [--push-share 0.3]
+    python -m footforce.benchmarks.follow [ROBOT ...] [--gaits wave trot ...] [--set KEY=VALUE ...] [--push-share 0.3]
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from tempfile import TemporaryDirectory
 import pandas as pd
 
 from footforce import dynamics
-from footforce.benchmarks.plans import ALLOCATOR, GAITS, URDF_ROBOTS, robot_config, robots_and_gaits
+from footforce.benchmarks.plans import ALLOCATOR, GAITS, URDF_ROBOTS, module_arguments, robot_config
 from footforce.control import simulate
 
 #: the push, as a share of the robot's weight m g
@@ -51,31 +51,30 @@ def follow_row(config: dynamics.Config, push_share: float = PUSH_SHARE) -> dict:
     return row
 
 
-def follow_table(robots=tuple(URDF_ROBOTS), gaits=GAITS, push_share: float = PUSH_SHARE) -> pd.DataFrame:
-    """:func:`follow_row` for every robot and gait."""
+def follow_table(robots=tuple(URDF_ROBOTS), gaits=GAITS, push_share: float = PUSH_SHARE,
+                 overrides: dict | None = None) -> pd.DataFrame:
+    """:func:`follow_row` for every robot and gait (``overrides`` on each config)."""
     with TemporaryDirectory() as folder:
-        return pd.DataFrame([follow_row(robot_config(robot, gait, Path(folder)), push_share)
-                             for robot in robots for gait in gaits])
+        configs = [robot_config(robot, gait, Path(folder)) for robot in robots for gait in gaits]
+        return pd.DataFrame([follow_row(c.with_overrides(overrides, c.name) if overrides else c, push_share)
+                             for c in configs])
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Print :func:`follow_table`: ``[ROBOT ...] [--gaits GAIT ...] [--push-share SHARE]``
-    (default: every two-key robot, wave and trot, 0.3); the command line proper is
-    :mod:`footforce.benchmarks.cli`'s."""
-    args = list(sys.argv[1:] if argv is None else argv)
+    """Print :func:`follow_table`: ``[ROBOT ...] [--gaits GAIT ...] [--set KEY=VALUE ...]
+    [--push-share SHARE]`` (default: every two-key robot, wave and trot,
+    :data:`PUSH_SHARE`); the command line proper is :mod:`footforce.benchmarks.cli`'s."""
+    robots, gaits, overrides, extra = module_arguments(list(sys.argv[1:] if argv is None else argv), ("--push-share",))
     share = PUSH_SHARE
-    if "--push-share" in args:
-        at = args.index("--push-share")
-        text = args[at + 1] if at + 1 < len(args) else ""
+    if extra["--push-share"]:
+        text = " ".join(extra["--push-share"])
         try:
             share = float(text)
         except ValueError:
             share = math.nan
         if not (math.isfinite(share) and share >= 0):
-            raise SystemExit(f"--push-share must be a number >= 0, got {text!r}")
-        args = args[:at] + args[at + 2:]
-    robots, gaits = robots_and_gaits(args)
-    table = follow_table(robots or tuple(URDF_ROBOTS), gaits, share)
+            raise SystemExit(f"--push-share takes one number >= 0, got {text!r}")
+    table = follow_table(robots or tuple(URDF_ROBOTS), gaits, share, overrides)
     with pd.option_context("display.width", 200, "display.max_columns", 30):
         print(table.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
 
