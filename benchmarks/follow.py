@@ -10,7 +10,7 @@ on to >= 90 % of the planned distance without a fall); for a wave walk also wher
 walk at the paper's duty factor 3/4 falls. Trots run 6 cycles, walks 3, so that the push
 comes well after the trunk reference's 0.5 s start ramp (docs/closed-loop.md, "Pushes").
 
-    python -m footforce.benchmarks.follow [ROBOT ...] [--gaits wave trot ...] [--set KEY=VALUE ...] [--push-share 0.3]
+    python -m footforce.benchmarks.follow [ROBOT ...] [--gaits wave trot ...] [--set KEY=VALUE ...] [--push-share 0.5]
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from footforce.benchmarks.plans import ALLOCATOR, GAITS, URDF_ROBOTS, module_arg
 from footforce.control import simulate
 
 #: the push, as a share of the robot's weight m g
-PUSH_SHARE = 0.3
+PUSH_SHARE = 0.5
 #: gait cycles per run: a trot's are short
 CYCLES = {"trot": 6}
 DEFAULT_CYCLES = 3
