@@ -178,12 +178,15 @@ def _cmd_reproduce(args) -> int:
     bounds = _bounds(args)
     _check_out(args.out)
     from footforce import dynamics
+    from footforce.benchmarks.gaits import check_gaits
     from footforce.benchmarks.reproduce import check_paper, reproduce, require_paper_robot
 
+    if args.gait is not None:  # a gait the config lacks: refused before the work
+        check_gaits(args.config, [args.gait])
     if args.check:  # Table 3 is the paper robot's: on another one --check is bad input, refused before the work
         require_paper_robot(dynamics.load_config(args.config, warn_unphysical=False))  # and before any warning
     result = reproduce(args.config, mu=args.mu, out=args.out, qp_solver=args.solver, progress=_progress(args),
-                       bounds=bounds)
+                       bounds=bounds, gait=args.gait)
     if not args.quiet:
         print(result.summary())
         print(f"wrote {len(result.files)} files to {args.out}")
@@ -240,7 +243,7 @@ def _cmd_energy(args) -> int:
     from footforce.benchmarks.reports import CACHED
 
     table = run_energy(args.configs, args.allocators, args.mu, args.solvers, args.out, rerun=args.rerun,
-                       progress=_progress(args), bounds=bounds)
+                       progress=_progress(args), bounds=bounds, gaits=args.gaits)
     if not args.quiet:
         _print_table(table, ["config", "allocator", "solver", "settings", "mu", "found", "power_W", "ok_share",
                              "outside_pyramid_share", CACHED])
@@ -260,17 +263,17 @@ def _cmd_timing(args) -> int:
     bounds = _bounds(args)
     _check_out(args.out)
     from footforce.benchmarks.reports import CACHED
-    from footforce.benchmarks.timing import run_timing, target_lines, timing_headline
+    from footforce.benchmarks.timing import run_timing, scenario_label, target_lines, timing_headline
 
     table = run_timing(args.allocators, args.solvers, args.out, scenarios=args.scenarios, instants=args.instants,
                        mu=args.mu, seed=args.seed, repeats=args.repeats, baselines=not args.no_baselines,
-                       paths=args.paths, rerun=args.rerun, progress=_progress(args), bounds=bounds)
+                       paths=args.paths, rerun=args.rerun, progress=_progress(args), bounds=bounds, gait=args.gait)
     if not args.quiet:
         _print_table(table, ["scenario", "allocator", "solver", "settings", "path", "runtime_median_us",
                              "runtime_p95_us", "found_share", "median_vs_raw_daqp", "median_vs_cvxpy", "reference",
                              "median_vs_reference", CACHED])
         for scenario in args.scenarios:
-            line = timing_headline(table, scenario)
+            line = timing_headline(table, scenario_label(scenario, args.gait))
             if line:
                 print(line)
         for line in target_lines(table):
@@ -406,6 +409,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     rep = _command(sub, "reproduce", help="the paper's Table 3 and Figures 5-10 (the main job)")
     rep.add_argument("--config", default="paper", help="preset name or TOML file (default: paper)")
+    rep.add_argument("--gait", default=None, metavar="NAME",
+                     help="a named gait of the config ([gaits.NAME]; a URDF robot's stand wave trot pace bound), "
+                          "the tables named CONFIG/NAME (default: the config as it loads)")
     _out_flag(rep, "out/reproduce")
     rep.add_argument("--mu", type=_positive_float, default=MU, help=f"friction coefficient for the QP rows (default: {MU:g})")
     rep.add_argument("--solver", default="daqp", help="QP backend for the qp-* rows (default: daqp)")
@@ -429,6 +435,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="presets or TOML files (default: paper)")
     energy.add_argument("--allocators", nargs="+", default=list(ENERGY_ALLOCATORS), metavar="ALLOCATOR",
                         help=f"allocators, each {spec_help} (default: {' '.join(ENERGY_ALLOCATORS)})")
+    energy.add_argument("--gaits", nargs="+", default=None, metavar="GAIT",
+                        help="named gaits every config has ([gaits.NAME]; a URDF robot's stand wave trot pace "
+                             "bound), each config walked in each: config column CONFIG/GAIT; default for the "
+                             "config as it loads (default: each config as it loads)")
     energy.add_argument("--mu", nargs="+", type=_positive_float, default=[MU], help=f"friction coefficients (default: {MU:g})")
     energy.add_argument("--solvers", nargs="+", default=None, metavar="SOLVER", help=solvers_help.format("daqp"))
     _bound_flags(energy, robot_limits=True)
@@ -444,6 +454,10 @@ def build_parser() -> argparse.ArgumentParser:
     timing.add_argument("--scenarios", nargs="+", default=list(TIMING_SCENARIOS), metavar="SCENARIO",
                         help=f"problem sets: {' '.join(SCENARIOS)}, or any config (a preset, e.g. go1, or a TOML "
                              f"file): instants of its walk (default: {' '.join(TIMING_SCENARIOS)})")
+    timing.add_argument("--gait", default=None, metavar="NAME",
+                        help="the config scenarios walk this named gait of each ([gaits.NAME]; a URDF robot's "
+                             "stand wave trot pace bound), scenario CONFIG/NAME; random, infeasible and mpc:CONFIG "
+                             "keep theirs (default: each config as it loads)")
     timing.add_argument("--instants", type=_positive_int, default=100, help="problems per scenario (default: 100)")
     timing.add_argument("--repeats", type=_positive_int, default=3, help="passes; each problem keeps its fastest (default: 3)")
     timing.add_argument("--mu", type=_positive_float, default=MU, help=f"friction coefficient (default: {MU:g})")

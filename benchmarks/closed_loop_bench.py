@@ -31,12 +31,10 @@ from footforce.benchmarks.reports import (Schema, ensure_folder, key_set, merge_
                                           this_call, write_report)
 from footforce.benchmarks.specs import Entry, expand_allocators
 from footforce.control.mpc_controller import MPCSettings
+from footforce.benchmarks.gaits import OWN_GAIT, check_gaits
 from footforce.control.simulation import CONTROLLERS, WRENCH_AXES, _check_push, default_gait, simulate
-from footforce.dynamics.config import gait_names
 from footforce.errors import ConfigError, FootforceError
 
-#: the ``gait`` column of a run in the config's own ``[gait]`` (no named gait)
-OWN_GAIT = "default"
 #: the summary columns a row keeps (:meth:`~footforce.control.simulation.SimulationResult.summary`), with dtypes
 SUMMARY_COLUMNS = {
     "planned_distance_m": "float64", "distance_m": "float64", "distance_ratio": "float64",
@@ -115,14 +113,11 @@ def largest_pushes(table: pd.DataFrame) -> pd.DataFrame:
 
 def _gaits_of(config: str, gaits: Sequence[str] | None) -> list[str]:
     """The gaits to walk ``config`` in: ``gaits`` (each a named gait of it, else
-    ConfigError), or its default (:func:`~footforce.control.simulation.default_gait`)."""
+    ConfigError: :func:`~footforce.benchmarks.gaits.check_gaits`), or its default
+    (:func:`~footforce.control.simulation.default_gait`)."""
     if gaits is None:
         return [default_gait(config) or OWN_GAIT]
-    named = gait_names(config)
-    for gait in gaits:
-        if gait != OWN_GAIT and gait not in named:
-            raise ConfigError(f"config {config!r} has no gait {gait!r}; it has {named + [OWN_GAIT]}")
-    return list(gaits)
+    return check_gaits(config, gaits)
 
 
 def run_closed_loop(

@@ -1,7 +1,8 @@
 """Energy metrics of allocators over one gait cycle, for ``footforce bench energy`` and
-the sweeps: configs x allocators x solvers x mu -> ``energy.csv`` (docs/reports.md; one
-row per entry, as in qpbenchmark), one row per (config, allocator, solver, settings, mu,
-bounds), the metrics of :mod:`footforce.benchmarks.energy`.
+the sweeps: configs (x named gaits) x allocators x solvers x mu -> ``energy.csv``
+(docs/reports.md; one row per entry, as in qpbenchmark), one row per (config, allocator,
+solver, settings, mu, bounds), the metrics of :mod:`footforce.benchmarks.energy`; a config
+walked in a named gait is the ``config`` ``LABEL/GAIT`` (:mod:`footforce.benchmarks.gaits`).
 
 Every problem gets the run's :class:`~footforce.benchmarks.defaults.Bounds`, recorded in
 each row as ``fz_min_N``, ``fz_max_N``, ``torque_limit_Nm`` (key columns: another bound is
@@ -27,11 +28,12 @@ from footforce import dynamics
 from footforce.allocation.problem import check_scalars
 from footforce.benchmarks.defaults import BOUND_COLUMNS, ENERGY_ALLOCATORS, MU, Bounds
 from footforce.benchmarks.energy import energy_report
+from footforce.benchmarks.gaits import check_gaits, gait_label, load_in_gait
 from footforce.benchmarks.problems import allocate_trajectory, wrench_residuals
 from footforce.benchmarks.reports import (Schema, describe_failures, ensure_folder, merge_rows, read_existing,
                                           this_call, write_report)
 from footforce.benchmarks.specs import Entry, expand_allocators
-from footforce.errors import FootforceError, ProblemError
+from footforce.errors import ConfigError, FootforceError, ProblemError
 
 #: the energy metrics of :meth:`benchmarks.energy.EnergyReport.as_row`, with their dtypes
 METRIC_COLUMNS = {
@@ -129,17 +131,22 @@ def run_energy(
     progress: bool = True,
     *,
     bounds: Bounds = Bounds(),
+    gaits: Sequence[str] | None = None,
 ) -> pd.DataFrame:
-    """Energy metrics of every (config, allocator, solver, settings, mu) over one gait
-    cycle, every problem with ``bounds``; with ``out`` merged into ``out/energy.csv``.
+    """Energy metrics of every (config, gait, allocator, solver, settings, mu) over one
+    gait cycle, every problem with ``bounds``; with ``out`` merged into ``out/energy.csv``.
 
     ``configs``: preset names, TOML paths or :class:`dynamics.Config` objects (their
-    ``config`` column is the name given, or ``Config.name``). A config that loads but
-    cannot walk (e.g. a body height beyond the leg's reach) gives failed rows; an unknown
-    config, allocator, option or solver raises before anything runs. Rows already in the
-    report are skipped unless ``rerun``. Returns the rows this call asked for, computed
-    now or found in the report, as the :data:`ENERGY` table plus the column
-    :data:`CACHED` (True: found in the report, not computed).
+    ``config`` column is the name given, or ``Config.name``). ``gaits``: named gaits
+    every config (a name or path then) must have, each walked: the ``config`` column is
+    ``LABEL/GAIT`` (LABEL the name given), as ``Config.name`` is for ``load_config(...,
+    gait=GAIT)``; ``"default"`` is the config as it loads without one (``LABEL``); None:
+    each config as it loads. A config that loads but cannot walk (e.g. a body height
+    beyond the leg's reach) gives failed rows; an unknown config, gait, allocator, option
+    or solver raises before anything runs. Rows already in the report are skipped unless
+    ``rerun``. Returns the rows this call asked for, computed now or found in the report,
+    as the :data:`ENERGY` table plus the column :data:`CACHED` (True: found in the
+    report, not computed).
     """
     mus = [float(m) for m in mus]
     for mu in mus:
@@ -147,8 +154,7 @@ def run_energy(
     if not isinstance(bounds, Bounds):
         raise ProblemError(f"bounds must be a footforce.benchmarks.defaults.Bounds, got {bounds!r}")
     entries = expand_allocators(allocators, solvers)
-    loaded = [(c.name, c) if isinstance(c, dynamics.Config) else (str(c), dynamics.load_config(c, warn_unphysical=False))
-              for c in configs]
+    loaded = _load_configs(configs, gaits)
     path = ensure_folder(out) / "energy.csv" if out is not None else None
     existing, done = read_existing(path, ENERGY, rerun)
     key = {label: {(entry, mu): ENERGY.key_of({"config": label, **entry.keys, "mu": mu, **bounds.columns()})
@@ -168,3 +174,19 @@ def run_energy(
     return this_call(existing, ENERGY, (k for mine in key.values() for k in mine.values()), done)
 
 
+
+
+def _load_configs(configs: Sequence, gaits: Sequence[str] | None) -> list[tuple[str, dynamics.Config]]:
+    """(``config`` column, config) of every config in every gait of ``gaits`` (None: as
+    it loads), every gait checked (:func:`~footforce.benchmarks.gaits.check_gaits`) before
+    any robot is built; a :class:`dynamics.Config` object cannot take a gait (ConfigError)."""
+    if gaits is None:
+        return [(c.name, c) if isinstance(c, dynamics.Config)
+                else (str(c), dynamics.load_config(c, warn_unphysical=False)) for c in configs]
+    for c in configs:
+        if isinstance(c, dynamics.Config):
+            raise ConfigError(f"gaits {list(gaits)} need each config as a preset name or TOML path; "
+                              f"{c.name!r} is a Config already loaded in its gait")
+        check_gaits(c, gaits)
+    return [(gait_label(str(c), g), load_in_gait(c, g, warn_unphysical=False)) for c in configs
+            for g in dict.fromkeys(gaits)]

@@ -28,6 +28,7 @@ from footforce.dynamics.config import DH_KEYS
 from footforce.benchmarks.energy_bench import result_row
 from footforce.benchmarks.defaults import BOUND_COLUMNS, MU, Bounds
 from footforce.benchmarks.energy import joint_torques
+from footforce.benchmarks.gaits import check_gaits, load_in_gait
 from footforce.benchmarks import figures
 from footforce.benchmarks.problems import allocate_trajectory
 from footforce.benchmarks.reports import Schema, ensure_folder, write_report
@@ -191,19 +192,29 @@ def reproduce(
     qp_solver: str = "daqp",
     progress: bool = True,
     bounds: Bounds = Bounds(),
+    gait: str | None = None,
 ) -> Reproduction:
     """Run approaches 1-3, the lower bound and the QP variants (at ``mu``) on one gait
     cycle of ``config``, every problem with ``bounds`` (fz bounds, torque limit; recorded
     in table3.csv and comparison.csv); with ``out`` write table3.csv, comparison.csv,
     forces.csv, torques.csv and fig05..fig10 PNGs there. Table 3's values fill
     ``paper_W`` and ``rel_error`` only on the paper's robot (:func:`is_paper_robot`), else
-    they are empty (the paper's bounds are the defaults: fz >= 0, no other)."""
+    they are empty (the paper's bounds are the defaults: fz >= 0, no other).
+
+    ``gait``: a named gait of ``config`` (a preset name or TOML path then; one it lacks is
+    a ConfigError before any work), the cycle walked :func:`dynamics.load_config`'s
+    ``gait=`` and the summary's name ``CONFIG/GAIT``; None: the config as it loads."""
+    if gait is not None:
+        if isinstance(config, dynamics.Config):
+            raise ConfigError(f"gait {gait!r} needs the config as a preset name or TOML path; {config.name!r} is "
+                              f"a Config already loaded in its gait")
+        check_gaits(config, [gait])
     folder = ensure_folder(out) if out is not None else None
     if not isinstance(bounds, Bounds):
         raise ProblemError(f"bounds must be a footforce.benchmarks.defaults.Bounds, got {bounds!r}")
     names = [*APPROACHES.values(), *EXTRA_ALLOCATORS]
     allocators = {n: get_allocator(n, **({"solver": qp_solver} if n.startswith("qp-") else {})) for n in names}
-    config = config if isinstance(config, dynamics.Config) else dynamics.load_config(config)
+    config = config if isinstance(config, dynamics.Config) else load_in_gait(config, gait)
     forces, torques, rows = {}, {}, []
     with _side_process(folder is not None) as side:
         if side is not None:  # pyplot imported there while the cycle is walked

@@ -8,6 +8,8 @@ A grid file::
                                             # relative path is read beside the grid file), or
                                             # a list of them: ["paper", "go1", "a1", "solo12"]
     allocators  = ["min-force", "min-torque", "min-power"]   # NAME or NAME:KEY=VALUE,...
+    gait        = "trot"                    # a named gait every config has, or a list of them
+                                            # (optional; the config column is then CONFIG/GAIT)
     solver      = "daqp"                    # backend of the qp-* allocators (optional)
     mu          = [0.6]                     # friction coefficient(s) (default 0.6; or in [grid])
 
@@ -15,11 +17,16 @@ A grid file::
     "gait.foot_lateral_offset" = [0.13, 0.153, 0.17]
     "robot.trunk_mass"         = [0.297, 0.6]
 
-A grid key is any config key (``dynamics.known_keys()``) or ``mu``; with several configs
+A grid key is any config key (``dynamics.known_keys()``) or ``mu``; with several configs (or gaits)
 every case runs on each of them (the ``[grid]`` table may then be left out: one case per
 config and mu), and a key must suit every config (``robot.link_lengths`` is the DH
-robot's, not a URDF robot's: a ConfigError naming the case). The grid is validated
-whole before the first case runs: every key, every allocator spec and solver, every mu
+robot's, not a URDF robot's: a ConfigError naming the case). ``gait`` walks every config
+in that named gait (``[gaits.NAME]``, a URDF robot's derived ones; ``"default"``: the
+config as it loads), or in each of a list; the ``config`` column is then ``CONFIG/GAIT``,
+as :attr:`dynamics.Config.name` (:mod:`footforce.benchmarks.gaits`). The gait is the
+grid's, not a command-line flag's, as every other input of the experiment is: the file
+alone says what its ``sweep.csv`` holds. The grid is validated whole before the first
+case runs: every key, every config's gaits, every allocator spec and solver, every mu
 (> 0), and every case's config, built from the base with the case's values
 (:meth:`dynamics.Config.with_overrides` checks each value's type and range); the first
 bad one is a :class:`~footforce.errors.ConfigError` naming the key, the value and the
@@ -56,11 +63,12 @@ from tqdm.auto import tqdm
 from footforce import dynamics
 from footforce._optional import require
 from footforce.benchmarks.energy_bench import METRIC_COLUMNS, OUTCOME_COLUMNS, energy_rows, failed_energy_row
+from footforce.benchmarks.gaits import check_gaits, gait_label, load_in_gait
 from footforce.benchmarks.reports import Schema, ensure_folder, merge_rows, read_existing, write_atomic, write_report
 from footforce.benchmarks.specs import Entry, expand_allocators
 from footforce.errors import ConfigError
 
-GRID_KEYS = ("description", "config", "allocators", "solver", "mu", "grid")
+GRID_KEYS = ("description", "config", "gait", "allocators", "solver", "mu", "grid")
 DEFAULT_ALLOCATORS = ("min-force", "min-torque", "min-power")
 DEFAULT_MU = 0.6  # friction coefficient of the QPs and of the friction-share columns
 GRIDS_DIR = Path(__file__).parent / "grids"
@@ -79,6 +87,7 @@ class Grid:
     solver: str | None = None
     description: str = ""
     folder: Path | None = None  # the grid file's folder: a relative TOML config is read from there
+    gaits: tuple[str, ...] = ()  # named gaits every config walks (the grid's ``gait``); none: as each loads
 
     def config_path(self, name: str) -> str:
         """Where a config of :attr:`configs` is read from: a relative ``.toml`` path beside
@@ -96,14 +105,21 @@ class Grid:
 
     @cached_property
     def bases(self) -> dict[str, dynamics.Config]:
-        """The configs the cases start from, by name as given (their leg's unphysical
-        inertia not warned of)."""
-        return {name: dynamics.load_config(self.config_path(name), warn_unphysical=False) for name in self.configs}
+        """The configs the cases start from, by their ``config`` column: the name as given,
+        ``NAME/GAIT`` in each of :attr:`gaits` (their leg's unphysical inertia not warned
+        of). Every config's gaits are checked before the first robot is built."""
+        for name in self.configs if self.gaits else ():
+            try:
+                check_gaits(self.config_path(name), self.gaits)
+            except ConfigError as exc:
+                raise ConfigError(f"grid {self.name!r}: {exc}") from None
+        return {gait_label(name, gait): load_in_gait(self.config_path(name), gait, warn_unphysical=False)
+                for name in self.configs for gait in self.gaits or (None,)}
 
     @property
     def base(self) -> dynamics.Config:
-        """The first of :attr:`bases` (the only one of a one-config grid)."""
-        return self.bases[self.configs[0]]
+        """The first of :attr:`bases` (the only one of a one-config grid without gaits)."""
+        return next(iter(self.bases.values()))
 
     @cached_property
     def cases(self) -> tuple[Case, ...]:
@@ -118,7 +134,7 @@ class Grid:
                 try:
                     config = base.with_overrides(overrides) if overrides else base
                 except ConfigError as exc:
-                    case = ", ".join([f"config = {json.dumps(label)}"] * (len(self.configs) > 1)
+                    case = ", ".join([f"config = {json.dumps(label)}"] * (len(self.bases) > 1)
                                      + [f"{k} = {json.dumps(v)}" for k, v in overrides.items()])
                     raise ConfigError(f"grid {self.name!r}, case {case}: {exc}") from None
                 cases += [Case(label, overrides, mu, config) for mu in self.mus]
@@ -147,7 +163,7 @@ class Case:
     """One point of a grid: the config it starts from, its config values, its friction
     coefficient, and that config with those values."""
 
-    label: str  # the base config's name as the grid gives it (the ``config`` column)
+    label: str  # the base config's name as the grid gives it, /GAIT in a named gait (the ``config`` column)
     overrides: dict  # config key -> value
     mu: float
     config: dynamics.Config
@@ -182,10 +198,15 @@ def parse_grid(data: dict, name: str = "grid", folder: str | Path | None = None)
                           f"got {data.get('config')!r}")
     if len(set(configs)) < len(configs):
         raise ConfigError(f"config in grid {name!r} repeats a config: {configs!r}")
+    gaits = data.get("gait", [])
+    gaits = gaits if isinstance(gaits, list) else [gaits]
+    if not all(isinstance(g, str) and g for g in gaits) or len(set(gaits)) < len(gaits) or ("gait" in data and not gaits):
+        raise ConfigError(f"gait in grid {name!r} must be a named gait or a list of different ones, "
+                          f"got {data.get('gait')!r}")
     grid = data.get("grid", {})
-    if not isinstance(grid, dict) or not (grid or len(configs) > 1):
+    if not isinstance(grid, dict) or not (grid or len(configs) * max(1, len(gaits)) > 1):
         raise ConfigError(f"grid {name!r} needs a [grid] table of 'section.key' = [values, ...] "
-                          f"(or a list of several configs)")
+                          f"(or a list of several configs or gaits)")
     known = set(dynamics.known_keys())
     axes, mus = {}, data.get("mu", [DEFAULT_MU])
     for key, values in grid.items():
@@ -220,7 +241,7 @@ def parse_grid(data: dict, name: str = "grid", folder: str | Path | None = None)
     if not isinstance(description, str):
         raise ConfigError(f"description in grid {name!r} must be text, got {description!r}")
     grid = Grid(name, tuple(configs), axes, mus, tuple(allocators), solver, description,
-                Path(folder) if folder is not None else None)
+                Path(folder) if folder is not None else None, tuple(gaits))
     grid.entries  # noqa: B018 -- an unknown allocator, option or solver fails now, not in some case
     grid.cases  # noqa: B018 -- the base config and every case's values too
     return grid
@@ -457,12 +478,12 @@ def plot_power_ratio(table: pd.DataFrame, grid: Grid, path: str | Path, *, base:
         others = [k for k in axes_keys if k != key]
         for (label, *values), group in ratio.groupby(["config", *others], dropna=False):  # a line never joins configs
             group = group.sort_values(key)
-            at_base = base is not None and label == grid.configs[0] and all(
+            at_base = base is not None and label == next(iter(grid.bases)) and all(
                 np.isclose(v, base.get(k, np.nan)) for k, v in zip(others, values) if k != "mu")
             ax.plot(group[key], group["ratio"], color="C3" if at_base else "0.6", lw=2.2 if at_base else 0.7,
                     alpha=1.0 if at_base else 0.6, marker="o" if at_base else None, ms=4,
                     label="others at base config" if at_base else None, zorder=3 if at_base else 2)
-            if len(grid.configs) > 1:  # which robot each line is
+            if len(grid.bases) > 1:  # which robot (and gait) each line is
                 ax.annotate(label, (group[key].iloc[-1], group["ratio"].iloc[-1]), fontsize=7,
                             xytext=(3, 0), textcoords="offset points", va="center")
         if base is not None and key in base and _is_number(base[key]):

@@ -37,6 +37,7 @@ from footforce.allocation.problem import check_scalars
 from footforce.allocation.result import Allocation
 from footforce.benchmarks.baselines import BASELINES, raw_daqp
 from footforce.benchmarks.defaults import BOUND_COLUMNS, MU, TIMING_SCENARIOS, Bounds
+from footforce.benchmarks.gaits import check_gaits, gait_label, load_in_gait
 from footforce.benchmarks.problems import batch_problem, problem_options
 from footforce.benchmarks.reports import (Schema, describe_failures, ensure_folder, merge_rows, read_existing,
                                           this_call, write_report)
@@ -101,10 +102,29 @@ def scenario_config(name: str) -> str:
     return "paper" if name in RANDOM_SCENARIOS else name
 
 
-def scenario_trajectory(name: str):
-    """The walk a scenario's problems come from, :func:`scenario_config`'s (ConfigError
-    naming a bad one)."""
-    return dynamics.walk(dynamics.load_config(scenario_config(name), warn_unphysical=False))
+def is_config_scenario(name: str) -> bool:
+    """Whether scenario ``name`` is a config's walk (not random, infeasible or ``mpc:CONFIG``):
+    the scenarios a ``gait`` applies to."""
+    return name not in RANDOM_SCENARIOS and not name.startswith(MPC_PREFIX)
+
+
+def scenario_gait(name: str, gait: str | None) -> str | None:
+    """The gait scenario ``name`` walks when the run asks for ``gait``: it, on a config's
+    walk (:func:`is_config_scenario`); None (the config as it loads) on the others."""
+    return gait if is_config_scenario(name) else None
+
+
+def scenario_label(name: str, gait: str | None = None) -> str:
+    """The ``scenario`` column of scenario ``name`` in a run with ``gait``: ``NAME/GAIT`` on
+    a config's walk in a named gait (:func:`~footforce.benchmarks.gaits.gait_label`), else
+    ``name``."""
+    return gait_label(name, scenario_gait(name, gait))
+
+
+def scenario_trajectory(name: str, gait: str | None = None):
+    """The walk a scenario's problems come from, :func:`scenario_config`'s in
+    :func:`scenario_gait` (ConfigError naming a bad one)."""
+    return dynamics.walk(load_in_gait(scenario_config(name), scenario_gait(name, gait), warn_unphysical=False))
 
 
 def make_scenario(name: str, n: int = 100, *, mu: float = MU, seed: int = 0, trajectory=None,
@@ -336,12 +356,15 @@ def run_timing(
     rerun: bool = False,
     progress: bool = True,
     bounds: Bounds = Bounds(),
+    gait: str | None = None,
 ) -> pd.DataFrame:
     """Time every (allocator, solver, settings) on each scenario's problems (see
     :func:`make_scenario`: a config's walk, ``random`` or ``infeasible``; each problem
     with ``bounds``); with ``out`` merged into ``out/timing.csv``. Returns the rows this
     call asked for as the :data:`TIMING` table plus the column :data:`CACHED`, as
-    :func:`run_energy` does.
+    :func:`run_energy` does. ``gait``: a named gait every config scenario walks (each must
+    have it, else ConfigError before any timing), scenario ``CONFIG/GAIT``
+    (:func:`scenario_label`); ``random``, ``infeasible`` and ``mpc:CONFIG`` keep theirs.
 
     ``allocators`` default to every registered one, ``solvers`` (for ``qp-*``) to every
     installed backend. Each problem is timed as one ``allocate`` call, in order (warm
@@ -367,33 +390,38 @@ def run_timing(
     if not isinstance(bounds, Bounds):
         raise ProblemError(f"bounds must be a footforce.benchmarks.defaults.Bounds, got {bounds!r}")
     entries = expand_allocators(allocators or available_allocators(), solvers, default_solvers=available_solvers())
+    if gait is not None:
+        for name in filter(is_config_scenario, scenarios):
+            check_gaits(name, [gait])
     path = ensure_folder(out) / "timing.csv" if out is not None else None
     existing, done = read_existing(path, TIMING, rerun)
 
     jobs, asked = {}, []  # scenario -> [(key columns, Entry or baseline name)]; every key asked for
     for scenario in scenarios:
+        label = scenario_label(scenario, gait)
         if scenario.startswith(MPC_PREFIX):  # the MPC's one row (mpc_row)
-            keys = {"scenario": scenario, "allocator": "mpc-force", "solver": "daqp", "settings": "cone=pyramid",
+            keys = {"scenario": label, "allocator": "mpc-force", "solver": "daqp", "settings": "cone=pyramid",
                     "path": "single", **bounds.columns()}
             asked.append(TIMING.key_of(keys))
             jobs[scenario] = [(keys, None)] if TIMING.key_of(keys) not in done else []
             continue
         mine = []
         for entry in entries:
-            mine += [({"scenario": scenario, **entry.keys, "path": kind, **bounds.columns()}, entry)
+            mine += [({"scenario": label, **entry.keys, "path": kind, **bounds.columns()}, entry)
                      for kind in PATHS if kind in paths]
         if baselines:
-            mine += [({"scenario": scenario, "allocator": name, "solver": solver, "settings": "cone=pyramid",
+            mine += [({"scenario": label, "allocator": name, "solver": solver, "settings": "cone=pyramid",
                        "path": "single", **bounds.columns()}, name) for name, (solver, _) in BASELINES.items()]
         asked += [TIMING.key_of(keys) for keys, _ in mine]
         jobs[scenario] = [(keys, what) for keys, what in mine if TIMING.key_of(keys) not in done]
 
-    walks = {}  # config -> its walk, each once; every scenario's config checked before any timing
+    walks = {}  # (config, gait) -> its walk, each once; every scenario's config checked before any timing
     for name in scenarios:
+        walk = (scenario_config(name), scenario_gait(name, gait))
         if jobs[name] and name.startswith(MPC_PREFIX):
             walks[name] = mpc_horizons(name, instants, mu, bounds)
-        elif jobs[name] and scenario_config(name) not in walks:
-            walks[scenario_config(name)] = scenario_trajectory(name)
+        elif jobs[name] and walk not in walks:
+            walks[walk] = scenario_trajectory(name, gait)
     bar = tqdm(total=sum(map(len, jobs.values())), desc="bench timing", disable=not progress, leave=False)
     for scenario_name, mine in jobs.items():
         if not mine:
@@ -403,7 +431,7 @@ def run_timing(
                                   TIMING)
             bar.update()
             continue
-        trajectory = walks[scenario_config(scenario_name)]
+        trajectory = walks[scenario_config(scenario_name), scenario_gait(scenario_name, gait)]
         scenario = make_scenario(scenario_name, instants, mu=mu, seed=seed, trajectory=trajectory, bounds=bounds)
         stance_feet = max(p.n_feet for p in scenario.problems)
         for keys, what in mine:
