@@ -1,6 +1,6 @@
 """The ``footforce`` command: a thin argparse layer over functions a notebook can call.
 
-Exit codes scripts can rely on: 0 success; 2 bad input (unknown config, key, allocator,
+Exit codes scripts can rely on: 0 success; 2 bad input (unknown config, gait, key, allocator,
 solver, bad value, unsupported output format; also argparse usage errors); 3 an output
 folder or file that cannot be written; 4 the job ran but its check failed (``reproduce
 --check`` off the paper, ``simulate`` fell, ``sweep`` rows without a result); 1 anything

@@ -11,6 +11,7 @@ instant (docs/planning.md)."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -240,3 +241,68 @@ def test_sweep_command_with_a_grid_gait_writes_the_gaits_rows(go1c, trot, tmp_pa
     assert table.config.tolist() == [f"{go1c}/trot"]
     direct = energy_row(trot, get_allocator(ALLOCATOR), 0.6)
     assert table.power_W.item() == pytest.approx(direct["power_W"], rel=1e-12)
+
+
+# --------------------------------------------------------------------------- docs/planning.md, "Energy on the plans"
+
+PLANNING = Path(__file__).resolve().parents[1] / "docs" / "planning.md"
+ENERGY_ON_PLANS = ("footforce bench energy --configs go1_centroidal.toml a1_centroidal.toml solo12_centroidal.toml "
+                   "anymal_c-urdf.toml --gaits wave trot --allocators min-force min-torque min-power qp-force qp-power "
+                   "qp-joule min-abs-power --torque-limit robot")
+ON_PLANS_COLUMNS = ["min-force", "min-torque", "min-power", "qp-force", "qp-power", "qp-joule", "min-abs-power"]
+
+
+def energy_on_plans() -> tuple[str, dict[tuple[str, str], list[str]]]:
+    """The section's text and its table's rows by (robot, gait)."""
+    text = PLANNING.read_text(encoding="utf-8").split("\n## Energy on the plans\n", 1)[1]
+    rows = {}
+    for line in text.splitlines():
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if line.startswith("| ") and cells[1] in ("trot", "wave"):
+            rows[cells[0], cells[1]] = cells
+    return text, rows
+
+
+def on_plans_cells(rows: pd.DataFrame) -> list[str]:
+    """One robot and gait's rows of energy.csv (by allocator) as the table prints them:
+    four significant digits, in brackets how far a closed form is above the bound, A3 / A1
+    to four decimals, A3's OPTIMAL share, the largest joint torque of A3 and qp-power."""
+    def number(v):
+        return "—" if math.isnan(v) else f"{v:.4g}"
+
+    bound = rows.loc["min-abs-power", "power_W"]
+    cells = []
+    for name in ON_PLANS_COLUMNS:
+        power = rows.loc[name, "power_W"]
+        above = 100 * (power / bound - 1)
+        closed_form = name.startswith("min-") and name != "min-abs-power" and not math.isnan(above)
+        cells.append(number(power) + (f" ({above:+.2g} %)" if abs(above) < 100 else f" ({above:+.0f} %)")
+                     * closed_form)
+    peak = rows[["peak_torque_j1_Nm", "peak_torque_j2_Nm", "peak_torque_j3_Nm"]].max(axis=1)
+    return cells + [f"{rows.loc['min-power', 'power_W'] / rows.loc['min-force', 'power_W']:.4f}",
+                    f"{100 * rows.loc['min-power', 'ok_share']:.0f} %",
+                    f"{number(peak['min-power'])} / {number(peak['qp-power'])}"]
+
+
+def test_energy_on_plans_names_its_command_and_files():
+    text, rows = energy_on_plans()
+    assert ENERGY_ON_PLANS in text
+    assert 'base = "go1"\n[plan]\nmethod = "centroidal"\n' in text
+    assert '[robot]\nurdf = "anymal_c_simple_description/anymal"\nfeet = ["LF_FOOT", "RF_FOOT", "LH_FOOT", "RH_FOOT"]\n' in text
+    assert sorted(rows) == sorted((r, g) for r in ("go1", "a1", "solo12", "anymal_c") for g in ("trot", "wave"))
+
+
+@pytest.mark.slow
+def test_energy_on_plans_go1_rows_come_back(tmp_path, monkeypatch):
+    """Go1's two rows of the table, from the command's own arguments on its file alone."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "go1_centroidal.toml").write_text('base = "go1"\n[plan]\nmethod = "centroidal"\n')
+    args = ENERGY_ON_PLANS.split()[1:]
+    configs = args.index("--configs")
+    args[configs + 1:args.index("--gaits")] = ["go1_centroidal.toml"]
+    assert main(["-q", *args, "--out", "out"]) == EXIT_OK
+    table = pd.read_csv(tmp_path / "out" / "energy.csv")
+    _, shown = energy_on_plans()
+    for gait in ("trot", "wave"):
+        rows = table[table.config == f"go1_centroidal.toml/{gait}"].set_index("allocator")
+        assert on_plans_cells(rows) == shown["go1", gait][2:], gait
