@@ -440,12 +440,14 @@ class _Runner:
         self.swing_times = plan.swing_time  # (N, 4) [s] since lift-off, 0 in stance
         # (N, 4) [s]: the shorter of the time since touch-down and the time to lift-off
         self.stance_margin = np.minimum(plan.stance_time, gait.duty_factor * gait.cycle_time - plan.stance_time)
-        foot_geoms, foot_sites = self._feet()
-        self.leg_of_geom = {model.geom(n).id: leg for leg, n in enumerate(foot_geoms)}
-        self.foot_sites = np.array([model.site(n).id for n in foot_sites])
+        # the foot geoms and sites are named by the robot's foot frames (LF RF LH RH), the joints by its joint names
+        self.leg_of_geom = {model.geom(n).id: leg for leg, n in enumerate(robot.feet)}
+        self.foot_sites = np.array([model.site(n).id for n in robot.feet])
         self.floor = model.geom("floor").id
         self.sole_offset = np.array([0.0, 0.0, -built.foot_radius])  # foot centre -> lowest point [m]
-        self.q_adr, self.v_adr = self._joint_addresses()  # (4, 3) into qpos, qvel
+        joints = [[model.joint(str(n)) for n in leg] for leg in robot.joint_names]
+        self.q_adr = np.array([[j.qposadr[0] for j in leg] for leg in joints])  # (4, 3) into qpos
+        self.v_adr = np.array([[j.dofadr[0] for j in leg] for leg in joints])  # (4, 3) into qvel
         self.trunk_body = 1  # the free-floating trunk: MuJoCo's first body after the world
         self.push_window = (math.inf, math.inf)  # [s] start, end of the push
         self.push_force = np.zeros(3)  # [N], world axes
@@ -709,19 +711,7 @@ class _Runner:
         distance, less the lag of its start from rest."""
         return float(self.controller.reference(cycles * self.traj.cycle_time, 0, np.zeros(2))[0][0])
 
-    # ------------------------------------------------------------------ layout
-    def _feet(self) -> tuple[tuple[str, ...], tuple[str, ...]]:
-        """Foot geom names and foot site names (LF RF LH RH): the robot's foot frames."""
-        feet = tuple(self.config.robot.feet)
-        return feet, feet
-
-    def _joint_addresses(self) -> tuple[np.ndarray, np.ndarray]:
-        """Addresses (4, 3) of the leg joints in qpos and qvel, by the robot's joint names."""
-        names = self.config.robot.joint_names
-        q_adr = np.array([[self.model.joint(str(n)).qposadr[0] for n in leg] for leg in names])
-        v_adr = np.array([[self.model.joint(str(n)).dofadr[0] for n in leg] for leg in names])
-        return q_adr, v_adr
-
+    # ------------------------------------------------------------------ commands
     def _settle_command(self):
         """The command that holds the t = 0 posture on four feet while settling (a callable)."""
         wrench, free = self.controller.static_plan(self.traj.q[0])
