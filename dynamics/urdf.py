@@ -7,7 +7,10 @@ order. Each leg is the three actuated joints on the path from the root link to i
 frame, trunk to foot, with whatever axes, offsets and mirroring the URDF gives them.
 
 The model is Pinocchio's, with a free-flyer root joint: the body frame is the URDF's root
-link frame (docs/conventions.md, "Real robots"). The URDF's ``<collision>`` boxes, cylinders
+link frame (docs/conventions.md, "Real robots"). Joints on no leg (an arm on the trunk, as
+example-robot-data's ``b1-z1``) are locked at their neutral posture, clipped into their
+limits (Pinocchio's ``buildReducedModel``): their links ride on the trunk, their masses
+with it, and a :class:`LockedJointsWarning` names them. The URDF's ``<collision>`` boxes, cylinders
 and spheres become the robot's :attr:`~dynamics.robot.Robot.collision_shapes` (meshes are
 left out and counted). Nothing here special-cases a robot.
 """
@@ -29,7 +32,12 @@ from footforce.errors import ConfigError, MissingDependency
 #: where example-robot-data installs its robots, inside its distribution
 ROBOTS_PREFIX = "cmeel.prefix/share/example-robot-data/robots"
 
-__all__ = ["LEG_NAMES", "ROBOTS_PREFIX", "dropped_meshes", "pinocchio", "resolve_urdf", "shipped_urdfs", "urdf_robot"]
+__all__ = ["LEG_NAMES", "ROBOTS_PREFIX", "LockedJointsWarning", "dropped_meshes", "pinocchio", "resolve_urdf",
+           "shipped_urdfs", "urdf_robot"]
+
+
+class LockedJointsWarning(UserWarning):
+    """A URDF's joints on no leg were locked: their links ride on the trunk (:func:`urdf_robot`)."""
 
 def _shipped_by_name() -> dict[str, list[Path]]:
     """Every URDF example-robot-data ships, under each name it goes by: its file's stem and
@@ -158,7 +166,32 @@ def urdf_robot(path: str | Path, feet, motors: Motors | None = None) -> Robot:
     except (ValueError, RuntimeError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise ConfigError(f"robot.urdf = {str(path)!r}: Pinocchio cannot parse it: {first}") from exc
+    model, locked = _lock_joints_off_the_legs(model, tuple(feet))
+    if locked:
+        warnings.warn(f"{path.name}: joints on no leg locked at their neutral posture (their links ride on the trunk): "
+                      f"{locked}", LockedJointsWarning, stacklevel=2)
     return Robot(model, tuple(feet), motors or Motors(), collision_shapes=collision_shapes(path), path=path)
+
+
+def _lock_joints_off_the_legs(model, feet: tuple[str, ...]):
+    """``model`` with every joint that is on no foot's chain to the root locked at its
+    neutral posture clipped into its limits, and the locked joints' names (none: the model
+    itself). A foot frame the model lacks is left to :class:`~dynamics.robot.Robot` to name."""
+    on_legs = set()
+    for name in feet:
+        if not model.existFrame(name):
+            return model, []
+        joint = model.frames[model.getFrameId(name)].parentJoint
+        while joint > 1:  # 0 the universe, 1 the free flyer
+            on_legs.add(joint)
+            joint = model.parents[joint]
+    off = [joint for joint in range(2, model.njoints) if joint not in on_legs]
+    if not off:
+        return model, []
+    pin = pinocchio()
+    low, high = model.lowerPositionLimit, model.upperPositionLimit
+    posture = np.clip(pin.neutral(model), np.where(np.isfinite(low), low, -np.inf), np.where(np.isfinite(high), high, np.inf))
+    return pin.buildReducedModel(model, off, posture), [model.names[joint] for joint in off]
 
 
 def __getattr__(name: str):
