@@ -46,6 +46,7 @@ URDF_ROBOTS = {
     "go2": ("go2", UNITREE_FEET),
     "b1": ("b1", UNITREE_FEET),
     "laikago": ("laikago", UNITREE_FEET),
+    "b1-z1": ("b1-z1", UNITREE_FEET),  # B1 with a Z1 arm: the arm's joints locked (dynamics/urdf.py)
 }
 PRESETS = ("go1", "a1", "solo12")
 GAITS = ("wave", "trot")
