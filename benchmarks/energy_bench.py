@@ -174,8 +174,6 @@ def run_energy(
     return this_call(existing, ENERGY, (k for mine in key.values() for k in mine.values()), done)
 
 
-
-
 def _load_configs(configs: Sequence, gaits: Sequence[str] | None) -> list[tuple[str, dynamics.Config]]:
     """(``config`` column, config) of every config in every gait of ``gaits`` (None: as
     it loads), every gait checked (:func:`~footforce.benchmarks.gaits.check_gaits`) before
