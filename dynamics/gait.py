@@ -30,8 +30,8 @@ class Schedule:
 def sample_times(cycle_time: float, dt: float) -> np.ndarray:
     """Midpoint samples ``t_k = (k + 1/2) dt``, k = 0..N-1 [s]: never on a contact switch
     that falls on a whole number of dt (every switch of the paper's gait, and of any gait
-    at 1 ms with the cycle a whole number of 0.1 s). A switch at an odd number of half
-    samples falls on a sample (HyQ's derived wave walk at 4 ms: T / 4 = 162.5 dt), whose
+    at 1 ms with the cycle a whole number of 0.1 s). A switch at (k + 1/2) dt falls on
+    sample k (HyQ's derived wave walk at 4 ms: T / 4 = 162.5 dt), whose
     contact state is then floating point's: consistent everywhere it is read (one
     :func:`schedule`), but a sample of either side."""
     n = int(round(cycle_time / dt))
