@@ -16,7 +16,10 @@ the cycle time in units of the pendulum time sqrt(l/g), the Froude number Fr = v
 (robots of one shape walking at one Froude number are dynamically similar), and the step
 height in units of l. The rules:
 
-- ``body_height`` h = 2/3 l below the hips, to 1 cm (legs bent to about 100 deg at the knee);
+- ``body_height`` h = 2/3 l below the hips, to 1 cm (legs bent to about 100 deg at the knee),
+  where every foot can follow its stroke and swing there within its joint limits; else the
+  nearest height in 1 cm steps (higher first) where it can with 5 % to spare
+  (:func:`reachable_height`; HyQ's thighs cannot at 2/3 l);
 - ``foot_lateral_offset`` R0 = the zero posture's lateral offset, at least l / 10, to 0.01 mm;
 - ``stroke_offset`` x_off = the centre of mass's x ahead of the hips' centre, to 1 cm (the
   stroke centred under the centre of mass);
@@ -36,7 +39,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from footforce.dynamics import swing
+from footforce.dynamics.floating_base import Evaluator
 from footforce.dynamics.robot import Robot, pinocchio
+from footforce.errors import UnreachableError
 
 
 @dataclass(frozen=True)
@@ -76,6 +82,12 @@ HEIGHT_SHARE = 2.0 / 3.0
 MIN_LATERAL_SHARE = 0.1
 #: the sample spacing to start from [s], and the fewest samples a cycle may have
 DT, MIN_SAMPLES = 0.004, 100
+#: how far from the rule's body height a reachable one is searched for, in leg lengths
+HEIGHT_SEARCH = 0.3
+#: the share of the stroke and of the body height a reachable height keeps to spare
+REACH_MARGIN = 0.05
+#: points of the swing :func:`_reaches` checks
+SWING_POINTS = 9
 
 
 @dataclass(frozen=True)
@@ -123,7 +135,7 @@ def derived_gait(robot: Robot, gait: str = DEFAULT_GAIT, gravity: float = 9.81) 
     dt = DT
     while cycle_time / dt < MIN_SAMPLES - 1e-9:
         dt /= 2
-    return {
+    values = {
         "duty_factor": rule.duty_factor,
         "cycle_time": cycle_time,
         "liftoff_phases": list(rule.liftoff_phases),
@@ -135,6 +147,57 @@ def derived_gait(robot: Robot, gait: str = DEFAULT_GAIT, gravity: float = 9.81) 
         "swing_end_rates": "zero",
         "dt": dt,
     }
+    values["body_height"] = reachable_height(robot, values, l)
+    return values
+
+
+def _reaches(evaluator: Evaluator, values: dict, height: float, margin: float = REACH_MARGIN) -> bool:
+    """Can every foot follow its path of one cycle within its joint limits, the trunk level
+    at ``height`` [m] above the feet and moving at the gait's speed: the ends of its stroke
+    and :data:`SWING_POINTS` points of its swing (body frame), with ``margin`` to spare (the
+    trunk that share of the height higher and lower, the stroke that much longer: a planned
+    trunk heaves, surges and tilts)?"""
+    robot = evaluator.robot
+    v, beta, period = values["body_speed"], values["duty_factor"], values["cycle_time"]
+    stroke = v * beta * period  # [m] the foot's travel back along the body in stance
+    spare = margin * np.array([stroke, 0.0, height])
+    s = np.linspace(0.0, (1.0 - beta) * period, SWING_POINTS)
+    path = np.zeros((SWING_POINTS, 3))
+    if beta < 1.0:
+        zero, travel = np.zeros(3), np.array([v * period, 0.0, 0.0])
+        coefficients = swing.swing_coefficients(zero, zero, zero, travel / 2 + [0.0, 0.0, values["step_height"]],
+                                                travel, zero, zero, (1.0 - beta) * period)
+        path = swing.evaluate(coefficients, s[:, None], (1.0 - beta) * period)[0]
+        path[:, 0] -= v * s  # the trunk moves on meanwhile
+    for leg in range(4):
+        lift_off = np.array([robot.hips[leg, 0] + values["stroke_offset"] - stroke / 2,
+                             robot.hips[leg, 1] + robot.sides[leg] * values["foot_lateral_offset"], -height])
+        points = np.vstack([lift_off + path, lift_off + [stroke, 0.0, 0.0]])
+        corners = np.array([[sx, 0.0, sz] for sx in (-1, 1) for sz in (-1, 1)])
+        targets = (points[:, None, :] + corners[None] * spare).reshape(-1, 3)
+        try:
+            evaluator.inverse_kinematics(leg, targets)
+        except UnreachableError:
+            return False
+    return True
+
+
+def reachable_height(robot: Robot, values: dict, leg_length: float) -> float:
+    """``values``' body height [m] where every foot can follow its path there
+    (:func:`_reaches` with no margin), else the nearest in 1 cm steps (higher first) where
+    it can with :data:`REACH_MARGIN`, within :data:`HEIGHT_SEARCH` leg lengths; the rule's
+    own where none is (the walk then says which foot cannot follow)."""
+    rule = values["body_height"]
+    if robot.closed_form_ik is not None:
+        return rule
+    evaluator = Evaluator(robot)
+    if _reaches(evaluator, values, rule, margin=0.0):
+        return rule
+    for k in range(1, int(HEIGHT_SEARCH * leg_length / 0.01) + 1):
+        for height in (_round(rule + 0.01 * k, 0.01), _round(rule - 0.01 * k, 0.01)):
+            if height > 0 and _reaches(evaluator, values, height):
+                return height
+    return rule
 
 
 def describe(robot: Robot, gait: str = DEFAULT_GAIT, gravity: float = 9.81) -> list[str]:

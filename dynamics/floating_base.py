@@ -124,33 +124,62 @@ class Evaluator:
         """Joint angles (n, 3) [rad] putting foot ``leg``'s frame at ``targets`` (n, 3) [m,
         body frame]: the leg's closed form where it has one (the paper's leg,
         :attr:`~dynamics.robot.Robot.closed_form_ik`), else damped Newton to
-        :data:`IK_TOLERANCE`, each solve warm-started from the previous one (targets along a
-        path), or from its own row of ``starts`` (n, 3) [rad] where given (a path solved
-        before, moved a little). Raises UnreachableError naming the foot."""
-        pin, model, data, robot = self.pin, self.model, self.data, self.robot
+        :data:`IK_TOLERANCE`, each step projected into the joint limits, each solve
+        warm-started from the previous one (targets along a path), or from its own row of
+        ``starts`` (n, 3) [rad] where given (a path solved before, moved a little); the first
+        from :meth:`ik_start`, or where that stalls at a limit from the knee bent the other
+        way (unprojected, from one start, HyQ's and ANYmal C's hind legs wandered to a branch
+        outside their limits, hundreds of radians round). Raises UnreachableError naming the
+        foot."""
+        robot = self.robot
         if robot.closed_form_ik is not None:
             return robot.closed_form_ik(leg, targets)
-        frame, columns = robot.foot_frames[leg], robot.v_index[leg]
-        q_legs = np.zeros((4, 3))
-        q_legs[leg] = self.ik_start(leg)
         out = np.zeros((len(targets), 3))
+        q = None
         for n, target in enumerate(targets):
             if starts is not None:
-                q_legs[leg] = starts[n]
-            for _ in range(IK_MAX_ITERATIONS):
-                q = self.configuration(q_legs)
-                pin.computeJointJacobians(model, data, q)
-                pin.updateFramePlacements(model, data)
-                error = target - data.oMf[frame].translation
-                if np.linalg.norm(error) < IK_TOLERANCE:
+                tries = [starts[n]]
+            elif q is None:
+                tries = self._ik_starts(leg)
+            else:
+                tries = [q]
+            for start in tries:
+                q, error = self._newton(leg, target, start)
+                if error < IK_TOLERANCE:
                     break
-                J = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)[:3, columns]
-                damping = IK_DAMPING * float(error @ error)
-                q_legs[leg] += J.T @ np.linalg.solve(J @ J.T + damping * np.eye(3), error)
             else:
                 raise UnreachableError(
                     f"the {LEG_NAMES[leg]} foot {robot.feet[leg]!r} cannot reach {np.round(target, 4).tolist()} m "
-                    f"(body frame): {np.linalg.norm(error):.3g} m short after {IK_MAX_ITERATIONS} Newton steps"
+                    f"(body frame) within its joint limits: {error:.3g} m short after {IK_MAX_ITERATIONS} Newton steps"
                 )
-            out[n] = q_legs[leg]
+            out[n] = q
         return out
+
+    def _ik_starts(self, leg: int) -> list[np.ndarray]:
+        """:meth:`ik_start`, then the same with the last joint bent 1 rad the other way
+        (clipped into its limits), (3,) [rad] each."""
+        first = self.ik_start(leg)
+        lower, upper = (limit[leg] for limit in self.robot.joint_limits)
+        other = first.copy()
+        other[2] = np.clip(first[2] + (1.0 if first[2] <= 0 else -1.0), lower[2], upper[2])
+        return [first, other]
+
+    def _newton(self, leg: int, target: np.ndarray, start: np.ndarray) -> tuple[np.ndarray, float]:
+        """Damped Newton from ``start`` (3,) [rad] towards ``target`` (3,) [m, body frame],
+        each step projected into the joint limits: the joint angles and the distance left [m]."""
+        pin, model, data, robot = self.pin, self.model, self.data, self.robot
+        frame, columns = robot.foot_frames[leg], robot.v_index[leg]
+        lower, upper = (limit[leg] for limit in robot.joint_limits)
+        q_legs = np.zeros((4, 3))
+        q_legs[leg] = start
+        for _ in range(IK_MAX_ITERATIONS):
+            pin.computeJointJacobians(model, data, self.configuration(q_legs))
+            pin.updateFramePlacements(model, data)
+            error = target - data.oMf[frame].translation
+            if np.linalg.norm(error) < IK_TOLERANCE:
+                break
+            J = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)[:3, columns]
+            damping = IK_DAMPING * float(error @ error)
+            step = q_legs[leg] + J.T @ np.linalg.solve(J @ J.T + damping * np.eye(3), error)
+            q_legs[leg] = np.clip(step, lower, upper)
+        return q_legs[leg].copy(), float(np.linalg.norm(error))
