@@ -47,9 +47,8 @@ SLACK_TOLERANCE = 1e-6
 #: the most samples (knots) per cycle the QPs solve for, ``[plan] max_samples``'s default: a
 #: finer schedule is planned on every m-th sample (:func:`knots`). Above every derived
 #: gait's samples (750 at most in docs/planning.md), below the 2600 of HyQ's 1 ms wave walk,
-#: whose QP clarabel cannot solve; 1300 knots of 2 ms it can, and then every sample between
-#: them is OPTIMAL (on 520 knots of 5 ms, 75 of the 2600 are not); the QPs' time grows with it
-PLAN_MAX_SAMPLES = 1300
+#: whose QP clarabel cannot solve (its 1300 at 2 ms it can); the QPs' time grows with it
+PLAN_MAX_SAMPLES = 1000
 #: the linearisations have converged when the exact wrench at the new path is within this
 #: share of m g of the forces' wrench there (or the path moved less than the tolerance)
 GAP_TOLERANCE = 1e-8

@@ -211,7 +211,7 @@ def test_a_fine_trot_is_planned_on_its_knots(tmp_path):
 def test_hyq_wave_walk_plans_at_1_ms(tmp_path):
     config = robot_config("hyq", "wave", tmp_path).with_overrides({"gait.dt": 0.001}, "hyq/wave")
     trajectory = dynamics.walk(config)  # every sample (2600): clarabel finds no solution
-    check_robot_plan(config, trajectory, 1300)
+    check_robot_plan(config, trajectory, 520)
     ok = ok_mask(trajectory, config.plan.mu)
     assert ok[trajectory.plan.knots].all()
     assert ok.all()  # every one of the 2600 samples (docs/planning.md, "Fine schedules")
