@@ -46,8 +46,8 @@ SLACK_PENALTY = 1e5
 SLACK_TOLERANCE = 1e-6
 #: the most samples (knots) per cycle the QPs solve for, ``[plan] max_samples``'s default: a
 #: finer schedule is planned on every m-th sample (:func:`knots`). Above every derived
-#: gait's samples (750 at most in docs/planning.md), below the 2600 of HyQ's 1 ms wave walk,
-#: whose QP clarabel cannot solve (its 1300 at 2 ms it can); the QPs' time grows with it
+#: gait's samples (750 at most in docs/planning.md), below the 2600 of HyQ's 1 ms wave walk
+#: (48 s to plan on every sample, 3.8 s on its 520 knots: docs/planning.md, "Fine schedules")
 PLAN_MAX_SAMPLES = 1000
 #: the linearisations have converged when the exact wrench at the new path is within this
 #: share of m g of the forces' wrench there (or the path moved less than the tolerance)

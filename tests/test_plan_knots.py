@@ -2,8 +2,8 @@
 the knots keep every contact switch with the fewest samples the limit allows (against a
 brute-force search), the fine path is the planner's spline (scipy's periodic cubic spline
 through the knots, finite differences of the fine samples), a plan within the limit is the
-plan of every sample bit for bit, and HyQ's 1 ms wave walk -- whose every-sample QP clarabel
-cannot solve -- plans."""
+plan of every sample bit for bit, and HyQ's 1 ms wave walk plans on its 520 knots, every
+sample OPTIMAL."""
 
 import numpy as np
 import pytest
@@ -210,7 +210,7 @@ def test_a_fine_trot_is_planned_on_its_knots(tmp_path):
 @pytest.mark.slow
 def test_hyq_wave_walk_plans_at_1_ms(tmp_path):
     config = robot_config("hyq", "wave", tmp_path).with_overrides({"gait.dt": 0.001}, "hyq/wave")
-    trajectory = dynamics.walk(config)  # every sample (2600): clarabel finds no solution
+    trajectory = dynamics.walk(config)  # 2600 samples on 520 knots (on every sample: 48 s)
     check_robot_plan(config, trajectory, 520)
     ok = ok_mask(trajectory, config.plan.mu)
     assert ok[trajectory.plan.knots].all()
