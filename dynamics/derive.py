@@ -206,13 +206,16 @@ def describe(robot: Robot, gait: str = DEFAULT_GAIT, gravity: float = 9.81) -> l
     values = derived_gait(robot, gait, gravity)
     rule = GAITS[gait]
     pendulum = math.sqrt(m.leg_length / gravity)
+    rule_height = _round(HEIGHT_SHARE * m.leg_length - m.hip_center[2], 0.01)
+    height = (f"2/3 l = {values['body_height']} m" if values["body_height"] == rule_height else
+              f"{values['body_height']} m (2/3 l = {rule_height} m: a foot cannot follow its path within its joint limits)")
     return [
         f"model: leg length l = {m.leg_length:.4f} m, feet {m.lateral_offset:.4f} m out of the hips at the zero posture, "
         f"centre of mass x = {m.com[0] - m.hip_center[0]:+.4f} m from the hips' centre, mass {m.mass:.3f} kg",
         f"gait {gait!r}: duty factor {rule.duty_factor}, lift-off phases {list(rule.liftoff_phases)}; "
         f"T = {rule.tau} sqrt(l/g) = {rule.tau * pendulum:.4f} s -> {values['cycle_time']} s, "
         f"v = sqrt({rule.froude} g l) = {math.sqrt(rule.froude * gravity * m.leg_length):.4f} m/s -> {values['body_speed']} m/s",
-        f"  body_height = 2/3 l = {values['body_height']} m, foot_lateral_offset = {values['foot_lateral_offset']:.5g} m, "
+        f"  body_height = {height}, foot_lateral_offset = {values['foot_lateral_offset']:.5g} m, "
         f"stroke_offset = {values['stroke_offset']} m, step_height = {rule.step} l -> {values['step_height']} m, "
         f"dt = {values['dt']} s ({round(values['cycle_time'] / values['dt'])} samples)",
     ]
