@@ -366,6 +366,43 @@ def _cmd_simulate(args) -> int:
     return EXIT_CHECK if result.summary["fell"] else EXIT_OK
 
 
+def _two_key_robots(args) -> tuple[tuple[str, ...], dict]:
+    """``bench plans``/``bench follow``: the robots asked for (each known, else ConfigError)
+    and the ``--set`` overrides."""
+    from footforce.benchmarks.plans import PRESETS, URDF_ROBOTS, parse_overrides
+
+    known = PRESETS + tuple(URDF_ROBOTS)
+    unknown = [robot for robot in args.robots if robot not in known]
+    if unknown:
+        raise ConfigError(f"unknown robots {unknown}; known: {list(known)}")
+    return tuple(args.robots), parse_overrides(args.set)
+
+
+def _print_frame(table) -> None:
+    import pandas as pd
+
+    with pd.option_context("display.width", 200, "display.max_columns", 30, "display.max_colwidth", 120):
+        print(table.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
+
+
+def _cmd_plans(args) -> int:
+    from footforce.benchmarks.plans import PRESETS, URDF_ROBOTS, plans_table
+
+    robots, overrides = _two_key_robots(args)
+    _print_frame(plans_table(robots or PRESETS + tuple(URDF_ROBOTS), tuple(args.gaits), overrides))
+    return EXIT_OK
+
+
+def _cmd_follow(args) -> int:
+    from footforce.benchmarks.follow import PUSH_SHARE, follow_table
+    from footforce.benchmarks.plans import URDF_ROBOTS
+
+    robots, overrides = _two_key_robots(args)
+    share = PUSH_SHARE if args.push_share is None else args.push_share
+    _print_frame(follow_table(robots or tuple(URDF_ROBOTS), tuple(args.gaits), share, overrides))
+    return EXIT_OK
+
+
 def _cmd_fuzz(args) -> int:
     import time
 
@@ -491,6 +528,24 @@ def build_parser() -> argparse.ArgumentParser:
     _out_flag(loop, "out/bench")
     loop.add_argument("--rerun", action="store_true", help="recompute rows already in closed_loop.csv")
     loop.set_defaults(func=_cmd_closed_loop)
+
+    for name, helps in (("plans", "the trunk plans' table (docs/planning.md, \"Numbers\"): each robot x gait on the "
+                                  "centroidal plan against the level one"),
+                        ("follow", "two-key robots walking their derived gaits in MuJoCo, unpushed and pushed "
+                                   "(docs/planning.md, \"In closed loop\")")):
+        table = _command(bench_sub, name, help=helps)
+        table.add_argument("robots", nargs="*", metavar="ROBOT",
+                           help="presets (go1 a1 solo12) or two-key robots of benchmarks/plans.py URDF_ROBOTS "
+                                "(default: every one" + (" of the two-key robots)" if name == "follow" else ")"))
+        table.add_argument("--gaits", nargs="+", default=["wave", "trot"], metavar="GAIT",
+                           help="named gaits (default: wave trot)")
+        table.add_argument("--set", nargs="+", default=[], metavar="KEY=VALUE",
+                           help="config keys on every robot, VALUE as in a TOML file (strings quoted)")
+        if name == "follow":
+            table.add_argument("--push-share", type=_number(float, "a number", allow_zero=True), default=None,
+                               metavar="SHARE", help="the push, a share of the robot's weight m g (default: "
+                                                     "benchmarks/follow.py PUSH_SHARE, half)")
+        table.set_defaults(func=_cmd_plans if name == "plans" else _cmd_follow)
 
     sweep = _command(sub, "sweep", help="a Cartesian grid over config keys, mu and allocators, on Dask")
     sweep.add_argument("grid", help="grid TOML file (or the name of a shipped one: `footforce list`)")

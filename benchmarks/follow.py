@@ -10,12 +10,12 @@ on to >= 90 % of the planned distance without a fall); for a wave walk also wher
 walk at the paper's duty factor 3/4 falls. Trots run 6 cycles, walks 3, so that the push
 comes well after the trunk reference's 0.5 s start ramp (docs/closed-loop.md, "Pushes").
 
-    python -m footforce.benchmarks.follow [ROBOT ...] [--gaits wave trot ...] [--set KEY=VALUE ...] [--push-share 0.5]
+    footforce bench follow [ROBOT ...] [--gaits wave trot ...] [--set KEY=VALUE ...] [--push-share 0.5]
+    python -m footforce.benchmarks.follow ...    (the same)
 """
 
 from __future__ import annotations
 
-import math
 import sys
 from pathlib import Path
 from tempfile import TemporaryDirectory
@@ -23,7 +23,7 @@ from tempfile import TemporaryDirectory
 import pandas as pd
 
 from footforce import dynamics
-from footforce.benchmarks.plans import ALLOCATOR, GAITS, URDF_ROBOTS, module_arguments, robot_config
+from footforce.benchmarks.plans import ALLOCATOR, GAITS, URDF_ROBOTS, robot_config
 from footforce.control import simulate
 
 #: the push, as a share of the robot's weight m g
@@ -61,22 +61,11 @@ def follow_table(robots=tuple(URDF_ROBOTS), gaits=GAITS, push_share: float = PUS
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Print :func:`follow_table`: ``[ROBOT ...] [--gaits GAIT ...] [--set KEY=VALUE ...]
-    [--push-share SHARE]`` (default: every two-key robot, wave and trot,
-    :data:`PUSH_SHARE`); the command line proper is :mod:`footforce.benchmarks.cli`'s."""
-    robots, gaits, overrides, extra = module_arguments(list(sys.argv[1:] if argv is None else argv), ("--push-share",))
-    share = PUSH_SHARE
-    if extra["--push-share"]:
-        text = " ".join(extra["--push-share"])
-        try:
-            share = float(text)
-        except ValueError:
-            share = math.nan
-        if not (math.isfinite(share) and share >= 0):
-            raise SystemExit(f"--push-share takes one number >= 0, got {text!r}")
-    table = follow_table(robots or tuple(URDF_ROBOTS), gaits, share, overrides)
-    with pd.option_context("display.width", 200, "display.max_columns", 30):
-        print(table.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
+    """``footforce bench follow [ROBOT ...] [--gaits GAIT ...] [--set KEY=VALUE ...]
+    [--push-share SHARE]`` (the command line is :mod:`footforce.benchmarks.cli`'s)."""
+    from footforce.benchmarks.cli import main as cli
+
+    raise SystemExit(cli(["bench", "follow", *(sys.argv[1:] if argv is None else argv)]))
 
 
 if __name__ == "__main__":

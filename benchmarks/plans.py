@@ -10,7 +10,8 @@ here from the URDF on its own) as a share of the weight, and the trunk's sway (l
 vertical peak-to-peak, the largest fore-aft lag behind the nominal path) and tilt (largest
 roll, pitch, yaw).
 
-    python -m footforce.benchmarks.plans [ROBOT ...] [--gaits wave trot ...] [--set KEY=VALUE ...]
+    footforce bench plans [ROBOT ...] [--gaits wave trot ...] [--set KEY=VALUE ...]
+    python -m footforce.benchmarks.plans ...    (the same) [--set KEY=VALUE ...]
 
 ``--set`` gives config keys over the named gaits', e.g. ``gait.dt=0.001`` (``simulate``'s
 control period) and ``plan.max_samples=100000`` (the plan on every sample, not its knots).
@@ -141,40 +142,25 @@ def plans_table(robots=PRESETS + tuple(URDF_ROBOTS), gaits=GAITS, overrides: dic
     return pd.DataFrame(rows)
 
 
-def module_arguments(args: list[str], flags: tuple[str, ...] = ()) -> tuple[tuple[str, ...], tuple[str, ...], dict,
-                                                                         dict[str, list[str]]]:
-    """A module command's ``[ROBOT ...] [--gaits GAIT ...] [--set KEY=VALUE ...]`` and the
-    value lists of its own ``flags``: the robots (none given: ()), the gaits (none:
-    :data:`GAITS`), the overrides (a VALUE as in a TOML file) and ``{flag: [values]}``. An
-    unknown robot or a bad pair exits with a line naming it."""
-    robots, lists = [], {"--gaits": [], "--set": [], **{flag: [] for flag in flags}}
-    current = robots
-    for arg in args:
-        current = lists.get(arg, current)
-        if arg not in lists:
-            current.append(arg)
+def parse_overrides(pairs) -> dict:
+    """``KEY=VALUE`` texts as config overrides, each VALUE read as in a TOML file (a string
+    quoted); a bad pair is a ConfigError naming it."""
     overrides = {}
-    for pair in lists["--set"]:
+    for pair in pairs:
         key, _, value = pair.partition("=")
         try:
             overrides[key] = tomllib.loads(f"value = {value}")["value"]
         except tomllib.TOMLDecodeError:
-            raise SystemExit(f"--set takes KEY=VALUE, VALUE as in a TOML file (strings quoted), got {pair!r}") from None
-    known = PRESETS + tuple(URDF_ROBOTS)
-    unknown = [robot for robot in robots if robot not in known]
-    if unknown:
-        raise SystemExit(f"unknown robots {unknown}; known: {list(known)}")
-    return tuple(robots), tuple(lists["--gaits"]) or GAITS, overrides, {flag: lists[flag] for flag in flags}
+            raise ConfigError(f"--set takes KEY=VALUE, VALUE as in a TOML file (strings quoted), got {pair!r}") from None
+    return overrides
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Print :func:`plans_table`: ``[ROBOT ...] [--gaits GAIT ...] [--set KEY=VALUE ...]``
-    (default: every robot, wave and trot; a VALUE as in a TOML file); the command line
-    proper is :mod:`footforce.benchmarks.cli`'s."""
-    robots, gaits, overrides, _ = module_arguments(list(sys.argv[1:] if argv is None else argv))
-    table = plans_table(robots or PRESETS + tuple(URDF_ROBOTS), gaits, overrides)
-    with pd.option_context("display.width", 200, "display.max_columns", 30, "display.max_colwidth", 120):
-        print(table.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
+    """``footforce bench plans [ROBOT ...] [--gaits GAIT ...] [--set KEY=VALUE ...]`` (the
+    command line is :mod:`footforce.benchmarks.cli`'s)."""
+    from footforce.benchmarks.cli import main as cli
+
+    raise SystemExit(cli(["bench", "plans", *(sys.argv[1:] if argv is None else argv)]))
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """docs/planning.md's closed-loop table of the two-key robots comes back from
-``python -m footforce.benchmarks.follow`` (named above it): a cheap row, Solo-12's trot from
-its two ``[robot]`` keys, recomputed and compared to the digits shown; and the module
-command's arguments."""
+``python -m footforce.benchmarks.follow`` (``footforce bench follow``, named above it): a
+cheap row, Solo-12's trot from its two ``[robot]`` keys, recomputed and compared to the
+digits shown; and the commands' arguments."""
 
 from __future__ import annotations
 
@@ -11,8 +11,11 @@ from pathlib import Path
 
 import pytest
 
+from footforce.benchmarks.cli import EXIT_INPUT
+from footforce.benchmarks.cli import main as cli
 from footforce.benchmarks.follow import PUSH_SHARE, follow_row, main
-from footforce.benchmarks.plans import GAITS, module_arguments, robot_config
+from footforce.benchmarks.plans import parse_overrides, robot_config
+from footforce.errors import ConfigError
 
 PAGE = Path(__file__).resolve().parents[1] / "docs" / "planning.md"
 HEADER = "| robot (mass) | gait | cycles | distance |"
@@ -50,20 +53,25 @@ def test_a_row_comes_back(tmp_path):
     assert cells[0] == f"solo12-urdf ({row['mass_kg']:.1f} kg)"
 
 
-def test_module_arguments():
-    assert module_arguments([]) == ((), GAITS, {}, {})
-    robots, gaits, overrides, extra = module_arguments(
-        ["hyq", "go1", "--gaits", "trot", "--set", "gait.dt=0.001", 'plan.solver="osqp"', "--push-share", "0.2"],
-        ("--push-share",))
-    assert (robots, gaits, overrides, extra) == (("hyq", "go1"), ("trot",), {"gait.dt": 0.001, "plan.solver": "osqp"},
-                                                 {"--push-share": ["0.2"]})
-    with pytest.raises(SystemExit, match=r"unknown robots \['nope'\]"):
-        module_arguments(["nope"])
-    with pytest.raises(SystemExit, match=r"--set takes KEY=VALUE"):
-        module_arguments(["--set", "gait.dt=oops"])
+def test_parse_overrides_reads_toml_values():
+    assert parse_overrides(["gait.dt=0.001", 'plan.solver="osqp"', "gait.liftoff_phases=[0, 0.5, 0.5, 0]"]) == {
+        "gait.dt": 0.001, "plan.solver": "osqp", "gait.liftoff_phases": [0, 0.5, 0.5, 0]}
+    with pytest.raises(ConfigError, match=r"--set takes KEY=VALUE, .* got 'gait.dt=oops'"):
+        parse_overrides(["gait.dt=oops"])
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["bench", "follow", "nope"], "unknown robots ['nope']"),
+    (["bench", "plans", "go1", "--set", "gait.dt=oops"], "--set takes KEY=VALUE"),
+])
+def test_bad_input_is_one_line_and_exit_2(argv, words, capsys):
+    assert cli(["-q", *argv]) == EXIT_INPUT
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and words in err
 
 
 @pytest.mark.parametrize("share", ["x", "-1", "inf"])
-def test_a_bad_push_share_is_named(share):
-    with pytest.raises(SystemExit, match=rf"--push-share takes one number >= 0, got '{share}'"):
+def test_a_bad_push_share_is_a_usage_error(share):
+    with pytest.raises(SystemExit) as exc:
         main(["go1", "--push-share", share])
+    assert exc.value.code == 2
