@@ -11,7 +11,7 @@ vertical peak-to-peak, the largest fore-aft lag behind the nominal path) and til
 roll, pitch, yaw).
 
     footforce bench plans [ROBOT ...] [--gaits wave trot ...] [--set KEY=VALUE ...]
-    python -m footforce.benchmarks.plans ...    (the same) [--set KEY=VALUE ...]
+    python -m footforce.benchmarks.plans ...    (the same)
 
 ``--set`` gives config keys over the named gaits', e.g. ``gait.dt=0.001`` (``simulate``'s
 control period) and ``plan.max_samples=100000`` (the plan on every sample, not its knots).
