@@ -11,12 +11,10 @@ walk at the paper's duty factor 3/4 falls. Trots run 6 cycles, walks 3, so that 
 comes well after the trunk reference's 0.5 s start ramp (docs/closed-loop.md, "Pushes").
 
     footforce bench follow [ROBOT ...] [--gaits wave trot ...] [--set KEY=VALUE ...] [--push-share 0.5]
-    python -m footforce.benchmarks.follow ...    (the same)
 """
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from tempfile import TemporaryDirectory
 
@@ -58,15 +56,3 @@ def follow_table(robots=tuple(URDF_ROBOTS), gaits=GAITS, push_share: float = PUS
         configs = [robot_config(robot, gait, Path(folder)) for robot in robots for gait in gaits]
         return pd.DataFrame([follow_row(c.with_overrides(overrides, c.name) if overrides else c, push_share)
                              for c in configs])
-
-
-def main(argv: list[str] | None = None) -> None:
-    """``footforce bench follow [ROBOT ...] [--gaits GAIT ...] [--set KEY=VALUE ...]
-    [--push-share SHARE]`` (the command line is :mod:`footforce.benchmarks.cli`'s)."""
-    from footforce.benchmarks.cli import main as cli
-
-    raise SystemExit(cli(["bench", "follow", *(sys.argv[1:] if argv is None else argv)]))
-
-
-if __name__ == "__main__":
-    main()

@@ -11,7 +11,8 @@ vertical peak-to-peak, the largest fore-aft lag behind the nominal path) and til
 roll, pitch, yaw).
 
     footforce bench plans [ROBOT ...] [--gaits wave trot ...] [--set KEY=VALUE ...]
-    python -m footforce.benchmarks.plans ...    (the same)
+
+(``python -m footforce.benchmarks.plans ...``, the last release's name, runs the same.)
 
 ``--set`` gives config keys over the named gaits', e.g. ``gait.dt=0.001`` (``simulate``'s
 control period) and ``plan.max_samples=100000`` (the plan on every sample, not its knots).
@@ -155,13 +156,7 @@ def parse_overrides(pairs) -> dict:
     return overrides
 
 
-def main(argv: list[str] | None = None) -> None:
-    """``footforce bench plans [ROBOT ...] [--gaits GAIT ...] [--set KEY=VALUE ...]`` (the
-    command line is :mod:`footforce.benchmarks.cli`'s)."""
-    from footforce.benchmarks.cli import main as cli
+if __name__ == "__main__":  # the name of the last release: the same as `footforce bench plans ...`
+    import importlib
 
-    raise SystemExit(cli(["bench", "plans", *(sys.argv[1:] if argv is None else argv)]))
-
-
-if __name__ == "__main__":
-    main()
+    sys.exit(importlib.import_module("footforce.benchmarks.cli").main(["bench", "plans", *sys.argv[1:]]))

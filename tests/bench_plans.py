@@ -4,7 +4,7 @@ run it by name (minutes: one centroidal plan per robot and gait, and its level t
 
     pytest tests/bench_plans.py -s
 
-or print the table alone with ``python -m footforce.benchmarks.plans``. Times are
+or print the table alone with ``footforce bench plans``. Times are
 reported, never asserted; what is asserted is what the plan promises: every instant
 OPTIMAL for qp-force at the plan's mu, and the floating-base equation of motion met by
 the allocated forces to 1e-8 of the weight.

@@ -1,5 +1,5 @@
 """docs/planning.md's closed-loop table of the two-key robots comes back from
-``python -m footforce.benchmarks.follow`` (``footforce bench follow``, named above it): a
+``footforce bench follow`` (named above it): a
 cheap row, Solo-12's trot from its two ``[robot]`` keys, recomputed and compared to the
 digits shown; and the commands' arguments."""
 
@@ -13,7 +13,7 @@ import pytest
 
 from footforce.benchmarks.cli import EXIT_INPUT
 from footforce.benchmarks.cli import main as cli
-from footforce.benchmarks.follow import PUSH_SHARE, follow_row, main
+from footforce.benchmarks.follow import PUSH_SHARE, follow_row
 from footforce.benchmarks.plans import parse_overrides, robot_config
 from footforce.errors import ConfigError
 
@@ -36,7 +36,7 @@ def rows() -> tuple[str, dict[tuple[str, str], list[str]]]:
 
 def test_the_table_names_its_command_and_its_push():
     above, _ = rows()
-    assert f"python -m footforce.benchmarks.follow --push-share {PUSH_SHARE:g}" in above
+    assert f"footforce bench follow --push-share {PUSH_SHARE:g}" in above
 
 
 @pytest.mark.slow
@@ -73,5 +73,5 @@ def test_bad_input_is_one_line_and_exit_2(argv, words, capsys):
 @pytest.mark.parametrize("share", ["x", "-1", "inf"])
 def test_a_bad_push_share_is_a_usage_error(share):
     with pytest.raises(SystemExit) as exc:
-        main(["go1", "--push-share", share])
+        cli(["bench", "follow", "go1", "--push-share", share])
     assert exc.value.code == 2

@@ -13,8 +13,8 @@ import pytest
 
 PAGE = Path(__file__).resolve().parents[1] / "docs" / "planning.md"
 HEADER = "| robot | gait | mass [kg] |"
-COMMANDS = ["python -m footforce.benchmarks.plans ",
-            "python -m footforce.benchmarks.plans go1-urdf a1-urdf solo12-urdf\nanymal_c hyq --gaits pace bound stand"]
+COMMANDS = ["footforce bench plans ",
+            "footforce bench plans go1-urdf a1-urdf solo12-urdf\nanymal_c hyq --gaits pace bound stand"]
 
 
 def tables() -> list[tuple[str, dict[tuple[str, str], list[str]]]]:
