@@ -455,17 +455,18 @@ def load_urdf_model(config: Config, mu: float = 0.6, **options):
 
 
 def to_pinocchio(robot, qpos: np.ndarray, qvel: np.ndarray, qpos_index: np.ndarray,
-                 qvel_index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                 qvel_index: np.ndarray, rotation=None) -> tuple[np.ndarray, np.ndarray]:
     """Pinocchio's (q, v) of a MuJoCo free-joint state: quaternion (w, x, y, z) -> (x, y, z, w),
     world linear velocity -> trunk axes; leg joints taken from MuJoCo addresses
-    ``qpos_index``/``qvel_index`` (4, 3) into Pinocchio's ``robot.q_index``/``v_index``."""
+    ``qpos_index``/``qvel_index`` (4, 3) into Pinocchio's ``robot.q_index``/``v_index``;
+    ``rotation``: the trunk's scipy Rotation of that quaternion where the caller has it."""
     from scipy.spatial.transform import Rotation
 
     model = robot.model
     q, v = np.zeros(model.nq), np.zeros(model.nv)
     q[:3] = qpos[:3]
     q[3:7] = np.r_[qpos[4:7], qpos[3]]
-    R = Rotation.from_quat(qpos[3:7], scalar_first=True).as_matrix()
+    R = (rotation if rotation is not None else Rotation.from_quat(qpos[3:7], scalar_first=True)).as_matrix()
     v[:3] = R.T @ qvel[:3]
     v[3:6] = qvel[3:6]
     q[robot.q_index] = qpos[qpos_index]

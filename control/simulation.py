@@ -735,12 +735,13 @@ class _Runner:
         its forces come from, the solve time [us] (NaN where none was due), no shortfall (no
         wrench is asked: NaN) and whether it solved."""
         traj, ctl, robot = self.traj, self.controller, self.config.robot
-        q, v = to_pinocchio(robot, self.data.qpos, self.data.qvel, self.q_adr, self.v_adr)
+        rotation = self._trunk()
+        q, v = to_pinocchio(robot, self.data.qpos, self.data.qvel, self.q_adr, self.v_adr, rotation)
         feet, J = ctl.kinematics(q)
         stance = traj.stance[i]
         forces, solved = self.mpc.forces(t, q, v, feet, stance, self.origin)
         tau = self.mpc.joint_torques(traj.free_torques[i], J, forces, stance)
-        R = Rotation.from_quat(q[3:7]).as_matrix()
+        R = rotation.as_matrix()
         base_velocity = ctl.reference(t, i, self.origin)[1]
         self._drive(tau, stance, feet, J, v[robot.v_index], ctl.planned(i)[1], traj.qd[i], i,
                     R @ v[:3] - base_velocity)
@@ -752,13 +753,14 @@ class _Runner:
         """One control step towards planned sample ``i`` (None: settling on four feet), the
         trunk's orientation towards ``attitude`` (None: level)."""
         robot, ctl = self.config.robot, self.controller
-        q, v = to_pinocchio(robot, self.data.qpos, self.data.qvel, self.q_adr, self.v_adr)
+        rotation = self._trunk()  # the state's one Rotation: the measurement, the wrench and the log share it
+        q, v = to_pinocchio(robot, self.data.qpos, self.data.qvel, self.q_adr, self.v_adr, rotation)
         feet, J = ctl.kinematics(q)
-        W = ctl.wrench(q, v, base, base_velocity, feedforward, 0.0 if i is None else self.dt, attitude)
+        W = ctl.wrench(q, v, base, base_velocity, feedforward, 0.0 if i is None else self.dt, attitude, rotation)
         qd_legs = v[robot.v_index]
         idx = np.flatnonzero(stance)
         bounds = self._problem_bounds(i, idx)
-        R = Rotation.from_quat(q[3:7]).as_matrix()
+        R = rotation.as_matrix()
         # the allocation frame: world axes ("level"), or trunk axes ("body": feet, wrench and
         # Jacobians turned by R^T, so J_b^T F_b = J^T F and the torques are the same)
         A = np.eye(3) if self.options.frame == "level" else R.T

@@ -241,13 +241,15 @@ class TrunkController:
     # ------------------------------------------------------------------ the law
     def wrench(self, q: np.ndarray, v: np.ndarray, base: np.ndarray, base_velocity: np.ndarray,
                feedforward: np.ndarray, dt: float = 0.0,
-               attitude: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+               attitude: tuple[np.ndarray, np.ndarray] | None = None, rotation: Rotation | None = None) -> np.ndarray:
         """The wrench (6,) [N, N m] asked of the stance feet, world axes, about the trunk origin,
         for the Pinocchio state (q, v) and the planned trunk position and velocity (3,); ``dt``
         [s] the time since the last call, over which the position error is integrated (0:
         the integral as it is); ``attitude`` the planned orientation (3, 3) and angular
-        velocity (3,) [rad/s, world] the trunk follows (None: level, at rest)."""
-        R = Rotation.from_quat(q[3:7]).as_matrix()
+        velocity (3,) [rad/s, world] the trunk follows (None: level, at rest); ``rotation``
+        the trunk's Rotation of ``q[3:7]`` where the caller has it (None: made here)."""
+        rotation = rotation if rotation is not None else Rotation.from_quat(q[3:7])
+        R = rotation.as_matrix()
         velocity, omega = R @ v[:3], R @ v[3:6]
         error = base - q[:3]
         limit = self.integral_limit
@@ -256,7 +258,7 @@ class TrunkController:
         force[:2] += self.ki_pos * self.error_integral
         inertia = R @ self.inertia @ R.T
         if attitude is None:
-            tilt = Rotation.from_quat(q[3:7]).as_rotvec()
+            tilt = rotation.as_rotvec()
             moment = feedforward[3:] + inertia @ (-self.wr2 * tilt - self.wr_d * omega)
         else:  # e_R: the rotation vector from the measured to the planned orientation, world axes
             R_ref, omega_ref = attitude
