@@ -88,6 +88,8 @@ HEIGHT_SEARCH = 0.3
 REACH_MARGIN = 0.05
 #: points of the swing :func:`_reaches` checks
 SWING_POINTS = 9
+#: the directions of the margin around each point: fore and aft, up and down
+CORNERS = np.array([[sx, 0.0, sz] for sx in (-1, 1) for sz in (-1, 1)])
 
 
 @dataclass(frozen=True)
@@ -173,8 +175,7 @@ def _reaches(evaluator: Evaluator, values: dict, height: float, margin: float = 
         lift_off = np.array([robot.hips[leg, 0] + values["stroke_offset"] - stroke / 2,
                              robot.hips[leg, 1] + robot.sides[leg] * values["foot_lateral_offset"], -height])
         points = np.vstack([lift_off + path, lift_off + [stroke, 0.0, 0.0]])
-        corners = np.array([[sx, 0.0, sz] for sx in (-1, 1) for sz in (-1, 1)])
-        targets = (points[:, None, :] + corners[None] * spare).reshape(-1, 3)
+        targets = (points[:, None, :] + CORNERS[None] * spare).reshape(-1, 3) if margin else points
         try:
             evaluator.inverse_kinematics(leg, targets)
         except UnreachableError:
