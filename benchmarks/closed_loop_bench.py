@@ -32,7 +32,7 @@ from footforce.benchmarks.reports import (Schema, ensure_folder, key_set, merge_
 from footforce.benchmarks.specs import Entry, expand_allocators
 from footforce.control.mpc_controller import MPCSettings
 from footforce.benchmarks.gaits import OWN_GAIT, check_gaits
-from footforce.control.simulation import CONTROLLERS, WRENCH_AXES, _check_push, default_gait, simulate
+from footforce.control.simulation import WRENCH_AXES, _check_push, check_controller, default_gait, simulate
 from footforce.errors import ConfigError, FootforceError
 
 #: the summary columns a row keeps (:meth:`~footforce.control.simulation.SimulationResult.summary`), with dtypes
@@ -154,8 +154,7 @@ def run_closed_loop(
     for push in pushes:
         _check_push(push)
     for controller in controllers:
-        if controller not in CONTROLLERS:
-            raise ConfigError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
+        check_controller(controller)
     entries = (expand_allocators(allocators, solvers) if "trunk" in controllers else []) + \
         ([None] if "mpc" in controllers else [])
     runs = [(str(c), g) for c in configs for g in _gaits_of(str(c), gaits)]

@@ -45,7 +45,6 @@ from scipy.spatial.transform import Rotation
 
 from footforce.control.mpc import DEFAULT_FORCE_WEIGHT, DEFAULT_STEPS, ConvexMPC, MPCResult, default_dt
 from footforce.control.mpc_reference import plan_horizon
-from footforce.control.mujoco_model import physical_model
 from footforce.control.trunk_controller import TrunkController
 from footforce.errors import ConfigError
 
@@ -116,7 +115,7 @@ class MPCController:
                  fz_max=np.inf, dt_control: float):
         traj = trunk.traj
         self.trunk, self.traj, self.settings = trunk, traj, settings
-        self.physical = physical_model(trunk.model)[0]
+        self.physical = trunk.physical
         self.data = self.physical.createData()
         mass, inertia, self.com_offset = composite_rigid_body(self.physical, trunk.evaluator.configuration(traj.q[0]))
         self.mass, self.mpc_inertia = mass, inertia

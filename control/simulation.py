@@ -288,6 +288,12 @@ def default_gait(config: str | Path) -> str | None:
     return "trot" if "trot" in gait_names(config) else None
 
 
+def check_controller(controller) -> None:
+    """A ConfigError unless ``controller`` is one of :data:`CONTROLLERS`."""
+    if controller not in CONTROLLERS:
+        raise ConfigError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
+
+
 def simulate(
     config: Config | str = "paper",
     allocator: Any = "qp-force",
@@ -356,8 +362,7 @@ def simulate(
     options = options or SimOptions()
     _check_inputs(mu, cycles, dt_control, options)
     _check_push(push)
-    if controller not in CONTROLLERS:
-        raise ConfigError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
+    check_controller(controller)
     if not isinstance(config, Config):
         config = dynamics.load_config(config, warn_unphysical=False, gait=gait)  # reported in model_report
     elif gait is not None:
@@ -763,10 +768,12 @@ class _Runner:
         R = rotation.as_matrix()
         # the allocation frame: world axes ("level"), or trunk axes ("body": feet, wrench and
         # Jacobians turned by R^T, so J_b^T F_b = J^T F and the torques are the same)
-        A = np.eye(3) if self.options.frame == "level" else R.T
-        W = self.asked_wrench = np.concatenate([A @ W[:3], A @ W[3:]])
-        W = ctl.reachable(feet[idx] @ A.T, W)
-        problem = AllocationProblem(feet[idx] @ A.T, W, jacobians=A @ J[idx], joint_rates=qd_legs[idx],
+        feet_s, J_s = feet[idx], J[idx]
+        if self.options.frame != "level":
+            feet_s, J_s, W = feet_s @ R, R.T @ J_s, np.concatenate([R.T @ W[:3], R.T @ W[3:]])
+        self.asked_wrench = W
+        W = ctl.reachable(feet_s, W)
+        problem = AllocationProblem(feet_s, W, jacobians=J_s, joint_rates=qd_legs[idx],
                                     free_torques=free[idx], mu=self.mu_allocation, **bounds)
         allocation = self.allocator.allocate(problem)
         tau = np.array(free, dtype=float, copy=True)
@@ -779,7 +786,8 @@ class _Runner:
     def _drive(self, tau, stance, feet, J, qd_legs, planned_feet, qd_ref, i, velocity_error) -> None:
         """Command the stance legs' torques ``tau`` (4, 3) [N m], the swing legs' plus the
         trunk controller's swing law at planned sample ``i`` (None: settling)."""
-        swing_time = np.zeros(4) if i is None else self.swing_times[i]
-        swing = self.controller.swing_torques(feet, J, qd_legs, planned_feet, qd_ref, swing_time, velocity_error)
-        tau[~stance] += swing[~stance]
+        swing = ~stance
+        if swing.any():
+            tau[swing] += self.controller.swing_torques(swing, feet[swing], J[swing], qd_legs[swing], planned_feet[swing],
+                                                        qd_ref[swing], self.swing_times[i, swing], velocity_error)
         self.data.ctrl[:] = tau.ravel()

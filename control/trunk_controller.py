@@ -139,7 +139,7 @@ class TrunkController:
         zeta = gains.damping_ratio
         # the locked robot at its t = 0 posture: mass and rotational inertia about the trunk origin, and
         # the joints' inertias, of the robot MuJoCo simulates (physical inertias: the paper's link 3 has none)
-        physical = physical_model(self.model)[0]
+        self.physical = physical = physical_model(self.model)[0]  # the MPC controller shares it
         M = self.pin.crba(physical, physical.createData(), self.evaluator.configuration(trajectory.q[0]))
         M = np.triu(M) + np.triu(M, 1).T
         self.mass = float(M[0, 0])
@@ -298,16 +298,18 @@ class TrunkController:
             shift *= limit / norm
         return shift
 
-    def swing_torques(self, feet, jacobians, qd_legs, planned_feet, qd_ref, swing_time, velocity_error) -> np.ndarray:
-        """Joint PD (4, 3) [N m] of every leg towards its planned foot position: the error from
-        ``feet`` (measured, world axes, from the trunk origin, (4, 3) [m]) to ``planned_feet``
-        (the plan's body-frame feet, read in world axes: the foot paths stay level when the
-        trunk tilts) shifted by the Raibert correction (blended in over ``swing_time`` [s] since
-        lift-off, (4,)), mapped to joint errors through the Jacobians; damping about the planned
-        joint rates. The caller adds the free torques and keeps the swing legs."""
+    def swing_torques(self, legs, feet, jacobians, qd_legs, planned_feet, qd_ref, swing_time,
+                      velocity_error) -> np.ndarray:
+        """Joint PD (n, 3) [N m] of the legs ``legs`` (n indices or a (4,) mask) towards their
+        planned foot positions: the error from ``feet`` (measured, world axes, from the trunk
+        origin, (n, 3) [m]) to ``planned_feet`` (the plan's body-frame feet, read in world axes:
+        the foot paths stay level when the trunk tilts) shifted by the Raibert correction
+        (blended in over ``swing_time`` [s] since lift-off, (n,)), mapped to joint errors
+        through the Jacobians (n, 3, 3); damping about the planned joint rates; every per-leg
+        argument holds those legs' rows. The caller adds the free torques."""
         shift = self.raibert_shift(velocity_error)
-        s = np.clip(swing_time / self.swing_time, 0.0, 1.0) if self.swing_time > 0 else np.zeros(4)
+        s = np.clip(swing_time / self.swing_time, 0.0, 1.0) if self.swing_time > 0 else np.zeros(len(feet))
         blend = s * s * (3.0 - 2.0 * s)  # smoothstep: 0 at lift-off, 1 at touch-down
         error = planned_feet + blend[:, None] * shift - feet
         joint_error = np.einsum("lij,lj->li", np.linalg.pinv(jacobians), error)
-        return self.kp_swing * joint_error + self.kd_swing * (qd_ref - qd_legs)
+        return self.kp_swing[legs] * joint_error + self.kd_swing[legs] * (qd_ref - qd_legs)
