@@ -559,9 +559,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     fuzz = _command(sub, "fuzz", help="random and adversarial problems through every allocator x backend x friction "
                                       "model, against cvxpy + Clarabel, in worker subprocesses")
-    fuzz.add_argument("--problems", type=int, default=1000, help="random problems (default: 1000)")
+    fuzz.add_argument("--problems", type=_positive_int, default=1000, help="random problems (default: 1000)")
     fuzz.add_argument("--seed", type=int, default=0, help="first problem's seed (default: 0)")
-    fuzz.add_argument("--workers", type=int, default=1, help="worker processes (default: 1)")
+    fuzz.add_argument("--workers", type=_positive_int, default=1, help="worker processes (default: 1)")
     fuzz.add_argument("--timeout", type=float, default=60.0, help="per problem [s] (default: 60)")
     fuzz.add_argument("--solvers", default="", help="comma-separated (default: all installed)")
     fuzz.add_argument("--out", default="fuzz.csv", help="CSV of every allocation; the summary beside it, "

@@ -479,10 +479,9 @@ def mpc_horizons(scenario: str, n: int, mu: float = MU, bounds: Bounds = Bounds(
 
     config = scenario[len(MPC_PREFIX):]
     trajectory = dynamics.walk(dynamics.load_config(config, warn_unphysical=False, gait=default_gait(config)))
-    options = bounds.problem_options()
     controller = MPCController(TrunkController(trajectory, TrunkGains()), MPCSettings(),
-                               mu=SimOptions().friction_margin * mu, fz_min=options["fz_min"],
-                               fz_max=options["fz_max"], dt_control=trajectory.dt)
+                               mu=SimOptions().friction_margin * mu, fz_min=float(bounds.fz_min),
+                               fz_max=float(bounds.fz_max), dt_control=trajectory.dt)
     start = trajectory.cycle_time
     return controller, [controller.planned_horizon(start + k * controller.mpc.dt) for k in range(n)]
 

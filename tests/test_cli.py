@@ -251,3 +251,21 @@ def test_fuzz_command_and_its_old_module_entry_write_the_same_rows(tmp_path, cap
     subprocess.run([sys.executable, "-m", "footforce.benchmarks.fuzz", "--problems", "2", "--seed", "3", "--solvers",
                     "daqp", "--out", str(old), "-q"], check=True, capture_output=True)
     assert [tuple(r[k] for k in keys) for r in csv.DictReader(open(old))] == [tuple(r[k] for k in keys) for r in rows]
+
+
+@pytest.mark.parametrize("flag", ["--problems", "--workers"])
+def test_fuzz_counts_must_be_positive(flag, capsys, tmp_path):
+    with pytest.raises(SystemExit) as exc:
+        main(["fuzz", flag, "0", "--out", str(tmp_path / "f.csv")])
+    assert exc.value.code == 2 and "must be > 0" in capsys.readouterr().err
+
+
+def test_mpc_timing_takes_the_robots_torque_limits(tmp_path):
+    """The MPC scenario reads the run's fz bounds alone; --torque-limit robot used to raise."""
+    import pandas as pd
+
+    assert main(["-q", "bench", "timing", "--scenarios", "mpc:solo12", "--allocators", "qp-force", "--solvers", "daqp",
+                 "--paths", "single", "--instants", "2", "--repeats", "1", "--no-baselines", "--torque-limit", "robot",
+                 "--out", str(tmp_path)]) == 0
+    rows = pd.read_csv(tmp_path / "timing.csv")
+    assert list(rows.scenario) == ["mpc:solo12"] and rows.found_share.iloc[0] == 1.0
