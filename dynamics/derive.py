@@ -127,6 +127,12 @@ def _round(value: float, step: float) -> float:
     return round(round(value / step) * step, 10)
 
 
+def rule_height(m: Measures) -> float:
+    """The body height rule's own value [m]: 2/3 l below the hips, to 1 cm (before
+    :func:`reachable_height` checks it against the joint limits)."""
+    return _round(HEIGHT_SHARE * m.leg_length - m.hip_center[2], 0.01)
+
+
 def derived_gait(robot: Robot, gait: str = DEFAULT_GAIT, gravity: float = 9.81) -> dict[str, object]:
     """Every ``[gait]`` key of gait ``gait`` (one of :data:`GAITS`) for ``robot``, by the
     module's rules; ``gravity`` [m/s^2] sets the pendulum time and the Froude speed."""
@@ -141,7 +147,7 @@ def derived_gait(robot: Robot, gait: str = DEFAULT_GAIT, gravity: float = 9.81) 
         "duty_factor": rule.duty_factor,
         "cycle_time": cycle_time,
         "liftoff_phases": list(rule.liftoff_phases),
-        "body_height": _round(HEIGHT_SHARE * l - m.hip_center[2], 0.01),
+        "body_height": rule_height(m),
         "body_speed": _round(math.sqrt(rule.froude * gravity * l), 0.01),
         "foot_lateral_offset": _round(max(m.lateral_offset, MIN_LATERAL_SHARE * l), 1e-5),
         "stroke_offset": _round(m.com[0] - m.hip_center[0], 0.01),
@@ -207,9 +213,9 @@ def describe(robot: Robot, gait: str = DEFAULT_GAIT, gravity: float = 9.81) -> l
     values = derived_gait(robot, gait, gravity)
     rule = GAITS[gait]
     pendulum = math.sqrt(m.leg_length / gravity)
-    rule_height = _round(HEIGHT_SHARE * m.leg_length - m.hip_center[2], 0.01)
-    height = (f"2/3 l = {values['body_height']} m" if values["body_height"] == rule_height else
-              f"{values['body_height']} m (2/3 l = {rule_height} m: a foot cannot follow its path within its joint limits)")
+    by_rule = rule_height(m)
+    height = (f"2/3 l = {values['body_height']} m" if values["body_height"] == by_rule else
+              f"{values['body_height']} m (2/3 l = {by_rule} m: a foot cannot follow its path within its joint limits)")
     return [
         f"model: leg length l = {m.leg_length:.4f} m, feet {m.lateral_offset:.4f} m out of the hips at the zero posture, "
         f"centre of mass x = {m.com[0] - m.hip_center[0]:+.4f} m from the hips' centre, mass {m.mass:.3f} kg",

@@ -114,8 +114,7 @@ class Evaluator:
         start = np.clip(0.0, lower + margin, upper - margin)
         q = np.zeros((4, 3))
         q[leg] = start
-        J = self.feet_and_jacobians(q)[1][leg]
-        if self.robot.knee is not None or np.linalg.svd(J, compute_uv=False)[-1] < STRETCHED:
+        if self.robot.knee is not None or np.linalg.svd(self.feet_and_jacobians(q)[1][leg], compute_uv=False)[-1] < STRETCHED:
             bend = 0.5 if self.robot.knee == "down" else -0.5
             start[2] = np.clip(start[2] + bend, lower[2] + margin[2], upper[2] - margin[2])
         return start
@@ -182,4 +181,7 @@ class Evaluator:
             damping = IK_DAMPING * float(error @ error)
             step = q_legs[leg] + J.T @ np.linalg.solve(J @ J.T + damping * np.eye(3), error)
             q_legs[leg] = np.clip(step, lower, upper)
+        else:  # the distance left after the last step
+            pin.framesForwardKinematics(model, data, self.configuration(q_legs))
+            error = target - data.oMf[frame].translation
         return q_legs[leg].copy(), float(np.linalg.norm(error))

@@ -64,6 +64,7 @@ class PlannedState:
         self.feet, self.feet_velocity, self.feet_acceleration = foot_paths(config, sched)
         self.footholds = np.where(sched.stance[..., None], self.feet, 0.0)
         self._last = None  # the legs of the last path: where the next one's IK starts
+        self._evaluated = None  # (path, legs, RNEA rows) of the last dynamics(path): see evaluate
 
     # ------------------------------------------------------------------ legs
     def _configuration(self, p, R, q_legs):
@@ -171,10 +172,20 @@ class PlannedState:
         inertia = to_body.T @ upper[:6] @ N @ to_body
         return inertia, J_com @ N @ to_body
 
+    def evaluate(self, path: TrunkPath):
+        """The legs (q, qd, qdd) and the RNEA rows (trunk, legs) along ``path``
+        (:meth:`legs`, :meth:`inverse_dynamics`): those :meth:`dynamics` last computed where
+        ``path`` is that path (the planner's last linearisation is the plan's path)."""
+        if self._evaluated is not None and self._evaluated[0] is path:
+            return self._evaluated[1], self._evaluated[2]
+        legs = self.legs(path)
+        return legs, self.inverse_dynamics(path, *legs)[:2]
+
     def dynamics(self, path: TrunkPath) -> Dynamics:
         """The :class:`~dynamics.centroidal.Dynamics` of the robot along ``path`` (world frame)."""
         q, qd, qdd = self.legs(path)
-        trunk, _, inertia, com_jacobian = self.inverse_dynamics(path, q, qd, qdd, sensitivities=True)
+        trunk, leg_rows, inertia, com_jacobian = self.inverse_dynamics(path, q, qd, qdd, sensitivities=True)
+        self._evaluated = (path, (q, qd, qdd), (trunk, leg_rows))
         R = path.orientation
         wrench = np.concatenate([np.einsum("nij,nj->ni", R, trunk[:, :3]), np.einsum("nij,nj->ni", R, trunk[:, 3:])], 1)
         return Dynamics(wrench, inertia, com_jacobian)
@@ -207,8 +218,7 @@ def planned_arrays(config, sched: Schedule, settings: PlanSettings) -> tuple[dic
     ``base_angular_acceleration`` (N, 3, world frame), and the plan (its status)."""
     result, state = plan(config, sched, settings)
     path = result.path
-    q, qd, qdd = state.legs(path)
-    trunk, free_torques, _, _ = state.inverse_dynamics(path, q, qd, qdd)
+    (q, qd, qdd), (trunk, free_torques) = state.evaluate(path)
     feet, jacobians = state.evaluator.feet_and_jacobians(q)
     singular = first_singular(np.where(sched.stance[..., None, None], jacobians, np.eye(3)))
     if singular is not None:

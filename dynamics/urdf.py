@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from footforce.dynamics.centroidal import rotation
 from footforce.dynamics.motors import Motors
 from footforce.dynamics.robot import LEG_NAMES, Robot, Shape, pinocchio
 from footforce.errors import ConfigError, MissingDependency
@@ -95,20 +96,11 @@ def resolve_urdf(value: str) -> Path:
     )
 
 
-def _rpy(rpy) -> np.ndarray:
-    """URDF fixed-axis roll-pitch-yaw: Rz(yaw) Ry(pitch) Rx(roll)."""
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
-
-
 def _origin(element) -> tuple[np.ndarray, np.ndarray]:
     origin = element.find("origin")
     xyz = np.fromstring(origin.get("xyz", "0 0 0"), sep=" ") if origin is not None else np.zeros(3)
     rpy = np.fromstring(origin.get("rpy", "0 0 0"), sep=" ") if origin is not None else np.zeros(3)
-    return xyz, _rpy(rpy)
+    return xyz, rotation(rpy)
 
 
 def _shape_size(kind: str, shape: ET.Element) -> np.ndarray | None:

@@ -50,8 +50,7 @@ def test_planned_legs_stay_inside_the_joint_limits_and_reach_their_feet(tmp_path
 
 def test_hyq_is_raised_where_its_thighs_reach(tmp_path):
     config = loaded("hyq", "trot", tmp_path)
-    rule = derive._round(derive.HEIGHT_SHARE * derive.measures(config.robot).leg_length
-                         - derive.measures(config.robot).hip_center[2], 0.01)
+    rule = derive.rule_height(derive.measures(config.robot))
     assert config.gait.body_height > rule
     assert "gait.body_height" in config.derived
     with pytest.raises(errors.ConfigError, match=r"'lh_foot' .* within its joint limits"):
@@ -61,8 +60,7 @@ def test_hyq_is_raised_where_its_thighs_reach(tmp_path):
 def test_the_rule_height_stays_where_the_legs_reach(tmp_path):
     for robot in ("go1-urdf", "anymal_c"):
         config = loaded(robot, "wave", tmp_path)
-        m = derive.measures(config.robot)
-        assert config.gait.body_height == derive._round(derive.HEIGHT_SHARE * m.leg_length - m.hip_center[2], 0.01)
+        assert config.gait.body_height == derive.rule_height(derive.measures(config.robot))
 
 
 def test_a_target_beyond_the_limits_is_unreachable(tmp_path):
