@@ -124,7 +124,6 @@ class MPCController:
                              force_weight=settings.force_weight, mu=mu, fz_min=fz_min, fz_max=fz_max,
                              gravity=trunk.g, solver=settings.solver, fallback="previous")
         self.every = settings.every if settings.every is not None else max(1, round(dt / dt_control))
-        self.dt_control = dt_control
         self.result: MPCResult | None = None
         self.solved_at = 0.0  # the time of the last solve [s]
         self.error_integral = np.zeros(2)  # int (reference - measured centre of mass) dt over x, y [m s]

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from footforce.dynamics.centroidal import skew  # [r]x, batched: the planner's
+from footforce.dynamics.centroidal import rotation, skew  # the planner's, batched
 
 _IDENTITY = np.eye(3)
 _IDENTITY.flags.writeable = False
@@ -37,12 +37,9 @@ THETA, POSITION, OMEGA, VELOCITY, GRAVITY = (slice(0, 3), slice(3, 6), slice(6, 
 
 
 def yaw_rotations(yaw: np.ndarray) -> np.ndarray:
-    """Rz(psi) (..., 3, 3) of yaws ``yaw`` (...) [rad]."""
-    c, s = np.cos(yaw), np.sin(yaw)
-    R = np.zeros(np.shape(yaw) + (3, 3))
-    R[..., 0, 0], R[..., 0, 1], R[..., 1, 0], R[..., 1, 1] = c, -s, s, c
-    R[..., 2, 2] = 1.0
-    return R
+    """Rz(psi) (..., 3, 3) of yaws ``yaw`` (...) [rad]: the planner's rotation, level."""
+    yaw = np.asarray(yaw, dtype=float)
+    return rotation(np.stack([np.zeros_like(yaw), np.zeros_like(yaw), yaw], axis=-1))
 
 
 def input_blocks(yaw: np.ndarray, feet: np.ndarray, mass: float, inertia: np.ndarray,

@@ -25,7 +25,6 @@ import numpy as np
 
 from footforce.allocation.arrays import as_array, as_scalar
 from footforce.allocation.legs import LegData
-from footforce.jacobians import first_singular
 from footforce.errors import ProblemError
 
 #: an inertia's asymmetry |I - I^T| may be this much of its largest entry
@@ -107,14 +106,6 @@ class HorizonProblem(LegData):
     def n_legs(self) -> int:
         """L, the number of legs."""
         return self.schedule.shape[1]
-
-    def check_regular(self) -> None:
-        """:class:`ProblemError` naming (step, foot) if a stance leg's Jacobian is
-        singular (swing legs do not count)."""
-        singular = first_singular(self.require("jacobians", "this horizon"), mask=self.schedule)
-        if singular is not None:
-            raise ProblemError(f"a torque objective over the horizon needs regular stance legs: the Jacobian at "
-                               f"(step, foot) {singular[0]} is singular ({singular[1]})")
 
 
 def check_inertia(value) -> np.ndarray:

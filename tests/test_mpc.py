@@ -323,13 +323,12 @@ BACKENDS = [name for name in ("osqp", "clarabel", "proxqp", "qoco", "quadprog")
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_backends_agree(backend):
-    """Every backend gives daqp's plan (to its certificate's tolerance)."""
+    """Every backend gives the plan written from scratch in cvxpy (to its certificate's tolerance)."""
     arrays = random_horizon(np.random.default_rng(13))
-    reference = solve(controller(), arrays)
     result = solve(controller(solver=backend), arrays)
     assert result.status is Status.OPTIMAL, result.reason
     assert result.solver == backend
-    assert relative_error(result.plan, reference.plan) <= 1e-5
+    assert relative_error(result.plan, cvxpy_plan(arrays)) <= 1e-5
 
 
 @pytest.mark.skipif("highs" not in available_solvers(), reason="highspy not installed")
@@ -341,7 +340,7 @@ def test_highs_answers_or_says_why():
         arrays = random_horizon(np.random.default_rng(seed))
         result = solve(controller(solver="highs"), arrays)
         if result.status is Status.OPTIMAL:
-            assert relative_error(result.plan, solve(controller(), arrays).plan) <= 1e-5
+            assert relative_error(result.plan, cvxpy_plan(arrays)) <= 1e-5
         else:
             assert result.status is Status.INACCURATE and "optimality check" in result.reason
             assert not result.plan.any()

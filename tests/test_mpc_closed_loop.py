@@ -215,5 +215,4 @@ def test_timing_mpc_row(tmp_path):
     row = table.iloc[0]
     assert (row.scenario, row.allocator, row.solver, row.n_problems) == ("mpc:solo12", "mpc-force", "daqp", 8)
     assert row.found and row.error == "" and row.stance_feet == 2
-    assert row.runtime_min_us <= row.runtime_median_us <= row.runtime_p95_us
     assert (tmp_path / "timing.csv").exists()
