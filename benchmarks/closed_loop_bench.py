@@ -32,7 +32,8 @@ from footforce.benchmarks.reports import (Schema, ensure_folder, key_set, merge_
 from footforce.benchmarks.specs import Entry, expand_allocators
 from footforce.control.mpc_controller import MPCSettings
 from footforce.benchmarks.gaits import OWN_GAIT, check_gaits
-from footforce.control.simulation import WRENCH_AXES, _check_push, check_controller, default_gait, simulate
+from footforce.control.simulation import (WRENCH_AXES, _check_push, check_controller, default_gait, push_recovered,
+                                          simulate)
 from footforce.errors import ConfigError, FootforceError
 
 #: the summary columns a row keeps (:meth:`~footforce.control.simulation.SimulationResult.summary`), with dtypes
@@ -56,8 +57,8 @@ CLOSED_LOOP = Schema(
 DEFAULT_CONTROLLER = "trunk"
 #: the ``allocator`` of the MPC's rows: the summary's (the MPC's name, its objective ||F||^2)
 MPC_ALLOCATOR = "mpc-force"
-#: the columns of a report written before the ``controller`` column
-_BEFORE_CONTROLLER = Schema({c: d for c, d in CLOSED_LOOP.columns.items() if c != "controller"},
+#: the columns of a report of the release before the ``controller`` and ``push_recovered`` columns
+_BEFORE_CONTROLLER = Schema({c: d for c, d in CLOSED_LOOP.columns.items() if c not in ("controller", "push_recovered")},
                             keys=tuple(k for k in CLOSED_LOOP.keys if k != "controller"))
 
 
@@ -92,10 +93,13 @@ def _controller_keys(entry: Entry | None) -> dict:
 
 def _read_closed_loop(path: Path | None, rerun: bool) -> tuple[pd.DataFrame, set]:
     """:func:`~footforce.benchmarks.reports.read_existing` of ``closed_loop.csv``; a report
-    without the ``controller`` column is the trunk controller's."""
+    of the release before the ``controller`` column is the trunk controller's, its
+    ``push_recovered`` by the rule (:func:`~footforce.control.simulation.push_recovered`)."""
     if path is None or not path.exists() or "controller" in path.open().readline().strip().split(","):
         return read_existing(path, CLOSED_LOOP, rerun)
-    table = CLOSED_LOOP.conform(read_report(path, _BEFORE_CONTROLLER).assign(controller=DEFAULT_CONTROLLER))
+    old = read_report(path, _BEFORE_CONTROLLER)
+    recovered = [push_recovered(p, f, d) for p, f, d in zip(old.push_N, old.fell, old.distance_ratio)]
+    table = CLOSED_LOOP.conform(old.assign(controller=DEFAULT_CONTROLLER, push_recovered=recovered))
     return table, (set() if rerun else key_set(table, CLOSED_LOOP))
 
 

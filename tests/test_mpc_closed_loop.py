@@ -143,14 +143,17 @@ def test_bench_controller_column_and_old_reports(tmp_path, monkeypatch):
     assert sorted(zip(table.controller, table.allocator, table.push_N)) == [
         ("mpc", MPC_ALLOCATOR, 0.0), ("mpc", MPC_ALLOCATOR, 40.0), ("trunk", "qp-force", 0.0), ("trunk", "qp-force", 40.0)]
     assert (table.loc[table.controller == "mpc", "distance_ratio"] == 0.5).all()
-    # the same report without the controller column, the MPC's rows left out: the trunk's rows
+    # the same report as the release before wrote it (neither controller nor push_recovered),
+    # the MPC's rows left out: the trunk's rows, push_recovered by its rule
     path = tmp_path / "closed_loop.csv"
     old = pd.read_csv(path, keep_default_na=False)
-    old[old.controller == "trunk"].drop(columns="controller").to_csv(path, index=False)
+    old[old.controller == "trunk"].drop(columns=["controller", "push_recovered"]).to_csv(path, index=False)
     calls.clear()
     again = run_closed_loop(["solo12"], ["qp-force"], ["trot"], cycles=1, pushes=[0.0, 40.0], out=tmp_path,
                             progress=False)
     assert calls == [] and again[CACHED].all() and (again.controller == "trunk").all() and len(again) == 2
+    recovered = again.set_index("push_N").push_recovered
+    assert pd.isna(recovered[0.0]) and recovered[40.0] == True  # noqa: E712 (a pandas boolean)
     assert "controller" in path.read_text().splitlines()[0].split(",")
     with pytest.raises(ConfigError, match="controller must be one of"):
         run_closed_loop(["solo12"], ["qp-force"], ["trot"], cycles=1, out=None, controllers=["pid"])
