@@ -5,9 +5,12 @@
   table that measures time on the machine that ran it (docs/performance.md, README's
   speed table) with its command too, and exempt from the digit checks; the rest are
   tables of inputs, names or columns (no command makes them).
-- The slow tests rerun a cheap slice of each measured table -- the whole command where it
+- The slow tests rerun a cheap slice of the measured tables -- the whole command where it
   takes seconds, one row of it (the same command, fewer runs) where the whole takes
-  many minutes -- and compare to the digits shown.
+  many minutes -- and compare to the digits shown: they say the docs come back from the
+  code, not that the code is right (other tests check it against references). The MPC
+  table (docs/closed-loop.md) has no slice here: a row is minutes of MPC; its commands are
+  checked to be written above it.
 
 docs/allocation.md, docs/mpc.md, docs/controllers.md and docs/planning.md are checked by
 their own authors' tests.
@@ -218,6 +221,18 @@ def test_a_row_of_the_closed_loop_table_comes_back(tmp_path):
                 f"{r.roll_max_deg:.2f} / {r.pitch_max_deg:.2f}", f"{r.alloc_not_optimal} / {r.alloc_fallbacks}",
                 f"{r.torque_limit_hits}", as_shown(r.energy_joule_J, row[8]), f"{r.cost_of_transport:.3f}"]
     assert computed == row[3:]
+
+
+@pytest.mark.slow
+@pytest.mark.sim
+def test_the_paper_robots_min_force_row_comes_back(tmp_path):
+    """The closed form on the paper robot's wave walk (it walks on the stance posture hold)."""
+    r = closed_loop_rows(tmp_path, ["paper"], "default", 3, allocators=("min-force",)).iloc[0]
+    row = table("docs/closed-loop.md", "| allocator | mu | distance |", key=2)["min-force / 0.6"]
+    computed = [f"{r.distance_ratio:.1%}", f"{1e3 * r.slip_total_m:.1f} / {1e3 * r.slip_max_per_stance_m:.1f}",
+                f"{r.roll_max_deg:.2f} / {r.pitch_max_deg:.2f}", f"{r.alloc_not_optimal} / {r.alloc_fallbacks}",
+                f"{r.energy_joule_J:.4g}", f"{r.cost_of_transport:.3g}"]
+    assert computed == row[2:]
 
 
 @pytest.mark.slow
