@@ -1,6 +1,7 @@
 """The trunk controller on a plan that turns the trunk ([plan] method = "centroidal"): the
-plan's body-frame wrench and feet read in world axes, and the attitude loop around the
-planned orientation -- against rotations written out here with scipy."""
+plan's body-frame wrench and feet read in world axes (the feet against Pinocchio's forward
+kinematics at the planned trunk pose), and the attitude loop around the planned
+orientation -- against rotations written out here with scipy."""
 
 from __future__ import annotations
 
@@ -31,7 +32,13 @@ def test_the_plan_is_read_in_world_axes(controller):
     wrench, feet, (R_ref, omega_ref) = controller.planned(i)
     np.testing.assert_allclose(wrench[:3], R @ traj.wrench[i, :3], atol=1e-12)
     np.testing.assert_allclose(wrench[3:], R @ traj.wrench[i, 3:], atol=1e-12)
-    np.testing.assert_allclose(feet, (R @ traj.feet[i].T).T, atol=1e-15)
+    # the feet where Pinocchio's forward kinematics puts them with the trunk at its planned pose
+    pin, model, data = controller.pin, controller.model, controller.data
+    q = controller.evaluator.configuration(traj.q[i])
+    q[:3], q[3:7] = traj.base_position[i], Rotation.from_matrix(R).as_quat()  # Pinocchio's (x, y, z, w)
+    pin.framesForwardKinematics(model, data, q)
+    world = np.array([data.oMf[f].translation - q[:3] for f in controller.robot.foot_frames])
+    np.testing.assert_allclose(feet, world, atol=1e-12)
     np.testing.assert_array_equal(R_ref, R)
     np.testing.assert_array_equal(omega_ref, traj.base_angular_velocity[i])
 
