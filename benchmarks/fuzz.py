@@ -119,12 +119,6 @@ class Draw:
     witness: np.ndarray | None
 
 
-def random_problem(seed: int) -> tuple[dict, str]:
-    """The keyword arrays of an AllocationProblem, and a word for its kind."""
-    problem = draw(seed)
-    return problem.arrays, problem.kind
-
-
 def draw(seed: int) -> Draw:
     """The problem of ``seed`` (:class:`Draw`), the same every time."""
     rng = np.random.default_rng(seed)

@@ -8,7 +8,7 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from footforce.allocation import AllocationProblem, Status, get_allocator
-from footforce.benchmarks.fuzz import force_scale, random_problem
+from footforce.benchmarks.fuzz import draw, force_scale
 
 SETTINGS = settings(max_examples=40, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow])
@@ -16,7 +16,7 @@ seeds = st.integers(0, 2**31 - 1)
 
 
 def problem_of(seed, **changes):
-    arrays, _ = random_problem(seed)
+    arrays = draw(seed).arrays
     arrays.update(changes)
     try:
         return AllocationProblem(**arrays)

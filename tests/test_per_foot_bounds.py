@@ -346,7 +346,8 @@ def test_the_fuzzer_draws_per_foot_bounds_and_its_reference_honours_them(seed):
     largest) has another optimum: the reference reads each foot's own bound."""
     from footforce.benchmarks import fuzz
 
-    arrays, kind = fuzz.random_problem(seed)
+    drawn = fuzz.draw(seed)
+    arrays, kind = drawn.arrays, drawn.kind
     assert kind.endswith("-per-foot-bounds")
     problem = AllocationProblem(**arrays)
     allocation = get_allocator("qp-force").allocate(problem)

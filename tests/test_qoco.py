@@ -153,7 +153,7 @@ def test_infeasible_problems_are_infeasible():
 def test_a_numerical_failure_gets_clarabels_answer():
     """A fuzzed one-foot problem (zero wrench, tiny Jacobians, torque limits) on which
     QOCO ends QOCO_NUMERICAL_ERROR: the answer is Clarabel's, to the last bit."""
-    problem = AllocationProblem(**fuzz.random_problem(48)[0])
+    problem = AllocationProblem(**fuzz.draw(48).arrays)
     result = get_allocator("qp-force", solver="qoco", cone="cone").allocate(problem)
     clarabel = get_allocator("qp-force", solver="clarabel", cone="cone").allocate(problem)
     assert result.status is clarabel.status is Status.OPTIMAL
