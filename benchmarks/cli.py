@@ -301,17 +301,17 @@ def _cmd_closed_loop(args) -> int:
 
 
 def _ramp_notes(runs) -> list[str]:
-    """A line per (config, gait, cycles) of a URDF robot whose run is too short for its
+    """A line per (config, gait, cycles) whose run is too short for its
     ``distance_ratio`` to measure the walk: the trunk controller's reference starts from
     rest and reaches the planned speed only after ``TrunkGains.start_ramp``, while the
     planned distance is at full speed from the start; in a run shorter than three times the
     ramp the ramp is most of what the ratio measures."""
-    from footforce import dynamics
+    from footforce.benchmarks.gaits import load_in_gait
     from footforce.control.trunk_controller import TrunkGains
 
     ramp, lines = TrunkGains().start_ramp, []
     for config, gait, cycles in sorted(runs):
-        loaded = dynamics.load_config(config, gait=None if gait in (None, "default") else gait, warn_unphysical=False)
+        loaded = load_in_gait(config, gait, warn_unphysical=False)
         cycle = loaded.gait.cycle_time
         if cycles * cycle < 3 * ramp:
             enough = math.ceil(3 * ramp / cycle - 1e-9)
