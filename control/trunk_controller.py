@@ -165,6 +165,7 @@ class TrunkController:
         self.sway = self.sway_path()  # (3, N, 3): offsets, rates, accelerations
         # a plan that turns the trunk ([plan] method = "centroidal") is followed in orientation too
         self.level = bool(np.all(trajectory.base_orientation == np.eye(3)) and not trajectory.base_angular_velocity.any())
+        self._planned = [self._plan_sample(i) for i in range(len(trajectory))]  # see planned
 
     # ------------------------------------------------------------------ sway
     def sway_path(self, harmonics: int = SWAY_HARMONICS) -> np.ndarray:
@@ -211,14 +212,23 @@ class TrunkController:
         acceleration), the planned feet (4, 3) [m] from the trunk origin in world axes (the
         plan's body-frame feet turned likewise, less the sway: footholds stay put), and the
         planned attitude (orientation (3, 3) world from body, angular velocity (3,) [rad/s]
-        world), None for a level plan (whose body axes are the world's)."""
+        world), None for a level plan (whose body axes are the world's). Tabulated once per
+        run (read-only arrays): a control tick only looks it up."""
+        return self._planned[i]
+
+    def _plan_sample(self, i: int) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray] | None]:
+        """:meth:`planned`'s value at sample i, computed."""
         traj, sway = self.traj, self.sway[:, i]
         accel = np.r_[self.mass * sway[2], 0.0, 0.0, 0.0]
         if self.level:
-            return traj.wrench[i] + accel, traj.feet[i] - sway[0], None
-        R = traj.base_orientation[i]
-        wrench = np.r_[R @ traj.wrench[i, :3], R @ traj.wrench[i, 3:]]
-        return wrench + accel, traj.feet[i] @ R.T - sway[0], (R, traj.base_angular_velocity[i])
+            out = traj.wrench[i] + accel, traj.feet[i] - sway[0], None
+        else:
+            R = traj.base_orientation[i]
+            wrench = np.r_[R @ traj.wrench[i, :3], R @ traj.wrench[i, 3:]]
+            out = wrench + accel, traj.feet[i] @ R.T - sway[0], (R.copy(), traj.base_angular_velocity[i].copy())
+        for array in (out[0], out[1], *(out[2] or ())):
+            array.flags.writeable = False
+        return out
 
     # ------------------------------------------------------------------ kinematics
     def kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
