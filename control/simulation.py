@@ -473,6 +473,7 @@ class _Runner:
         self.torque_hits = 0  # steps with a commanded torque at or beyond its motor's limit
         self.energy = np.zeros(2)  # [J] mechanical sum |tau qd| dt, Joule sum w tau^2 dt
         self.mpc: MPCController | None = None  # the stance legs' controller where not the allocator's
+        self.templates: dict[bytes, AllocationProblem] = {}  # the allocation problem of each stance set, see _control
 
     def use_mpc(self) -> None:
         """Drive the stance legs by the convex MPC (``SimOptions.mpc``) once settled."""
@@ -764,7 +765,6 @@ class _Runner:
         W = ctl.wrench(q, v, base, base_velocity, feedforward, 0.0 if i is None else self.dt, attitude, rotation)
         qd_legs = v[robot.v_index]
         idx = np.flatnonzero(stance)
-        bounds = self._problem_bounds(i, idx)
         R = rotation.as_matrix()
         # the allocation frame: world axes ("level"), or trunk axes ("body": feet, wrench and
         # Jacobians turned by R^T, so J_b^T F_b = J^T F and the torques are the same)
@@ -773,8 +773,16 @@ class _Runner:
             feet_s, J_s, W = feet_s @ R, R.T @ J_s, np.concatenate([R.T @ W[:3], R.T @ W[3:]])
         self.asked_wrench = W
         W = ctl.reachable(feet_s, W)
-        problem = AllocationProblem(feet_s, W, jacobians=J_s, joint_rates=qd_legs[idx],
-                                    free_torques=free[idx], mu=self.mu_allocation, **bounds)
+        # a problem per stance set, its numbers updated each tick (AllocationProblem.update, the
+        # hot path's way); a load ramp changes the bounds too: then a new problem each tick
+        template = self.templates.get(stance.tobytes()) if self.options.load_ramp == 0.0 else None
+        if template is None:
+            problem = AllocationProblem(feet_s, W, jacobians=J_s, joint_rates=qd_legs[idx], free_torques=free[idx],
+                                        mu=self.mu_allocation, **self._problem_bounds(i, idx))
+            if self.options.load_ramp == 0.0:
+                self.templates[stance.tobytes()] = problem
+        else:
+            problem = template.update(feet_s, W, jacobians=J_s, joint_rates=qd_legs[idx], free_torques=free[idx])
         allocation = self.allocator.allocate(problem)
         tau = np.array(free, dtype=float, copy=True)
         tau[idx] = allocation.joint_torques()  # eq. (10): free - J^T F
